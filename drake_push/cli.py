@@ -1,0 +1,158 @@
+"""Command-line interface: ``drake-push optimize | simulate | table``.
+
+Exit codes: 0 success, 1 solver failure (message carries the solver status), 2 bad
+input (message names the field). Errors are printed without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from drake_push.errors import ConfigError, SolverError
+
+EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors are bad input too
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_INPUT)
+
+
+def _load(args):
+    from drake_push.scenario import load_scenario, replace
+
+    scenario = load_scenario(args.scenario)
+    overrides = {}
+    if getattr(args, "solver", None):
+        overrides["solver"] = args.solver
+    if getattr(args, "starts", None) is not None:
+        if args.starts < 1:
+            raise ConfigError("--starts", f"must be >= 1, got {args.starts}")
+        overrides["starts"] = args.starts
+    if getattr(args, "knots", None) is not None:
+        overrides["knots"] = args.knots
+    return replace(scenario, optimizer=overrides) if overrides else scenario
+
+
+def _cmd_optimize(args) -> int:
+    from drake_push.planning.contact_optimizer import optimize_contacts
+
+    scenario = _load(args)
+    result = optimize_contacts(scenario)
+    out = result.to_dict()
+    out["scenario"] = scenario.name
+    out["paper_theta"] = list(scenario.paper_theta) or None
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print_result(scenario, out)
+    return EXIT_OK
+
+
+def _print_result(scenario, out):
+    fmt = lambda v: "[" + ", ".join(f"{x:.3f}" for x in v) + "]"  # noqa: E731
+    print(f"scenario      {scenario.name}: {scenario.description}")
+    print(
+        f"solver        {out['solver']}  status {out['status']}  ({out['solve_time_s']:.2f} s, "
+        f"{out['evaluations']} evaluations, {out['starts']} start(s))"
+    )
+    print(f"Theta*        {fmt(out['theta'])} rad")
+    if out["paper_theta"]:
+        print(f"paper Theta*  {fmt(out['paper_theta'])} rad")
+    print(
+        f"cost          {out['cost']:.4f}  (tracking {out['cost_tracking']:.4f}, "
+        f"effort {out['cost_effort']:.4f})"
+    )
+    base = out["baseline"]
+    if base["cost"] is not None:
+        print(f"baseline      {fmt(base['theta'])} rad  cost {base['cost']:.4f}")
+    print(f"min robot-robot clearance {out['min_robot_clearance_m'] * 1000:.1f} mm")
+
+
+def _cmd_table(args) -> int:
+    """Optimises every shipped paper scenario and prints Theta* beside the paper's."""
+    from drake_push.model.shapes import Ellipse
+    from drake_push.planning.clearance import min_robot_clearance
+    from drake_push.planning.contact_optimizer import ContactOptimizer, optimize_contacts
+    from drake_push.scenario import load_scenario, scenario_names
+
+    names = [n for n in scenario_names() if n.startswith("paper_")]
+    rows = []
+    for name in names:
+        scenario = load_scenario(name)
+        result = optimize_contacts(scenario)
+        shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+        paper = np.asarray(scenario.paper_theta)
+        paper_cost = ContactOptimizer(scenario).solve(paper, fix_theta=True).cost
+        rows.append(
+            {
+                "scenario": name,
+                "theta": result.theta.tolist(),
+                "paper_theta": paper.tolist(),
+                "cost": result.cost,
+                "baseline_cost": result.baseline_cost,
+                "paper_theta_cost": paper_cost,
+                "clearance_mm": 1000 * result.min_robot_clearance_m,
+                "paper_clearance_mm": 1000
+                * min_robot_clearance(shape, paper, scenario.robots.radius),
+                "solve_time_s": result.solve_time_s,
+                "status": result.status,
+            }
+        )
+        print(f"  {name}: done in {result.solve_time_s:.1f} s", file=sys.stderr)
+    if args.json:
+        print(json.dumps(rows))
+        return EXIT_OK
+    fmt = lambda v: "[" + ", ".join(f"{x:.3f}" for x in v) + "]"  # noqa: E731
+    print(
+        "| scenario | Theta* (ours) | Theta* (paper) | cost ours | cost at paper Theta* | "
+        "cost baseline | clearance ours / paper [mm] | time [s] |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['scenario']} | {fmt(r['theta'])} | {fmt(r['paper_theta'])} | {r['cost']:.2f} | "
+            f"{r['paper_theta_cost']:.2f} | {r['baseline_cost']:.2f} | "
+            f"{r['clearance_mm']:.1f} / {r['paper_clearance_mm']:.1f} | {r['solve_time_s']:.1f} |"
+        )
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _ArgumentParser(prog="drake-push", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_ArgumentParser)
+
+    opt = sub.add_parser("optimize", help="compute the optimal contact angles Theta*")
+    opt.add_argument("scenario", help="a name in diagrams/ or a path to a YAML file")
+    opt.add_argument("--solver", help="snopt (default) or ipopt")
+    opt.add_argument("--starts", type=int, help="number of initial Theta (best kept)")
+    opt.add_argument("--knots", type=int, help="override optimizer.knots")
+    opt.add_argument("--json", action="store_true", help="print one JSON object")
+    opt.set_defaults(func=_cmd_optimize)
+
+    table = sub.add_parser("table", help="Theta* of every paper scenario beside the paper's")
+    table.add_argument("--json", action="store_true")
+    table.set_defaults(func=_cmd_table)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_INPUT
+    except SolverError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_SOLVER
+
+
+if __name__ == "__main__":
+    sys.exit(main())

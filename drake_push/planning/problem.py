@@ -1,0 +1,163 @@
+"""The discretised contact-placement problem (paper eq. 6-7), as plain numpy.
+
+Knots ``k = 0..N`` at ``t_k = k T / N``. Decision data: contact angles ``Theta`` (n) and
+cone coefficients ``Lambda`` (N x 2n, row k acts on ``[t_k, t_{k+1})``). The predicted
+poses follow eq. 7 from ``x_o(0) = x_d(0)``:
+
+    x_o(k+1) = x_o(k) + dt Rbar(theta_o(k)) H G(Theta) Fhat Lambda(k),
+
+and the cost (eq. 6) is
+
+    J = sum_{k=1..N} 1/2 |x_d(k) - x_o(k)|_Q^2  +  sum_{k=0..N-1} 1/2 |Lambda(k)|_R^2.
+
+(The tracking sum starts at k = 1 because ``x_o(0)`` is fixed; the effort sum ends at
+N - 1 because ``Lambda(N)`` would act after the task.) The orientation error is the
+plain difference, which is smooth; the trajectories here never wrap.
+
+:meth:`PushingProblem.tracking_and_gradient` gives the tracking term and its exact
+gradient by a reverse (adjoint) pass over the two cumulative sums of
+:func:`~drake_push.model.dynamics.rollout`: this is what makes the optimiser fast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import nnls
+
+from drake_push.model.dynamics import rollout, rotation, step, world_to_body
+from drake_push.model.friction_cone import friction_cone_matrix
+from drake_push.model.grasp import grasp_block_derivatives, grasp_blocks
+from drake_push.model.limit_surface import LimitSurface
+from drake_push.model.shapes import Ellipse, Shape
+from drake_push.scenario import Scenario
+from drake_push.tasks import Task, make_task
+
+
+def _reverse_cumsum(a: np.ndarray) -> np.ndarray:
+    return np.cumsum(a[::-1], axis=0)[::-1]
+
+
+@dataclass
+class PushingProblem:
+    """Model data of one scenario, discretised on N knots."""
+
+    shape: Shape
+    robot_radius: float  # [m]
+    mu: float  # robot-object friction [-]
+    limit_surface: LimitSurface
+    H: np.ndarray  # 3 x 3 mobility [m/(N s), m/(N s), rad/(N m s)]
+    Fhat: np.ndarray  # 2n x 2n friction-cone edges
+    X_d: np.ndarray  # (N+1) x 3 desired poses [m, m, rad]
+    dt: float  # [s]
+    q: np.ndarray  # (3,) diagonal of Q
+    r: np.ndarray  # (2n,) diagonal of R
+
+    @staticmethod
+    def from_scenario(scenario: Scenario, task: Task | None = None) -> PushingProblem:
+        task = task or make_task(scenario.task)
+        o, opt = scenario.object, scenario.optimizer
+        n = scenario.robots.count
+        ls = LimitSurface(
+            mass=o.mass,
+            inertia=o.inertia,
+            mu_floor=scenario.friction.object_floor,
+            v_eps=scenario.friction.v_eps,
+        )
+        v_ref = opt.v_ref if opt.v_ref > 0 else task.mean_speed()
+        N = opt.knots
+        times = np.linspace(0.0, task.duration, N + 1)
+        X_d, _ = task.sample(times)
+        return PushingProblem(
+            shape=Ellipse(o.semi_axis_a, o.semi_axis_b),
+            robot_radius=scenario.robots.radius,
+            mu=scenario.friction.robot_object,
+            limit_surface=ls,
+            H=ls.mobility(v_ref),
+            Fhat=friction_cone_matrix(scenario.friction.robot_object, n),
+            X_d=X_d,
+            dt=task.duration / N,
+            q=np.array([opt.q_position, opt.q_position, opt.q_orientation]),
+            r=np.full(2 * n, opt.r_effort),
+        )
+
+    @property
+    def num_knots(self) -> int:
+        return self.X_d.shape[0] - 1
+
+    @property
+    def num_robots(self) -> int:
+        return self.Fhat.shape[0] // 2
+
+    def mobility_map(self, theta: np.ndarray) -> np.ndarray:
+        """``M(Theta) = H G(Theta) Fhat`` (3 x 2n): body twist per unit Lambda."""
+        blocks = grasp_blocks(self.shape.contact(theta, self.robot_radius))
+        return self.H @ np.concatenate(list(blocks), axis=1) @ self.Fhat
+
+    def predict(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """Predicted poses ``x_o(0..N)`` ((N+1) x 3), eq. 7."""
+        return rollout(self.X_d[0], lam @ self.mobility_map(theta).T, self.dt)
+
+    def tracking(self, theta: np.ndarray, lam: np.ndarray) -> float:
+        E = self.predict(theta, lam)[1:] - self.X_d[1:]
+        return 0.5 * float(np.sum(self.q * E**2))
+
+    def effort(self, lam: np.ndarray) -> float:
+        return 0.5 * float(np.sum(self.r * lam**2))
+
+    def cost(self, theta: np.ndarray, lam: np.ndarray) -> float:
+        return self.tracking(theta, lam) + self.effort(lam)
+
+    def tracking_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
+        """``(J_track, dJ/dTheta (n,), dJ/dLambda (N, 2n))`` by the adjoint of eq. 7."""
+        geo = self.shape.contact(theta, self.robot_radius)
+        blocks = grasp_blocks(geo)  # (n, 3, 2)
+        dblocks = grasp_block_derivatives(geo)
+        M = self.H @ np.concatenate(list(blocks), axis=1) @ self.Fhat
+        dt = self.dt
+        U = lam @ M.T  # body twists, N x 3
+        X = rollout(self.X_d[0], U, dt)
+        E = X[1:] - self.X_d[1:]
+        J = 0.5 * float(np.sum(self.q * E**2))
+
+        gX = self.q * E  # dJ/dx_o(k), k = 1..N (row k-1)
+        Gp = _reverse_cumsum(gX[:, :2])  # Gp[j] = sum_{k > j} dJ/dp(k)
+        R = rotation(X[:-1, 2])  # R(theta_o(j)), j = 0..N-1
+        dU = np.empty_like(U)
+        dU[:, :2] = dt * np.einsum("nji,nj->ni", R, Gp)  # dt R_j^T Gp_j
+        V_W = np.einsum("nij,nj->ni", R, U[:, :2])
+        dRu = np.stack([-V_W[:, 1], V_W[:, 0]], axis=1)  # dR/dtheta u = J R u
+        # total derivative with respect to theta_o(j), j = 1..N
+        T_theta = gX[:, 2].copy()
+        T_theta[:-1] += dt * np.sum(Gp[1:] * dRu[1:], axis=1)
+        # theta_o(j) = theta_o(0) + dt sum_{i<j} U[i, 2]
+        dU[:, 2] = dt * _reverse_cumsum(T_theta)
+        dlam = dU @ M
+        dM = dU.T @ lam  # 3 x 2n
+        dG = self.H.T @ dM @ self.Fhat.T
+        n = len(theta)
+        dtheta = np.einsum("nij,nij->n", dG.reshape(3, n, 2).transpose(1, 0, 2), dblocks)
+        return J, dtheta, dlam
+
+    def initial_lambda(self, theta: np.ndarray, ridge: float = 1e-3) -> np.ndarray:
+        """Warm start: the cone coefficients of a dead-beat closed loop on the model.
+
+        At each knot the wrench that would bring the predicted pose onto the next
+        desired pose in one step (eq. 7 inverted) is allocated by NNLS with a small ridge
+        ``ridge |Lambda|^2``, and the model is stepped with it. Unlike an open-loop
+        inverse, this keeps the warm start's tracking error from accumulating.
+        """
+        blocks = grasp_blocks(self.shape.contact(theta, self.robot_radius))
+        GF = np.concatenate(list(blocks), axis=1) @ self.Fhat
+        A = np.vstack([GF, np.sqrt(ridge) * np.eye(GF.shape[1])])
+        rhs = np.zeros(A.shape[0])
+        H_inv = np.linalg.inv(self.H)
+        M = self.H @ GF
+        lam = np.empty((self.num_knots, GF.shape[1]))
+        x = self.X_d[0].copy()
+        for k in range(self.num_knots):
+            rhs[:3] = H_inv @ world_to_body(x[2], (self.X_d[k + 1] - x) / self.dt)
+            lam[k] = nnls(A, rhs)[0]
+            x = step(x, M @ lam[k], self.dt)
+        return lam

@@ -1,0 +1,378 @@
+"""Scenario schema: every parameter of a run, loaded from YAML with ``yaml_load_typed``.
+
+Named scenarios live in ``diagrams/<name>.yaml``. Every field carries its unit. Unknown
+keys and wrong types are rejected by the loader; :func:`validate` then checks ranges and
+raises :class:`~drake_push.errors.ConfigError` naming the offending key.
+"""
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from drake_push.errors import ConfigError
+
+DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
+
+SOLVERS = ("snopt", "ipopt")
+QP_SOLVERS = ("clarabel", "osqp")
+GAP_CONSTRAINTS = ("angular", "clearance")
+TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
+CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
+
+
+@dataclass
+class ObjectConfig:
+    """The pushed object: an elliptic prism (SPEC section 2)."""
+
+    semi_axis_a: float = 0.25  # ellipse semi-axis along the body x axis [m]
+    semi_axis_b: float = 0.10  # ellipse semi-axis along the body y axis [m]
+    height: float = 0.05  # prism height [m]
+    mass: float = 0.3  # [kg]
+    inertia: float = 0.0072  # moment of inertia about the vertical axis through the CoM [kg m^2]
+
+
+@dataclass
+class RobotsConfig:
+    """The pushing robots: discs that behave as single integrators (paper eq. 1)."""
+
+    count: int = 3  # number of robots n [-]
+    radius: float = 0.05  # bumper radius r [m]
+    max_speed: float = 0.13  # top speed, |u_i| is saturated here [m/s]
+
+
+@dataclass
+class FrictionConfig:
+    """Friction coefficients of the contact pairs (SPEC section 6)."""
+
+    object_floor: float = 0.6  # mu_f, object-floor [-]
+    robot_object: float = 0.2  # mu, robot-object [-]
+    v_eps: float = 1e-3  # limit-surface speed regulariser (SPEC section 3) [m/s]
+
+
+@dataclass
+class TaskConfig:
+    """The desired object trajectory x_d(t) = [x, y, theta](t), t in [0, duration].
+
+    ``kind`` selects how ``points`` / ``coefficients_*`` are read:
+
+    - ``bspline``: ``points`` are the control points [m] of a clamped uniform B-spline
+      of the given ``order`` (degree + 1);
+    - ``polynomial``: ``x(s) = sum_k coefficients_x[k] s^k`` (and the same for y) with
+      normalised time ``s = t / duration`` [m];
+    - ``piecewise_linear``: ``points`` are waypoints [m] joined by straight segments
+      traversed at constant speed.
+    """
+
+    kind: str = "bspline"  # bspline | polynomial | piecewise_linear
+    duration: float = 40.0  # task duration T [s]
+    points: list[list[float]] = field(default_factory=list)  # [[x, y], ...] in W [m]
+    order: int = 4  # B-spline order (degree + 1) [-]
+    coefficients_x: list[float] = field(default_factory=list)  # polynomial x(s) [m]
+    coefficients_y: list[float] = field(default_factory=list)  # polynomial y(s) [m]
+    orientation: float = 0.0  # desired object orientation, held constant [rad]
+
+
+@dataclass
+class OptimizerConfig:
+    """The offline contact-placement program (SPEC section 4, paper eq. 6-9)."""
+
+    knots: int = 100  # number of time steps N [-]
+    q_position: float = 1.0e4  # tracking weight on x and y [1/m^2]
+    q_orientation: float = 1.0  # tracking weight on theta [1/rad^2]
+    r_effort: float = 1.0  # weight on the cone coefficients Lambda [1/N^2]
+    v_ref: float = 0.0  # limit-surface linearisation speed; 0 = the task's mean speed [m/s]
+    solver: str = "snopt"  # snopt | ipopt
+    gap_constraint: str = "clearance"  # angular (paper eq. 8) | clearance (exact, SPEC 4)
+    min_angular_gap: float = 0.0  # eps of eq. 8; 0 = the smallest always-safe gap [rad]
+    clearance_margin: float = 0.005  # extra robot-robot distance beyond 2 r [m]
+    starts: int = 1  # number of initial Theta tried (the first is initial_theta) [-]
+    seed: int = 0  # random seed of the multi-start initial Theta [-]
+    max_iterations: int = 3000  # solver iteration limit [-]
+    tolerance: float = 1e-6  # solver optimality / feasibility tolerance [-]
+    initial_theta: list[float] = field(default_factory=list)  # [] = baseline_theta [rad]
+
+
+@dataclass
+class ControllerConfig:
+    """Online control gains (SPEC section 5, paper eq. 10 and 15)."""
+
+    period: float = 0.0078125  # control period, 1/128 s, exact in binary [s]
+    kp_position: float = 40.0  # K_P on x, y [N/m]
+    kp_orientation: float = 2.0  # K_P on theta [N m/rad]
+    kd_position: float = 20.0  # K_D on v_x, v_y [N s/m]
+    kd_orientation: float = 0.5  # K_D on omega [N m s/rad]
+    allocator_solver: str = "clarabel"  # clarabel | osqp
+    allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
+    kp_robot: float = 2.0  # K_PR [1/s]
+    kv_robot: float = 0.02  # K_VR [m/(N s)]
+    velocity_filter_time_constant: float = 0.05  # object velocity estimator [s]
+    pose_noise_position: float = 0.0  # std of measured position noise [m]
+    pose_noise_orientation: float = 0.0  # std of measured orientation noise [rad]
+    approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
+    approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
+
+
+@dataclass
+class PlantConfig:
+    """The simulation plant (SPEC section 6)."""
+
+    time_step: float = 0.001  # MultibodyPlant discrete step [s]
+    contact_model: str = "hydroelastic_with_fallback"  # or hydroelastic | point
+    floor_hydroelastic_modulus: float = 1.0e6  # compliant floor modulus [Pa]
+    floor_dissipation: float = 5.0  # Hunt-Crossley dissipation [s/m]
+    mesh_rings: int = 8  # concentric rings of the object's bottom-face mesh [-]
+    robot_damping: float = 50.0  # velocity-servo gain kd of the robot actuators [N s/m]
+    robot_effort_limit: float = 20.0  # robot actuator force limit [N]
+    robot_mass: float = 0.2  # [kg]
+
+
+@dataclass
+class Scenario:
+    """Everything one run needs."""
+
+    name: str = ""  # short identifier
+    description: str = ""  # free text, shown in reports
+    object: ObjectConfig = field(default_factory=ObjectConfig)
+    robots: RobotsConfig = field(default_factory=RobotsConfig)
+    friction: FrictionConfig = field(default_factory=FrictionConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    baseline_theta: list[float] = field(default_factory=list)  # non-optimised Theta [rad]
+    paper_theta: list[float] = field(default_factory=list)  # the paper's Theta*, for reports [rad]
+
+
+def scenario_names() -> list[str]:
+    """Names of the scenarios shipped in ``diagrams/``."""
+    return sorted(p.stem for p in DIAGRAMS_DIR.glob("*.yaml"))
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """A scenario name in ``diagrams/`` or a path to a YAML file."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ConfigError("scenario", f"file '{path}' does not exist")
+        return path
+    candidate = DIAGRAMS_DIR / f"{name_or_path}.yaml"
+    if not candidate.is_file():
+        raise ConfigError(
+            "scenario",
+            f"unknown scenario '{name_or_path}'; known: {', '.join(scenario_names())} "
+            "(or give a path to a .yaml file)",
+        )
+    return candidate
+
+
+def _check_yaml_types(node, schema, path: str) -> None:
+    """Walks raw YAML against the dataclass schema so that unknown keys and wrong types
+    are reported with their dotted key (the typed loader's messages do not name it)."""
+    if dataclasses.is_dataclass(schema):
+        if not isinstance(node, dict):
+            raise ConfigError(path or "scenario", f"must be a mapping, got {node!r}")
+        hints = typing.get_type_hints(schema)
+        for key, value in node.items():
+            where = f"{path}.{key}" if path else str(key)
+            if key not in hints:
+                raise ConfigError(where, f"unknown key; allowed: {', '.join(hints)}")
+            _check_yaml_types(value, hints[key], where)
+        return
+    origin = typing.get_origin(schema)
+    if origin is list:
+        if not isinstance(node, list):
+            raise ConfigError(path, f"must be a list, got {node!r}")
+        (item,) = typing.get_args(schema)
+        for i, value in enumerate(node):
+            _check_yaml_types(value, item, f"{path}[{i}]")
+        return
+    if schema is float:
+        if isinstance(node, bool) or not isinstance(node, (int, float)):
+            raise ConfigError(path, f"must be a number, got {node!r}")
+    elif schema is int:
+        if isinstance(node, bool) or not isinstance(node, int):
+            raise ConfigError(path, f"must be an integer, got {node!r}")
+    elif schema is str:
+        if not isinstance(node, str):
+            raise ConfigError(path, f"must be a string, got {node!r}")
+
+
+def load_scenario(name_or_path: str | None = None, *, data: str | None = None) -> Scenario:
+    """Loads and validates a scenario from a name, a path, or a YAML string ``data``."""
+    path = None
+    if data is None:
+        path = resolve_scenario_path(name_or_path)
+        data = path.read_text()
+    try:
+        raw = yaml.safe_load(data)
+    except yaml.YAMLError as error:
+        raise ConfigError("scenario", f"is not valid YAML: {error}") from None
+    _check_yaml_types(raw if raw is not None else {}, Scenario, "")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=data)
+    except Exception as error:  # anything the walk above did not catch
+        raise ConfigError("scenario", str(error).strip().splitlines()[0]) from None
+    if path is not None and not scenario.name:
+        scenario.name = path.stem
+    validate(scenario)
+    return scenario
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The resolved scenario as YAML."""
+    return yaml_dump_typed(scenario)
+
+
+def replace(scenario: Scenario, **sections) -> Scenario:
+    """A copy of ``scenario`` with fields of its sections replaced.
+
+    Example: ``replace(s, optimizer={"knots": 20}, task={"duration": 10.0})``.
+    """
+    updates = {}
+    for section, values in sections.items():
+        current = getattr(scenario, section)
+        if dataclasses.is_dataclass(current):
+            updates[section] = dataclasses.replace(current, **values)
+        else:
+            updates[section] = values
+    result = dataclasses.replace(scenario, **updates)
+    validate(result)
+    return result
+
+
+def _finite(x) -> bool:
+    try:
+        return math.isfinite(float(x))
+    except (TypeError, ValueError):
+        return False
+
+
+def _positive(name: str, value, unit: str):
+    if not (_finite(value) and value > 0):
+        raise ConfigError(name, f"must be > 0 {unit}, got {value}")
+
+
+def _non_negative(name: str, value, unit: str):
+    if not (_finite(value) and value >= 0):
+        raise ConfigError(name, f"must be >= 0 {unit}, got {value}")
+
+
+def _choice(name: str, value: str, allowed: tuple[str, ...]):
+    if value not in allowed:
+        raise ConfigError(name, f"must be one of {', '.join(allowed)}, got '{value}'")
+
+
+def _theta_list(name: str, values: list[float], count: int):
+    if not values:
+        return
+    if len(values) != count:
+        raise ConfigError(name, f"must have robots.count = {count} angles, got {len(values)}")
+    if not all(_finite(v) for v in values):
+        raise ConfigError(name, f"must be finite angles [rad], got {values}")
+
+
+def validate(s: Scenario) -> None:
+    """Range checks; raises :class:`ConfigError` naming the field and its allowed range."""
+    o, r, f, t, opt, c, p = (
+        s.object,
+        s.robots,
+        s.friction,
+        s.task,
+        s.optimizer,
+        s.controller,
+        s.plant,
+    )
+    _positive("object.semi_axis_a", o.semi_axis_a, "m")
+    _positive("object.semi_axis_b", o.semi_axis_b, "m")
+    _positive("object.height", o.height, "m")
+    _positive("object.mass", o.mass, "kg")
+    _positive("object.inertia", o.inertia, "kg m^2")
+    if not (isinstance(r.count, int) and r.count >= 1):
+        raise ConfigError("robots.count", f"must be an integer >= 1, got {r.count}")
+    _positive("robots.radius", r.radius, "m")
+    _positive("robots.max_speed", r.max_speed, "m/s")
+    _non_negative("friction.object_floor", f.object_floor, "")
+    _non_negative("friction.robot_object", f.robot_object, "")
+    _non_negative("friction.v_eps", f.v_eps, "m/s")
+    if f.object_floor == 0:
+        raise ConfigError(
+            "friction.object_floor", "must be > 0 (the quasi-static model needs floor friction)"
+        )
+
+    _choice("task.kind", t.kind, TASK_KINDS)
+    _positive("task.duration", t.duration, "s")
+    if not _finite(t.orientation):
+        raise ConfigError("task.orientation", f"must be a finite angle [rad], got {t.orientation}")
+    if t.kind in ("bspline", "piecewise_linear"):
+        if len(t.points) < 2:
+            raise ConfigError(
+                "task.points", f"needs at least 2 points for kind '{t.kind}', got {len(t.points)}"
+            )
+        for i, point in enumerate(t.points):
+            if len(point) != 2 or not all(_finite(v) for v in point):
+                raise ConfigError(f"task.points[{i}]", f"must be a finite [x, y] in m, got {point}")
+        if t.kind == "bspline" and not (2 <= t.order <= len(t.points)):
+            raise ConfigError(
+                "task.order", f"must be in [2, {len(t.points)}] (number of points), got {t.order}"
+            )
+    else:
+        for name in ("coefficients_x", "coefficients_y"):
+            values = getattr(t, name)
+            if not values or not all(_finite(v) for v in values):
+                raise ConfigError(
+                    f"task.{name}", f"must be a non-empty list of finite numbers [m], got {values}"
+                )
+
+    if not (isinstance(opt.knots, int) and opt.knots >= 2):
+        raise ConfigError("optimizer.knots", f"must be an integer >= 2, got {opt.knots}")
+    _positive("optimizer.q_position", opt.q_position, "1/m^2")
+    _positive("optimizer.q_orientation", opt.q_orientation, "1/rad^2")
+    _positive("optimizer.r_effort", opt.r_effort, "1/N^2")
+    _non_negative("optimizer.v_ref", opt.v_ref, "m/s")
+    _choice("optimizer.solver", opt.solver, SOLVERS)
+    _choice("optimizer.gap_constraint", opt.gap_constraint, GAP_CONSTRAINTS)
+    _non_negative("optimizer.min_angular_gap", opt.min_angular_gap, "rad")
+    _non_negative("optimizer.clearance_margin", opt.clearance_margin, "m")
+    if not (isinstance(opt.starts, int) and opt.starts >= 1):
+        raise ConfigError("optimizer.starts", f"must be an integer >= 1, got {opt.starts}")
+    if not (isinstance(opt.max_iterations, int) and opt.max_iterations >= 1):
+        raise ConfigError(
+            "optimizer.max_iterations", f"must be an integer >= 1, got {opt.max_iterations}"
+        )
+    _positive("optimizer.tolerance", opt.tolerance, "")
+    _theta_list("optimizer.initial_theta", opt.initial_theta, r.count)
+    _theta_list("baseline_theta", s.baseline_theta, r.count)
+    _theta_list("paper_theta", s.paper_theta, r.count)
+
+    _positive("controller.period", c.period, "s")
+    for name in (
+        "kp_position",
+        "kp_orientation",
+        "kd_position",
+        "kd_orientation",
+        "kp_robot",
+        "kv_robot",
+        "velocity_filter_time_constant",
+        "pose_noise_position",
+        "pose_noise_orientation",
+        "approach_standoff",
+    ):
+        _non_negative(f"controller.{name}", getattr(c, name), "")
+    _positive("controller.approach_tolerance", c.approach_tolerance, "m")
+    _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
+    _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
+
+    _positive("plant.time_step", p.time_step, "s")
+    _choice("plant.contact_model", p.contact_model, CONTACT_MODELS)
+    _positive("plant.floor_hydroelastic_modulus", p.floor_hydroelastic_modulus, "Pa")
+    _non_negative("plant.floor_dissipation", p.floor_dissipation, "s/m")
+    if not (isinstance(p.mesh_rings, int) and 1 <= p.mesh_rings <= 100):
+        raise ConfigError("plant.mesh_rings", f"must be an integer in [1, 100], got {p.mesh_rings}")
+    _positive("plant.robot_damping", p.robot_damping, "N s/m")
+    _positive("plant.robot_effort_limit", p.robot_effort_limit, "N")
+    _positive("plant.robot_mass", p.robot_mass, "kg")

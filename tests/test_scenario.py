@@ -1,0 +1,74 @@
+import math
+
+import pytest
+
+from drake_push.errors import ConfigError
+from drake_push.scenario import dump_scenario, load_scenario, replace, scenario_names
+from drake_push.tasks import make_task
+
+from .conftest import PAPER_SCENARIOS
+
+
+def test_shipped_scenarios_load_and_round_trip():
+    assert set(PAPER_SCENARIOS) <= set(scenario_names())
+    for name in PAPER_SCENARIOS:
+        s = load_scenario(name)
+        assert s.name == name
+        again = load_scenario(data=dump_scenario(s))
+        assert again == s
+
+
+def test_unknown_key_is_named():
+    with pytest.raises(ConfigError, match="bogus"):
+        load_scenario(data="object: {bogus: 1.0}")
+
+
+def test_wrong_type_is_named():
+    with pytest.raises(ConfigError, match="mass"):
+        load_scenario(data="object: {mass: heavy}")
+
+
+@pytest.mark.parametrize(
+    "section,values,field",
+    [
+        ("object", {"semi_axis_a": 0.0}, "object.semi_axis_a"),
+        ("object", {"semi_axis_b": -0.1}, "object.semi_axis_b"),
+        ("object", {"mass": 0.0}, "object.mass"),
+        ("object", {"inertia": -1.0}, "object.inertia"),
+        ("robots", {"radius": 0.0}, "robots.radius"),
+        ("robots", {"count": 0}, "robots.count"),
+        ("friction", {"robot_object": -0.2}, "friction.robot_object"),
+        ("friction", {"object_floor": -0.6}, "friction.object_floor"),
+        ("task", {"points": []}, "task.points"),
+        ("task", {"points": [[0.0, 0.0], [math.nan, 1.0]]}, "task.points[1]"),
+        ("task", {"duration": 0.0}, "task.duration"),
+        ("optimizer", {"solver": "cplex"}, "optimizer.solver"),
+        ("optimizer", {"knots": 1}, "optimizer.knots"),
+        ("optimizer", {"gap_constraint": "none"}, "optimizer.gap_constraint"),
+    ],
+)
+def test_out_of_range_values_name_the_field(section, values, field):
+    s = load_scenario("paper_bspline_3")
+    with pytest.raises(ConfigError) as info:
+        replace(s, **{section: values})
+    assert info.value.field == field
+    assert "must" in str(info.value) or "needs" in str(info.value)
+
+
+def test_nan_in_yaml_is_rejected():
+    with pytest.raises(ConfigError, match=r"task\.points"):
+        load_scenario(data="task: {kind: bspline, points: [[0, 0], [.nan, 1]]}")
+
+
+def test_unknown_scenario_name_lists_known_ones():
+    with pytest.raises(ConfigError, match="paper_bspline_3"):
+        load_scenario("no_such_scenario")
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_tasks_are_finite_and_start_along_plus_y(name):
+    task = make_task(load_scenario(name).task)
+    _, V = task.sample([0.0, 0.01 * task.duration, task.duration])
+    assert abs(V[1, 0]) < 0.3 * abs(V[1, 1]) and V[1, 1] > 0  # leaves along +y
+    assert 0.02 < task.mean_speed() < 0.06  # well below the e-puck's 0.13 m/s
+    assert task.path_length() > 1.0
