@@ -89,7 +89,7 @@ def _cmd_table(args) -> int:
         result = optimize_contacts(scenario)
         shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
         paper = np.asarray(scenario.paper_theta)
-        paper_cost = ContactOptimizer(scenario).solve(paper, fix_theta=True).cost
+        paper_cost = ContactOptimizer(scenario).evaluate(paper).cost
         rows.append(
             {
                 "scenario": name,

@@ -67,7 +67,7 @@ def adjacent_distances_and_jacobian(shape: Shape, theta, radius: float):
     for row, (i, j) in enumerate(pairs):
         diff = geo.p_BR[i] - geo.p_BR[j]
         d[row] = np.linalg.norm(diff)
-        u = diff / d[row]
+        u = diff / max(d[row], 1e-12)  # coincident centres: any unit direction will do
         J[row, i] += u @ geo.dp_BR[i]
         J[row, j] -= u @ geo.dp_BR[j]
     return d, J

@@ -1,16 +1,25 @@
 """Task-oriented contact placement ``Theta*`` (paper eq. 6-9, SPEC section 4).
 
-The program is written in a Drake ``MathematicalProgram`` in *condensed* (single
-shooting) form: the decision variables are ``Theta`` and ``Lambda`` only, and the poses
-``x_o(k)`` are eliminated through the dynamics of eq. 7, which are exact cumulative
-sums (see :mod:`drake_push.planning.problem`). This keeps the program small and
-well-scaled, and lets one Python callback return the tracking cost with its exact
-adjoint gradient; the effort term is folded into the same callback, ``Lambda >= 0`` a native
-bounding box, the paper's cyclic angular gaps (eq. 8) a native linear constraint and
-the exact robot-robot clearance one small callback with an analytic Jacobian.
+The program of eq. 6-9 is solved in *reduced space* (variable projection): a Drake
+``MathematicalProgram`` over the contact angles ``Theta`` alone, solved by SNOPT (or
+IPOPT), whose cost is the optimal value of the inner problem over ``Lambda``,
 
-The warm start of ``Lambda`` is the per-knot NNLS inverse of eq. 7 along the desired
-trajectory (:meth:`PushingProblem.initial_lambda`).
+    J*(Theta) = min_{Lambda >= 0} J(Theta, Lambda)        (eq. 6, with eq. 7 substituted),
+
+computed by :func:`~drake_push.planning.force_solver.solve_forces`. The bound
+``Lambda >= 0`` does not depend on ``Theta``, so by the envelope theorem the exact
+gradient of ``J*`` is the partial gradient ``dJ/dTheta`` at ``Lambda*``, which
+:meth:`PushingProblem.tracking_and_gradient` gives by an adjoint pass. The paper's
+cyclic angular gaps (eq. 8) are a native linear constraint and the exact robot-robot
+clearance a small callback with an analytic Jacobian.
+
+Why not hand SNOPT all of ``(Theta, Lambda)``: with N = 100 and 3 robots that is 603
+variables, ~600 of them superbasic, and the problem is ill-conditioned (tracking
+weights 1e4 against effort weights 1); measured here, SNOPT's quasi-Newton then runs
+past 5000 major iterations (116 s) without converging. The inner problem, in
+contrast, is nearly linear least squares and Gauss-Newton solves it in 3-6 steps; the
+outer problem has 2-3 variables. The optimum is the same (see the tests, which compare
+with a plain direct transcription).
 """
 
 from __future__ import annotations
@@ -28,6 +37,7 @@ from pydrake.solvers import (
     SnoptSolver,
     SolverOptions,
 )
+from threadpoolctl import threadpool_limits
 
 from drake_push.errors import ConfigError, SolverError
 from drake_push.planning.clearance import (
@@ -39,14 +49,16 @@ from drake_push.planning.clearance import (
     min_robot_clearance,
     safe_angular_gap,
 )
+from drake_push.planning.force_solver import ForceSolution, solve_forces
 from drake_push.planning.problem import PushingProblem
 from drake_push.scenario import OptimizerConfig, Scenario
 
 
 def default_baseline(n: int) -> np.ndarray:
     """The paper's baseline for 3 robots, ``[7/4, 3/2, 5/4] pi``; for other n, robots
-    ``pi / 4`` apart centred below the object (``3/2 pi``)."""
-    return 1.5 * np.pi + (np.pi / 4) * ((n - 1) / 2 - np.arange(n))
+    ``min(pi / 4, 2 pi / n)`` apart centred below the object (``3/2 pi``)."""
+    spacing = min(np.pi / 4, 2 * np.pi / n)
+    return 1.5 * np.pi + spacing * ((n - 1) / 2 - np.arange(n))
 
 
 def baseline_theta(scenario: Scenario) -> np.ndarray:
@@ -70,7 +82,8 @@ class ContactPlacementResult:
     success: bool
     status: str  # the solver's status
     solver: str
-    evaluations: int  # number of tracking-cost evaluations (solver iterations are not exposed)
+    evaluations: int  # evaluations of J*(Theta) by the outer solver (iterations are not exposed)
+    inner_iterations: int  # Gauss-Newton iterations of the inner problem, all evaluations
     solve_time_s: float  # wall time of the solve [s]
     min_robot_clearance_m: float  # smallest robot-robot clearance [m] (negative: overlap)
     min_angular_gap_rad: float  # smallest cyclic angular gap [rad]
@@ -91,6 +104,7 @@ class ContactPlacementResult:
             "status": self.status,
             "solver": self.solver,
             "evaluations": self.evaluations,
+            "inner_iterations": self.inner_iterations,
             "solve_time_s": self.solve_time_s,
             "min_robot_clearance_m": self.min_robot_clearance_m,
             "min_angular_gap_rad": self.min_angular_gap_rad,
@@ -145,8 +159,9 @@ class ContactOptimizer:
         self.n = scenario.robots.count
         self.N = self.problem.num_knots
         self._check_fit()
-        self._programs: dict[bool, tuple] = {}
-        self._evaluations = 0
+        self._program = None
+        self._cache: list[tuple[np.ndarray, ForceSolution]] = []  # recent inner solutions
+        self._evaluations = self._inner_iterations = self._inner_failures = 0
 
     # -- feasibility of the request ------------------------------------------------
     def gap_lower_bound(self) -> float:
@@ -182,36 +197,45 @@ class ContactOptimizer:
                 )
 
     # -- program -------------------------------------------------------------------
-    def _cost_value_and_gradient(self, z):
-        # One callback for the whole of eq. 6: a native QuadraticCost on all of Lambda
-        # would be evaluated by the solver interface in AutoDiffXd at O(dim^3) per call.
+    def inner(self, theta: np.ndarray) -> ForceSolution:
+        """``Lambda*(Theta)``, warm-started from the previous inner solution."""
+        theta = np.array(theta, dtype=float)
+        warm = None
+        if self._cache:  # warm start from the nearest configuration solved so far
+            near_theta, warm = min(self._cache, key=lambda e: np.max(np.abs(e[0] - theta)))
+            if np.array_equal(near_theta, theta):
+                return warm  # solvers re-evaluate the same point
+        lam0, active0 = (warm.lam, warm.active) if warm is not None else (None, None)
+        solution = solve_forces(self.problem, theta, lam0, active0)
+        if not solution.converged and warm is not None:
+            # the warm start may come from a poor trial point: try the cold start too
+            cold = solve_forces(self.problem, theta)
+            self._inner_iterations += solution.iterations
+            solution = min(solution, cold, key=lambda s: (not s.converged, s.cost))
+        self._inner_iterations += solution.iterations
+        if not solution.converged:
+            self._inner_failures += 1
+        self._cache = [*self._cache[-7:], (theta, solution)]
+        return solution
+
+    def _reduced_cost(self, theta):
         self._evaluations += 1
-        theta, lam = z[: self.n], z[self.n :].reshape(self.N, 2 * self.n)
-        J, dtheta, dlam = self.problem.tracking_and_gradient(theta, lam)
-        r_lam = self.problem.r * lam
-        J += 0.5 * float(np.sum(r_lam * lam))
-        return J, np.concatenate([dtheta, (dlam + r_lam).ravel()])
+        solution = self.inner(theta)
+        _, dtheta, _ = self.problem.tracking_and_gradient(theta, solution.lam)
+        return solution.cost, dtheta
 
     def _clearance_value_and_jacobian(self, theta):
         return adjacent_distances_and_jacobian(self.problem.shape, theta, self.problem.robot_radius)
 
-    def _build(self, fix_theta: bool):
-        if fix_theta in self._programs:
-            return self._programs[fix_theta]
-        n, N = self.n, self.N
+    def _build(self):
+        if self._program is not None:
+            return self._program
+        n = self.n
         prog = MathematicalProgram()
         theta = prog.NewContinuousVariables(n, "theta")
-        lam = prog.NewContinuousVariables(N * 2 * n, "lambda")
-        prog.AddBoundingBoxConstraint(0.0, np.inf, lam)
-        theta_box = prog.AddBoundingBoxConstraint(
-            np.full(n, -2 * np.pi), np.full(n, 4 * np.pi), theta
-        )
-        prog.AddCost(
-            _scalar_autodiff(self._cost_value_and_gradient),
-            vars=np.concatenate([theta, lam]),
-            description="tracking + effort (eq. 6)",
-        )
-        if not fix_theta and n >= 2:
+        prog.AddBoundingBoxConstraint(np.full(n, -2 * np.pi), np.full(n, 4 * np.pi), theta)
+        prog.AddCost(_scalar_autodiff(self._reduced_cost), vars=theta, description="J*(Theta)")
+        if n >= 2:
             D, thetabar = gap_matrix(n)
             eps = self.gap_lower_bound()
             prog.AddLinearConstraint(D, np.full(n, eps) - thetabar, np.full(n, np.inf), theta)
@@ -225,8 +249,8 @@ class ContactOptimizer:
                     vars=theta,
                     description="clearance",
                 )
-        self._programs[fix_theta] = (prog, theta, lam, theta_box)
-        return self._programs[fix_theta]
+        self._program = (prog, theta)
+        return self._program
 
     def _solver_and_options(self):
         cfg = self.config
@@ -237,7 +261,9 @@ class ContactOptimizer:
             options.SetOption(sid, "Major optimality tolerance", cfg.tolerance)
             options.SetOption(sid, "Major feasibility tolerance", cfg.tolerance)
             options.SetOption(sid, "Major iterations limit", cfg.max_iterations)
-            options.SetOption(sid, "Iterations limit", 100 * cfg.max_iterations)
+            # Keeps trial steps within ~0.5 rad: far-off trial configurations cost many
+            # inner iterations and are rejected anyway.
+            options.SetOption(sid, "Major step limit", 0.1)
         elif cfg.solver == "ipopt":
             solver = IpoptSolver()
             sid = solver.solver_id()
@@ -258,35 +284,62 @@ class ContactOptimizer:
             return f"{name} (SNOPT info {details.info})"
         return f"{name} (IPOPT {details.ConvertStatusToString()})"
 
-    def solve(self, theta0=None, *, fix_theta: bool = False) -> ContactPlacementResult:
-        """Solves from ``theta0`` (default: the scenario's initial or baseline Theta).
-
-        With ``fix_theta`` the angles stay at ``theta0`` and only ``Lambda`` is
-        optimised: this is how the baseline configuration's cost is evaluated.
-        """
+    def _check_theta(self, theta0) -> np.ndarray:
         if theta0 is None:
             theta0 = self.config.initial_theta or baseline_theta(self.scenario)
         theta0 = np.asarray(theta0, dtype=float)
         if theta0.shape != (self.n,) or not np.all(np.isfinite(theta0)):
             raise ConfigError("theta", f"needs {self.n} finite angles [rad], got {theta0}")
-        prog, theta, lam, theta_box = self._build(fix_theta)
-        if fix_theta:
-            theta_box.evaluator().set_bounds(theta0, theta0)
-        solver, options = self._solver_and_options()
-        guess = np.concatenate([theta0, self.problem.initial_lambda(theta0).ravel()])
-        self._evaluations = 0
+        return theta0
+
+    def evaluate(self, theta) -> ContactPlacementResult:
+        """The configuration ``theta`` as given, with only ``Lambda`` optimised: this
+        is how the baseline's (and the paper's) cost is evaluated."""
+        theta = self._check_theta(theta)
+        self._cache = []
+        self._inner_iterations = self._inner_failures = 0
         start = time.perf_counter()
-        result = solver.Solve(prog, guess, options)
+        with threadpool_limits(1, user_api="blas"):
+            solution = self.inner(theta)
         elapsed = time.perf_counter() - start
-        z = result.GetSolution(np.concatenate([theta, lam]))
-        th, L = z[: self.n], z[self.n :].reshape(self.N, 2 * self.n)
-        L = np.maximum(L, 0.0)  # remove round-off below the bound
+        status = (
+            f"inner solve converged (KKT residual {solution.kkt_residual:.1e})"
+            if solution.converged
+            else f"inner solve not converged (KKT residual {solution.kkt_residual:.1e})"
+        )
+        return self._result(
+            theta, solution, theta, solution.converged, status, "gauss-newton", 0.0, elapsed
+        )
+
+    def solve(self, theta0=None) -> ContactPlacementResult:
+        """Solves from ``theta0`` (default: the scenario's initial or baseline Theta)."""
+        theta0 = self._check_theta(theta0)
+        prog, theta = self._build()
+        solver, options = self._solver_and_options()
+        self._cache = []
+        self._evaluations = self._inner_iterations = self._inner_failures = 0
+        start = time.perf_counter()
+        with threadpool_limits(1, user_api="blas"):  # small dense systems: threads only contend
+            result = solver.Solve(prog, theta0, options)
+        th = result.GetSolution(theta)
+        solution = self.inner(th)
+        elapsed = time.perf_counter() - start
         violation = 0.0
         for binding in prog.GetAllConstraints():
             value = result.EvalBinding(binding)
             lb, ub = binding.evaluator().lower_bound(), binding.evaluator().upper_bound()
             violation = max(violation, float(np.max(np.maximum(lb - value, value - ub), initial=0)))
+        success = bool(result.is_success()) and solution.converged
+        status = self._status(self.config.solver, result)
+        if self._inner_failures:
+            status += f"; {self._inner_failures} inner solves did not converge"
+        return self._result(
+            th, solution, theta0, success, status, self.config.solver, violation, elapsed
+        )
+
+    def _result(self, th, solution, theta0, success, status, solver, violation, elapsed):
         p = self.problem
+        L = solution.lam
         tracking = p.tracking(th, L)
         effort = p.effort(L)
         return ContactPlacementResult(
@@ -298,10 +351,11 @@ class ContactOptimizer:
             cost=tracking + effort,
             cost_tracking=tracking,
             cost_effort=effort,
-            success=bool(result.is_success()),
-            status=self._status(self.config.solver, result),
-            solver=self.config.solver,
+            success=success,
+            status=status,
+            solver=solver,
             evaluations=self._evaluations,
+            inner_iterations=self._inner_iterations,
             solve_time_s=elapsed,
             min_robot_clearance_m=min_robot_clearance(p.shape, th, p.robot_radius),
             min_angular_gap_rad=float(angular_gaps(th).min()) if self.n > 1 else 2 * np.pi,
@@ -380,5 +434,5 @@ def optimize_contacts(
     if with_baseline:
         base = baseline_theta(scenario)
         best.baseline_theta = base
-        best.baseline_cost = optimizer.solve(base, fix_theta=True).cost
+        best.baseline_cost = optimizer.evaluate(base).cost
     return best

@@ -1,0 +1,205 @@
+"""The inner problem of eq. 6-9: the best cone coefficients for *fixed* contacts.
+
+For a fixed ``Theta`` the program of eq. 6-9 reduces to an optimal-control problem in
+``Lambda`` alone:
+
+    min_{Lambda >= 0}  J(Theta, Lambda)   (eq. 6 with the poses of eq. 7 substituted).
+
+Its residuals are ``sqrt(Q) (x_o(k) - x_d(k))`` and ``sqrt(R) Lambda(k)``; only the first
+depend non-linearly on ``Lambda`` (through the heading in ``Rbar(theta_o)``), so a
+projected Gauss-Newton method converges in a few iterations. Each step solves the
+bound-constrained quadratic model with a primal-dual active-set method (dense
+Cholesky; ``scipy.optimize.nnls`` as the fall-back) and is safeguarded by an Armijo line
+search on the true cost.
+
+The sensitivity ``S = d x_o(1..N) / d Lambda`` is lower block-triangular in time. With
+``C(k) = sum_{i<k} dt R'(theta_o(i)) u_xy(i)`` (``u = M Lambda``, ``M = H G Fhat``):
+
+    d theta_o(k) / d Lambda(j) = dt M_z                                    (j < k)
+    d p(k) / d Lambda(j)       = dt R(theta_o(j)) M_xy + (C(k) - C(j+1)) dt M_z
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve
+from scipy.optimize import nnls
+
+from drake_push.model.dynamics import rollout, rotation
+from drake_push.planning.problem import PushingProblem
+
+
+@dataclass
+class ForceSolution:
+    lam: np.ndarray  # N x 2n optimal cone coefficients
+    cost: float  # J(Theta, Lambda*)
+    iterations: int  # Gauss-Newton iterations
+    kkt_residual: float  # max projected-gradient entry at the answer
+    converged: bool
+    active: np.ndarray  # boolean mask of Lambda entries at their bound
+
+
+def sensitivity(problem: PushingProblem, M: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """``S = d x_o(1..N) / d Lambda``, shape ``(N, 3, N, 2n)`` (row k is x_o(k+1))."""
+    dt = problem.dt
+    N, m = lam.shape
+    U = lam @ M.T
+    X = rollout(problem.X_d[0], U, dt)
+    R = rotation(X[:-1, 2])  # (N, 2, 2), R(theta_o(j))
+    V_W = np.einsum("nij,nj->ni", R, U[:, :2])
+    W = dt * np.stack([-V_W[:, 1], V_W[:, 0]], axis=1)  # dt R'(theta_o(i)) u_xy(i)
+    C = np.vstack([np.zeros(2), np.cumsum(W, axis=0)])  # C(0..N)
+    mask = np.tril(np.ones((N, N)))  # [k-1, j] = 1 where j < k, k = 1..N
+    S = np.zeros((N, 3, N, m))
+    RM = dt * np.einsum("jab,bm->jam", R, M[:2])  # dt R_j M_xy, (N, 2, m)
+    dC = C[1:, None, :] - C[None, 1:, :]  # [k-1, j] = C(k) - C(j+1), (N, N, 2)
+    S[:, :2] = (RM.transpose(1, 0, 2)[None] + dt * dC.transpose(0, 2, 1)[..., None] * M[2]) * mask[
+        :, None, :, None
+    ]
+    S[:, 2] = dt * mask[:, :, None] * M[2]
+    return S
+
+
+class Sensitivity:
+    """The weighted sensitivity ``A = sqrt(Q) S`` as a structured operator.
+
+    With ``gamma = dt M_z``, ``alpha_j = [dt R_j M_xy - C(j+1) gamma' ; gamma']`` (3 x m) and
+    ``beta_k = [C(k); 0]``, every block of ``S`` is ``S_kj = alpha_j + beta_k gamma'``
+    (j < k). Products with ``A`` and ``A'`` are then cumulative sums, and the Gram matrix
+    ``A D A'`` (D diagonal) follows from three prefix sums over j: O(N^2) work instead of
+    the O(N^3 m) of a dense product. :func:`sensitivity` is the dense reference.
+    """
+
+    def __init__(self, problem: PushingProblem, M: np.ndarray, lam: np.ndarray):
+        dt = problem.dt
+        N, m = lam.shape
+        U = lam @ M.T
+        X = rollout(problem.X_d[0], U, dt)
+        R = rotation(X[:-1, 2])
+        V_W = np.einsum("nij,nj->ni", R, U[:, :2])
+        W = dt * np.stack([-V_W[:, 1], V_W[:, 0]], axis=1)
+        C = np.vstack([np.zeros(2), np.cumsum(W, axis=0)])  # C(0..N)
+        gamma = dt * M[2]
+        alpha = np.empty((N, 3, m))
+        alpha[:, :2] = dt * np.einsum("jab,bm->jam", R, M[:2]) - C[1:, :, None] * gamma
+        alpha[:, 2] = gamma
+        self.N, self.m = N, m
+        self.w = np.sqrt(problem.q)  # (3,)
+        self.alpha = alpha
+        self.gamma = gamma
+        self.beta = np.zeros((N, 3))  # beta_k for k = 1..N (row k-1)
+        self.beta[:, :2] = C[1:]
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        """``A x`` for x of length N m; result (3N,)."""
+        x = x.reshape(self.N, self.m)
+        ax = np.cumsum(np.einsum("jam,jm->ja", self.alpha, x), axis=0)  # sum_{j<k}, k=1..N
+        gx = np.cumsum(x @ self.gamma)
+        return (self.w * (ax + self.beta * gx[:, None])).ravel()
+
+    def rmatvec(self, y: np.ndarray) -> np.ndarray:
+        """``A' y`` for y of length 3N; result (N m,)."""
+        wy = self.w * y.reshape(self.N, 3)  # row k-1 is W y_k
+        tail = np.cumsum(wy[::-1], axis=0)[::-1]  # sum_{k > j} W y_k, j = 0..N-1
+        tail_beta = np.cumsum(np.sum(self.beta * wy, axis=1)[::-1])[::-1]
+        return (np.einsum("jam,ja->jm", self.alpha, tail) + tail_beta[:, None] * self.gamma).ravel()
+
+    def gram(self, d: np.ndarray) -> np.ndarray:
+        """``A diag(d) A'`` (3N x 3N) for d of length N m."""
+        d = d.reshape(self.N, self.m)
+        ad = self.alpha * d[:, None, :]
+        P1 = np.cumsum(np.einsum("jam,jbm->jab", ad, self.alpha), axis=0)  # (N, 3, 3)
+        p2 = np.cumsum(ad @ self.gamma, axis=0)  # (N, 3)
+        s3 = np.cumsum(d @ self.gamma**2)  # (N,)
+        k = np.arange(self.N)
+        mn = np.minimum.outer(k, k)  # block [k, l] sums j <= min(k, l)
+        b = self.beta
+        T = p2[mn]  # (N, N, 3)
+        G = P1[mn]
+        G += b[:, None, :, None] * T[:, :, None, :]
+        G += (T + s3[mn][:, :, None] * b[:, None, :])[:, :, :, None] * b[None, :, None, :]
+        G *= self.w[:, None] * self.w[None, :]
+        return G.transpose(0, 2, 1, 3).reshape(3 * self.N, 3 * self.N)
+
+
+def _bound_qp(A: Sensitivity, r: np.ndarray, c: np.ndarray, active: np.ndarray, max_iterations=25):
+    """``min 1/2 x'(diag(r) + A'A)x + c'x`` s.t. ``x >= 0`` by primal-dual active sets.
+
+    ``A`` has fewer rows (3N) than columns (2nN), so each reduced system is solved by
+    the Woodbury identity with a 3N x 3N Cholesky factor.
+    """
+    active = active.copy()
+    for _ in range(max_iterations):
+        free = ~active
+        x = np.zeros_like(c)
+        if free.any():
+            d = np.where(free, 1.0 / r, 0.0)
+            K = A.gram(d)
+            K[np.diag_indices_from(K)] += 1.0
+            b = np.where(free, -c / r, 0.0)
+            x = b - d * A.rmatvec(cho_solve(cho_factor(K), A.matvec(b)))
+        mu = r * x + A.rmatvec(A.matvec(x)) + c
+        new_active = (active & (mu > 0)) | (free & (x < 0))
+        if np.array_equal(new_active, active):
+            return np.maximum(x, 0.0), active
+        active = new_active
+    # PDAS can cycle on non-M-matrices; Lawson-Hanson on the stacked factor cannot.
+    dense = np.column_stack([A.matvec(e) for e in np.eye(len(c))])
+    stacked = np.vstack([dense, np.diag(np.sqrt(r))])
+    rhs = np.concatenate([np.zeros(dense.shape[0]), -c / np.sqrt(r)])
+    x, _ = nnls(stacked, rhs, maxiter=50 * len(c))
+    return x, x <= 0
+
+
+def solve_forces(
+    problem: PushingProblem,
+    theta: np.ndarray,
+    lam0: np.ndarray | None = None,
+    active0: np.ndarray | None = None,
+    *,
+    tolerance: float = 1e-7,
+    max_iterations: int = 20,
+) -> ForceSolution:
+    """``Lambda*(Theta)`` by projected Gauss-Newton, warm-started from ``lam0``.
+
+    Converged when every projected-gradient entry is below ``tolerance`` times the
+    larger of 1 and the effort gradient's scale. A solve that is not converged after
+    ``max_iterations`` still returns a feasible ``Lambda`` whose cost is an upper
+    bound of the optimum (the outer solver's line search rejects such trial points).
+    """
+    M = problem.mobility_map(theta)
+    lam = problem.initial_lambda(theta) if lam0 is None else np.maximum(lam0, 0.0)
+    N, m = lam.shape
+    sqrt_q = np.sqrt(np.tile(problem.q, N))
+    r = np.tile(problem.r, N)
+    active = (lam.ravel() <= 0) if active0 is None else active0
+    cost = problem.cost(theta, lam)
+    kkt = np.inf
+    for iteration in range(1, max_iterations + 1):
+        X = problem.predict(theta, lam)
+        e = (X[1:] - problem.X_d[1:]).ravel()
+        A = Sensitivity(problem, M, lam)
+        x = lam.ravel()
+        g = A.rmatvec(sqrt_q * e) + r * x
+        kkt = float(np.max(np.abs(np.where((x > 0) | (g < 0), g, 0.0))))
+        if kkt <= tolerance * max(1.0, float(np.max(np.abs(r * x)))):
+            return ForceSolution(lam, cost, iteration - 1, kkt, True, x <= 0)
+        x_new, active = _bound_qp(A, r, g - r * x - A.rmatvec(A.matvec(x)), active)
+        d = x_new - x
+        slope = float(g @ d)
+        alpha = 1.0
+        while True:
+            trial = (x + alpha * d).reshape(N, m)
+            trial_cost = problem.cost(theta, trial)
+            if trial_cost <= cost + 1e-4 * alpha * slope or alpha < 1e-10:
+                break
+            alpha *= 0.5
+        if alpha < 1e-10 or cost - trial_cost <= 1e-14 * abs(cost):
+            # no further decrease: converged to round-off if the KKT residual is small
+            if trial_cost < cost:
+                lam, cost = trial, trial_cost
+            return ForceSolution(lam, cost, iteration, kkt, kkt < 1e-5, lam.ravel() <= 0)
+        lam, cost = trial, trial_cost
+    return ForceSolution(lam, cost, max_iterations, kkt, False, lam.ravel() <= 0)

@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from drake_push.planning.force_solver import Sensitivity, sensitivity, solve_forces
+from drake_push.planning.problem import PushingProblem
+from drake_push.scenario import load_scenario, replace
+
+
+@pytest.fixture
+def tiny():
+    s = replace(load_scenario("paper_bspline_3"), optimizer={"knots": 10})
+    return PushingProblem.from_scenario(s)
+
+
+def test_sensitivity_against_finite_differences(tiny, rng):
+    theta = np.array([5.1, 4.6, 3.6])
+    lam = rng.random((10, 6))
+    S = sensitivity(tiny, tiny.mobility_map(theta), lam)
+    h = 1e-6
+    for j, c in [(0, 0), (3, 4), (9, 5), (5, 1)]:
+        E = np.zeros_like(lam)
+        E[j, c] = h
+        fd = (tiny.predict(theta, lam + E)[1:] - tiny.predict(theta, lam - E)[1:]) / (2 * h)
+        np.testing.assert_allclose(S[:, :, j, c], fd, atol=1e-8)
+
+
+def test_structured_operator_equals_dense(tiny, rng):
+    theta = np.array([5.1, 4.6, 3.6])
+    lam = rng.random((10, 6))
+    M = tiny.mobility_map(theta)
+    A = np.sqrt(np.tile(tiny.q, 10))[:, None] * sensitivity(tiny, M, lam).reshape(30, 60)
+    op = Sensitivity(tiny, M, lam)
+    x, y, d = rng.normal(size=60), rng.normal(size=30), rng.random(60)
+    np.testing.assert_allclose(op.matvec(x), A @ x, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(op.rmatvec(y), A.T @ y, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(op.gram(d), (A * d) @ A.T, rtol=1e-12, atol=1e-8)
+
+
+@pytest.mark.parametrize("theta", [[5.5, 4.7, 3.9], [5.1, 4.6, 3.6], [0.5, -1.0, -2.5]])
+def test_inner_solution_matches_lbfgsb(tiny, theta):
+    """Independent method: SciPy's L-BFGS-B on the same bound-constrained problem."""
+    theta = np.array(theta)
+    sol = solve_forces(tiny, theta)
+    assert sol.converged
+
+    def fun(x):
+        lam = x.reshape(10, 6)
+        J, _, dlam = tiny.tracking_and_gradient(theta, lam)
+        return J + tiny.effort(lam), (dlam + tiny.r * lam).ravel()
+
+    ref = minimize(
+        fun,
+        np.zeros(60),
+        jac=True,
+        method="L-BFGS-B",
+        bounds=[(0, None)] * 60,
+        options={"maxiter": 20000, "ftol": 1e-15, "gtol": 1e-12},
+    )
+    assert sol.cost <= ref.fun + 1e-7 * abs(ref.fun)
+    np.testing.assert_allclose(sol.cost, ref.fun, rtol=1e-6)
+    assert np.all(sol.lam >= 0)
+
+
+def test_value_function_gradient_is_the_partial_gradient(tiny):
+    """Envelope theorem: d/dTheta min_Lambda J = dJ/dTheta at Lambda* (finite differences)."""
+    theta = np.array([5.2, 4.4, 3.3])
+    sol = solve_forces(tiny, theta, tolerance=1e-10)
+    _, dtheta, _ = tiny.tracking_and_gradient(theta, sol.lam)
+    h = 1e-5
+    fd = []
+    for e in np.eye(3):
+        plus = solve_forces(tiny, theta + h * e, sol.lam, tolerance=1e-10).cost
+        minus = solve_forces(tiny, theta - h * e, sol.lam, tolerance=1e-10).cost
+        fd.append((plus - minus) / (2 * h))
+    np.testing.assert_allclose(dtheta, fd, rtol=1e-4, atol=1e-4)

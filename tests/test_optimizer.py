@@ -1,0 +1,121 @@
+import numpy as np
+import pytest
+
+from drake_push.errors import ConfigError, SolverError
+from drake_push.model.dynamics import step
+from drake_push.planning.clearance import angular_gaps, pairwise_clearances, safe_angular_gap
+from drake_push.planning.contact_optimizer import ContactOptimizer, optimize_contacts
+from drake_push.planning.transcription import solve_transcription
+from drake_push.scenario import load_scenario, replace
+
+from .conftest import PAPER_SCENARIOS
+
+
+@pytest.fixture(scope="module", params=PAPER_SCENARIOS)
+def solved(request):
+    scenario = load_scenario(request.param)
+    return scenario, optimize_contacts(scenario)
+
+
+@pytest.mark.slow
+def test_paper_scenarios_succeed_within_constraints_and_beat_the_baseline(solved):
+    scenario, r = solved
+    assert r.success, r.status
+    assert r.max_constraint_violation < 1e-6
+    margin = scenario.optimizer.clearance_margin
+    assert r.min_robot_clearance_m >= margin - 1e-6
+    assert np.all(angular_gaps(r.theta) >= -1e-9)
+    assert np.all(r.cone_coefficients >= 0)
+    assert r.cost < r.baseline_cost
+    np.testing.assert_allclose(r.cost, r.cost_tracking + r.cost_effort)
+
+
+@pytest.mark.slow
+def test_predicted_trajectory_is_the_model_rollout(solved):
+    scenario, r = solved
+    opt = ContactOptimizer(scenario)
+    M = opt.problem.mobility_map(r.theta)
+    x = r.desired_poses[0]
+    for k in range(opt.N):
+        x = step(x, M @ r.cone_coefficients[k], opt.problem.dt)
+        np.testing.assert_allclose(x, r.poses[k + 1], atol=1e-12)
+
+
+@pytest.mark.slow
+def test_local_optimality(solved):
+    """No feasible small perturbation of Theta* (Lambda re-optimised) lowers the cost."""
+    scenario, r = solved
+    opt = ContactOptimizer(scenario)
+    need = scenario.optimizer.clearance_margin
+    n = len(r.theta)
+    directions = list(np.eye(n)) + list(-np.eye(n)) + [np.ones(n), -np.ones(n)]
+    checked = 0
+    for d in directions:
+        for delta in (0.01, 0.05):
+            theta = r.theta + delta * d
+            if (
+                np.min(pairwise_clearances(opt.problem.shape, theta, opt.problem.robot_radius))
+                < need
+            ):
+                continue  # infeasible perturbation
+            checked += 1
+            assert opt.evaluate(theta).cost >= r.cost - 1e-6 * r.cost
+    assert checked >= 2
+
+
+def test_matches_plain_direct_transcription(small_scenario):
+    ours = ContactOptimizer(small_scenario).solve()
+    ref = solve_transcription(small_scenario)
+    assert ours.success and ref.success
+    # same problem: our optimum is at least as good as the reference's
+    assert ours.cost <= ref.cost * (1 + 1e-4)
+    np.testing.assert_allclose(ours.cost, ref.cost, rtol=0.05)
+
+
+def test_ipopt_is_selectable_and_agrees(small_scenario):
+    snopt = ContactOptimizer(small_scenario).solve()
+    ipopt = ContactOptimizer(replace(small_scenario, optimizer={"solver": "ipopt"})).solve()
+    assert ipopt.success, ipopt.status
+    assert ipopt.solver == "ipopt" and "IPOPT" in ipopt.status
+    np.testing.assert_allclose(ipopt.cost, snopt.cost, rtol=1e-3)
+
+
+def test_multistart_keeps_the_best(small_scenario):
+    single = optimize_contacts(small_scenario, with_baseline=False)
+    multi = optimize_contacts(small_scenario, starts=3, workers=1, with_baseline=False)
+    assert len(multi.all_costs) == 3
+    assert multi.cost <= single.cost + 1e-9
+    assert multi.cost == pytest.approx(min(c for c in multi.all_costs if np.isfinite(c)))
+
+
+def test_angular_gap_mode_keeps_robots_apart(small_scenario):
+    s = replace(small_scenario, optimizer={"gap_constraint": "angular"})
+    r = ContactOptimizer(s).solve()
+    eps = safe_angular_gap(ContactOptimizer(s).problem.shape, 0.05, s.optimizer.clearance_margin)
+    assert r.success
+    assert np.all(angular_gaps(r.theta) >= eps - 1e-7)
+    assert r.min_robot_clearance_m >= s.optimizer.clearance_margin - 1e-6
+
+
+def test_too_many_robots_is_refused(small_scenario):
+    with pytest.raises(ConfigError) as info:
+        ContactOptimizer(
+            replace(small_scenario, robots={"count": 16}, baseline_theta=[], paper_theta=[])
+        )
+    assert info.value.field == "robots.count" and "fit" in str(info.value)
+    with pytest.raises(ConfigError, match=r"robots\.count"):
+        ContactOptimizer(
+            replace(
+                small_scenario,
+                robots={"count": 4},
+                baseline_theta=[],
+                paper_theta=[],
+                optimizer={"gap_constraint": "angular", "min_angular_gap": 2.0},
+            )
+        )
+
+
+def test_solver_failure_carries_the_status(small_scenario):
+    s = replace(small_scenario, optimizer={"max_iterations": 1})
+    with pytest.raises(SolverError, match="kIterationLimit"):
+        optimize_contacts(s, with_baseline=False)
