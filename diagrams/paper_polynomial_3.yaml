@@ -27,3 +27,6 @@ task:
   orientation: 0.0    # rad
 baseline_theta: [5.497787143782138, 4.71238898038469, 3.9269908169872414]  # [7/4, 3/2, 5/4] pi
 paper_theta: [5.1121, 4.6237, 3.5693]
+plant:
+  time_step: 0.005    # s; 1 ms gives the same path within 0.2 mm RMS (tests, README)
+  mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings

@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from drake_push.errors import ConfigError, SolverError
+from drake_push.errors import ConfigError, SimulationError, SolverError
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
 
@@ -73,6 +73,48 @@ def _print_result(scenario, out):
     if base["cost"] is not None:
         print(f"baseline      {fmt(base['theta'])} rad  cost {base['cost']:.4f}")
     print(f"min robot-robot clearance {out['min_robot_clearance_m'] * 1000:.1f} mm")
+
+
+def resolve_contacts(scenario, contacts: str):
+    """``optimal`` (runs the optimiser), ``baseline``, ``paper`` or ``t1,t2,...`` [rad]."""
+    from drake_push.planning.contact_optimizer import baseline_theta, optimize_contacts
+
+    if contacts == "optimal":
+        return optimize_contacts(scenario, with_baseline=False).theta
+    if contacts == "baseline":
+        return baseline_theta(scenario)
+    if contacts == "paper":
+        if not scenario.paper_theta:
+            raise ConfigError("--contacts", "this scenario has no paper_theta")
+        return np.asarray(scenario.paper_theta)
+    try:
+        return np.array([float(v) for v in contacts.split(",")])
+    except ValueError:
+        raise ConfigError(
+            "--contacts",
+            f"must be optimal, baseline, paper or comma-separated angles, got '{contacts}'",
+        ) from None
+
+
+def _cmd_simulate(args) -> int:
+    from pathlib import Path
+
+    from drake_push.diagram import check_theta
+    from drake_push.simulate import simulate
+
+    scenario = _load(args)
+    theta = check_theta(scenario, resolve_contacts(scenario, args.contacts))
+    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}_{args.contacts}"
+    result = simulate(scenario, theta, progress=not args.quiet, out_dir=out)
+    m = result.metrics
+    print(
+        f"{scenario.name} Theta {np.round(theta, 4).tolist()}: RMS position error "
+        f"{m['rms_position_error_m'] * 100:.2f} cm, max {m['max_position_error_m'] * 100:.2f} cm, "
+        f"out of contact {np.round(m['out_of_contact_fraction'], 3).tolist()}, "
+        f"real-time factor {m['real_time_factor']:.1f}"
+    )
+    print(f"wrote {', '.join(str(p) for p in result.files)}")
+    return EXIT_OK
 
 
 def _cmd_table(args) -> int:
@@ -136,6 +178,17 @@ def build_parser() -> argparse.ArgumentParser:
     opt.add_argument("--json", action="store_true", help="print one JSON object")
     opt.set_defaults(func=_cmd_optimize)
 
+    sim = sub.add_parser("simulate", help="closed-loop simulation, headless")
+    sim.add_argument("scenario", help="a name in diagrams/ or a path to a YAML file")
+    sim.add_argument(
+        "--contacts",
+        default="optimal",
+        help="optimal (default), baseline, paper, or comma-separated angles [rad]",
+    )
+    sim.add_argument("--out", help="output directory (default results/<scenario>_<contacts>)")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=_cmd_simulate)
+
     table = sub.add_parser("table", help="Theta* of every paper scenario beside the paper's")
     table.add_argument("--json", action="store_true")
     table.set_defaults(func=_cmd_table)
@@ -149,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_INPUT
-    except SolverError as error:
+    except (SolverError, SimulationError) as error:
         print(f"error: {error}", file=sys.stderr)
         return EXIT_SOLVER
 

@@ -19,3 +19,7 @@ class SolverError(RuntimeError):
         self.status = status
         text = f"{solver} failed with status {status}"
         super().__init__(f"{text}: {message}" if message else text)
+
+
+class SimulationError(RuntimeError):
+    """The closed loop could not run or complete (e.g. the approach never finished)."""

@@ -108,9 +108,12 @@ class ControllerConfig:
     kd_orientation: float = 0.5  # K_D on omega [N m s/rad]
     allocator_solver: str = "clarabel"  # clarabel | osqp
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
+    min_contact_force: float = 0.1  # normal-force preload each robot keeps; 0 = paper [N]
     kp_robot: float = 2.0  # K_PR [1/s]
-    kv_robot: float = 0.02  # K_VR [m/(N s)]
-    velocity_filter_time_constant: float = 0.05  # object velocity estimator [s]
+    kv_robot: float = 0.02  # K_VR [m/(N s)]; 1 / plant.robot_damping: achieved = commanded
+    kp_gap: float = 10.0  # one-sided gain closing an open robot-object gap [1/s]
+    estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
+    estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
     pose_noise_position: float = 0.0  # std of measured position noise [m]
     pose_noise_orientation: float = 0.0  # std of measured orientation noise [rad]
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
@@ -357,10 +360,13 @@ def validate(s: Scenario) -> None:
         "kd_orientation",
         "kp_robot",
         "kv_robot",
-        "velocity_filter_time_constant",
+        "estimator_acceleration_noise",
+        "estimator_angular_acceleration_noise",
         "pose_noise_position",
         "pose_noise_orientation",
         "approach_standoff",
+        "min_contact_force",
+        "kp_gap",
     ):
         _non_negative(f"controller.{name}", getattr(c, name), "")
     _positive("controller.approach_tolerance", c.approach_tolerance, "m")

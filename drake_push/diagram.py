@@ -1,0 +1,295 @@
+"""Builds the closed-loop pushing diagram from a scenario (SPEC sections 5-6).
+
+::
+
+    TaskTrajectorySource --x_d, v_d--> WrenchController --F_od--> ContactForceAllocator
+          ^ task_start_time                 ^ x_o, v_o                  | F_c
+    PhaseSupervisor <--p_i, x_o--+          |                           v
+          | phase                ObjectStateEstimator <-- ObjectPoseSensor <-- plant
+          +-----------------------> RobotController --u_i--> plant (velocity servos)
+
+The plant (:mod:`drake_push.sim.plant`) holds the floor, the object and the robots;
+:class:`ContactForceMeter` reads the achieved forces from its contact results.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common import RandomDistribution
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    Gain,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    RandomSource,
+    VectorLogSink,
+)
+
+from drake_push.errors import ConfigError
+from drake_push.model.friction_cone import friction_cone_matrix
+from drake_push.model.grasp import grasp_matrix
+from drake_push.model.limit_surface import LimitSurface
+from drake_push.model.shapes import Ellipse
+from drake_push.planning.clearance import min_robot_clearance
+from drake_push.scenario import Scenario
+from drake_push.sim.plant import PlantHandles, add_pushing_plant
+from drake_push.systems.allocator import ContactForceAllocator
+from drake_push.systems.contact_meter import ContactForceMeter
+from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
+from drake_push.systems.robot_controller import PhaseSupervisor, RobotController
+from drake_push.systems.trajectory_source import TaskTrajectorySource
+from drake_push.systems.wrench_controller import WrenchController
+from drake_push.tasks import Task, make_task
+
+LOGGED = (
+    "desired_pose",
+    "true_pose",
+    "estimated_pose",
+    "estimated_velocity",
+    "robot_positions",
+    "velocity_commands",
+    "commanded_forces",
+    "achieved_forces",
+    "desired_body_wrench",
+    "wrench_residual",
+    "phase",
+    "task_start_time",
+    "allocator_failures",
+    "rejected_measurements",
+    "max_penetration",
+)
+
+
+@dataclass
+class PushingDiagram:
+    """The built diagram and handles to its parts."""
+
+    diagram: Diagram
+    plant_handles: PlantHandles
+    task: Task
+    theta: np.ndarray
+    systems: dict  # name -> LeafSystem
+    loggers: dict[str, VectorLogSink]  # name (see LOGGED) -> logger
+
+    @property
+    def plant(self):
+        return self.plant_handles.plant
+
+
+def check_theta(scenario: Scenario, theta) -> np.ndarray:
+    """Refuses contact angles that make robots overlap (before simulating anything)."""
+    theta = np.asarray(theta, dtype=float)
+    n = scenario.robots.count
+    if theta.shape != (n,) or not np.all(np.isfinite(theta)):
+        raise ConfigError("theta", f"needs {n} finite angles [rad], got {theta.tolist()}")
+    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    clearance = min_robot_clearance(shape, theta, scenario.robots.radius)
+    if clearance < 0:
+        raise ConfigError(
+            "theta",
+            f"robots at {np.round(theta, 4).tolist()} rad overlap by {-clearance * 1000:.1f} mm "
+            f"(radius {scenario.robots.radius} m); choose angles further apart",
+        )
+    return theta
+
+
+def build_diagram(
+    scenario: Scenario,
+    theta,
+    *,
+    task: Task | None = None,
+    pose_dropout: tuple[float, float] | None = None,
+) -> PushingDiagram:
+    """Builds plant + controller for contact angles ``theta``.
+
+    Args:
+        scenario: the validated scenario.
+        theta: contact angles (n,) [rad], e.g. ``optimize_contacts(scenario).theta``.
+        task: the desired trajectory (default: built from ``scenario.task``).
+        pose_dropout: optional ``(t0, t1)`` during which the pose measurement is NaN.
+
+    Returns:
+        A :class:`PushingDiagram`. The diagram exports the output ports
+        ``object_pose`` (true, W), ``desired_pose``, ``robot_positions``,
+        ``velocity_commands``, ``contact_forces`` (commanded, C_i frames) and
+        ``achieved_forces`` (W).
+
+    Raises:
+        ConfigError: if the robots would overlap at ``theta``.
+    """
+    theta = check_theta(scenario, theta)
+    task = task or make_task(scenario.task)
+    c, n = scenario.controller, scenario.robots.count
+    period = c.period
+    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    contacts = shape.contact(theta, scenario.robots.radius)
+    G = grasp_matrix(contacts)
+    Fhat = friction_cone_matrix(scenario.friction.robot_object, n)
+    limit_surface = LimitSurface(
+        scenario.object.mass,
+        scenario.object.inertia,
+        scenario.friction.object_floor,
+        scenario.friction.v_eps,
+    )
+
+    builder = DiagramBuilder()
+    handles = add_pushing_plant(builder, scenario)
+    plant = handles.plant
+    systems = {}
+
+    def add(name, system):
+        system.set_name(name)
+        systems[name] = builder.AddSystem(system)
+        return systems[name]
+
+    true_pose = add(
+        "object_pose_sensor", ObjectPoseSensor(plant, handles.object_body, dropout=pose_dropout)
+    )
+    builder.Connect(plant.get_body_poses_output_port(), true_pose.get_body_poses_input_port())
+    measured = true_pose.get_pose_output_port()
+    noise_std = np.array([c.pose_noise_position, c.pose_noise_position, c.pose_noise_orientation])
+    if np.any(noise_std > 0):
+        noise = add("pose_noise", RandomSource(RandomDistribution.kGaussian, 3, period))
+        scale = add("pose_noise_scale", Gain(noise_std))
+        adder = add("noisy_pose", Adder(2, 3))
+        builder.Connect(noise.get_output_port(), scale.get_input_port())
+        builder.Connect(measured, adder.get_input_port(0))
+        builder.Connect(scale.get_output_port(), adder.get_input_port(1))
+        measured = adder.get_output_port()  # seeded through the context (see simulate)
+
+    estimator = add(
+        "object_state_estimator",
+        ObjectStateEstimator(
+            period,
+            measurement_noise=(c.pose_noise_position, c.pose_noise_orientation),
+            accel_noise=(c.estimator_acceleration_noise, c.estimator_angular_acceleration_noise),
+        ),
+    )
+    builder.Connect(measured, estimator.get_measured_pose_input_port())
+
+    mux = add("robot_state_mux", Multiplexer([4] * n))
+    for i, instance in enumerate(handles.robot_instances):
+        builder.Connect(plant.get_state_output_port(instance), mux.get_input_port(i))
+    select = np.zeros((2 * n, 4 * n))
+    for i in range(n):
+        select[2 * i, 4 * i] = select[2 * i + 1, 4 * i + 1] = 1.0
+    positions = add("robot_positions", MatrixGain(select))
+    builder.Connect(mux.get_output_port(), positions.get_input_port())
+
+    supervisor = add(
+        "phase_supervisor",
+        PhaseSupervisor(contacts.p_BR, period=period, tolerance=c.approach_tolerance),
+    )
+    builder.Connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
+    builder.Connect(
+        estimator.get_estimated_pose_output_port(), supervisor.get_estimated_pose_input_port()
+    )
+
+    source = add("task_trajectory_source", TaskTrajectorySource(task))
+    builder.Connect(
+        supervisor.get_task_start_time_output_port(), source.get_task_start_time_input_port()
+    )
+
+    wrench = add(
+        "wrench_controller",
+        WrenchController(
+            limit_surface,
+            kp=[c.kp_position, c.kp_position, c.kp_orientation],
+            kd=[c.kd_position, c.kd_position, c.kd_orientation],
+        ),
+    )
+    builder.Connect(source.get_desired_pose_output_port(), wrench.get_desired_pose_input_port())
+    builder.Connect(
+        source.get_desired_velocity_output_port(), wrench.get_desired_velocity_input_port()
+    )
+    builder.Connect(
+        estimator.get_estimated_pose_output_port(), wrench.get_estimated_pose_input_port()
+    )
+    builder.Connect(
+        estimator.get_estimated_velocity_output_port(), wrench.get_estimated_velocity_input_port()
+    )
+
+    allocator = add(
+        "contact_force_allocator",
+        ContactForceAllocator(
+            G,
+            Fhat,
+            period=period,
+            rho=c.allocator_regularisation,
+            solver=c.allocator_solver,
+            min_normal_force=c.min_contact_force,
+        ),
+    )
+    builder.Connect(
+        wrench.get_desired_body_wrench_output_port(), allocator.get_desired_body_wrench_input_port()
+    )
+
+    robots = add(
+        "robot_controller",
+        RobotController(
+            contacts,
+            period=period,
+            kp=c.kp_robot,
+            kv=c.kv_robot,
+            max_speed=scenario.robots.max_speed,
+            standoff=c.approach_standoff,
+            kp_gap=c.kp_gap,
+        ),
+    )
+    builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())
+    builder.Connect(
+        estimator.get_estimated_pose_output_port(), robots.get_estimated_pose_input_port()
+    )
+    builder.Connect(
+        source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port()
+    )
+    builder.Connect(
+        allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()
+    )
+    builder.Connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
+    for i, instance in enumerate(handles.robot_instances):
+        builder.Connect(
+            robots.get_robot_desired_state_output_port(i),
+            plant.get_desired_state_input_port(instance),
+        )
+
+    meter = add(
+        "contact_force_meter", ContactForceMeter(plant, handles.object_body, handles.robot_bodies)
+    )
+    builder.Connect(plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+
+    sources = {
+        "desired_pose": source.get_desired_pose_output_port(),
+        "true_pose": true_pose.get_pose_output_port(),
+        "estimated_pose": estimator.get_estimated_pose_output_port(),
+        "estimated_velocity": estimator.get_estimated_velocity_output_port(),
+        "robot_positions": positions.get_output_port(),
+        "velocity_commands": robots.get_velocity_commands_output_port(),
+        "commanded_forces": allocator.get_contact_forces_output_port(),
+        "achieved_forces": meter.get_robot_forces_output_port(),
+        "desired_body_wrench": wrench.get_desired_body_wrench_output_port(),
+        "wrench_residual": allocator.get_wrench_residual_output_port(),
+        "phase": supervisor.get_phase_output_port(),
+        "task_start_time": supervisor.get_task_start_time_output_port(),
+        "allocator_failures": allocator.get_allocator_failures_output_port(),
+        "rejected_measurements": estimator.get_rejected_measurements_output_port(),
+        "max_penetration": meter.get_max_penetration_output_port(),
+    }
+    loggers = {}
+    for name in LOGGED:
+        loggers[name] = LogVectorOutput(sources[name], builder, period)
+        loggers[name].set_name(f"log_{name}")
+
+    builder.ExportOutput(true_pose.get_pose_output_port(), "object_pose")
+    builder.ExportOutput(source.get_desired_pose_output_port(), "desired_pose")
+    builder.ExportOutput(positions.get_output_port(), "robot_positions")
+    builder.ExportOutput(robots.get_velocity_commands_output_port(), "velocity_commands")
+    builder.ExportOutput(allocator.get_contact_forces_output_port(), "contact_forces")
+    builder.ExportOutput(meter.get_robot_forces_output_port(), "achieved_forces")
+    diagram = builder.Build()
+    diagram.set_name(f"drake_push_{scenario.name or 'scenario'}")
+    return PushingDiagram(diagram, handles, task, theta, systems, loggers)

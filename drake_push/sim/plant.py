@@ -1,0 +1,438 @@
+"""The Drake ``MultibodyPlant`` that stands in for the paper's CoppeliaSim scene (SPEC section 6).
+
+Frames and units: world W has z up and the floor surface at z = 0; gravity is
+``-9.81 m/s^2`` along W-z. The object frame B sits at the object's centre of mass, x along
+the semi-axis ``a``; its pose is reported as ``[x, y, yaw]`` in W (m, m, rad). Robots are
+reported by the world x-y position of their cylinder's axis (m). Forces in N, torques in
+N m, SI throughout.
+
+Model:
+
+- **Floor**: a compliant hydroelastic ``HalfSpace`` on the world body (top at z = 0), slab
+  thickness :data:`FLOOR_SLAB_THICKNESS`, modulus ``plant.floor_hydroelastic_modulus``.
+- **Object**: a free body with mass ``object.mass`` and inertia ``object.inertia`` about
+  the vertical axis. Roll/pitch inertia is a modelling choice: the paper's
+  ``J_o = 0.0072 kg m^2`` is that of a 0.5 m x 0.2 m *rectangle*, larger than an elliptic
+  cylinder's ``m (a^2 + b^2) / 4`` (0.0054 kg m^2), so the lamina's ``Ixx + Iyy = Izz``
+  relation cannot be kept with a real footprint. We use ``Ixx = Iyy = Izz / 2 + m h^2 / 12``,
+  which satisfies the triangle inequality and is the elliptic-cylinder formula with the
+  planar part scaled to match ``Izz``. Collision geometry: the OBJ of
+  :mod:`drake_push.sim.mesh` as a *rigid* hydroelastic ``Mesh`` whose bottom face is
+  ``plant.mesh_rings`` rings deep, so the floor contact is a distributed pressure patch and
+  the friction follows a real limit surface (validated in ``tests/test_plant.py``).
+- **Robots**: model instances ``robot_0 .. robot_{n-1}``, each a light carriage on a
+  world-fixed ``PrismaticJoint`` along W-x followed by the robot body on a
+  ``PrismaticJoint`` along W-y. The robot body carries a ``Cylinder`` of radius
+  ``robots.radius`` and height :data:`ROBOT_HEIGHT_FRACTION` x ``object.height``, centred at
+  the object's mid-height: it touches the object's side, never the floor (robot-floor
+  collisions are filtered out as well). Both joints carry a ``JointActuator`` with effort
+  limit ``plant.robot_effort_limit`` and PD gains ``kp = 0``, ``kd = plant.robot_damping``:
+  fed through ``plant.get_desired_state_input_port(robot_instance)`` with layout
+  ``[q_x, q_y, v_x, v_y]`` (only the velocities matter), each robot is a velocity servo,
+  i.e. a single integrator (paper eq. 1) whose force is ``kd (v_d - v)``, clipped to the
+  effort limit. If the desired-state port is left unconnected Drake disarms the servo and
+  the robot coasts. A robot pushing the object at steady state therefore moves at
+  ``v_d - f / kd``: with ``kd = 50 N s/m`` one robot commanded at 0.06 m/s pushes the
+  paper's object (``mu_f m g = 1.77 N``) at 0.025 m/s, and at standstill it pushes with at
+  most ``kd |v_d|``.
+- **Contact**: object-floor is hydroelastic (rigid mesh on compliant floor); robots carry
+  point-contact properties only, so with ``hydroelastic_with_fallback`` the robot-object
+  and robot-robot pairs use point contact. Under strict ``hydroelastic`` the robots get a
+  compliant hydroelastic cylinder instead (strict mode rejects point-contact pairs).
+  Under ``point``, point contact of the flat-bottomed mesh (Drake uses its convex hull)
+  with the floor is a single point on the rim that jumps from vertex to vertex: the
+  object rocks, creeps into the floor by millimetres and the friction is wrong by
+  factors. So in ``point`` mode the mesh does not touch the floor; instead
+  ``mesh_rings x`` :data:`POINT_CONTACT_SECTORS` small spheres at the centroids of an
+  exact polar partition of the ellipse (:func:`~drake_push.sim.mesh.bottom_face_cells`)
+  do, each with a point-contact stiffness proportional to its cell's area (total
+  :func:`floor_vertical_stiffness`, the same as the hydroelastic floor's), which
+  reproduces a uniform pressure and hence the same limit surface.
+- **Friction**: Drake combines per-geometry coefficients as ``2 mu1 mu2 / (mu1 + mu2)``;
+  :func:`geometry_friction` chooses per-geometry values so that the *pairs* get
+  ``friction.object_floor`` and ``friction.robot_object``.
+- **Discrete contact approximation**: ``lagged`` (Drake 1.51's default) unless the caller
+  asks otherwise. SAP (and ``similar``) show Drake's documented "gliding" artefact, and
+  here it is gross: a sliding object gets a spurious separation velocity of about
+  ``mu_f |v_t|``, so it hops off the floor (0.5 mm at 0.15 m/s), the per-step friction is
+  several times too large and then zero, and the mean spin torque is 40-70 % too large
+  (see ``tests/test_plant.py``). ``lagged`` reproduces the analytic uniform-pressure limit
+  surface to 0.2 % (0.6 % in ``point`` mode), and a robot pushing the object at steady
+  state meets exactly ``mu_f m g``.
+- **Dissipation**: Hunt-Crossley ``plant.floor_dissipation`` [s/m] on every contact
+  material (used by ``lagged`` and ``similar``; SAP ignores it and uses a linear
+  Kelvin-Voigt model with Drake's default relaxation time).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddCompliantHydroelasticPropertiesForHalfSpace,
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
+    CollisionFilterDeclaration,
+    Cylinder,
+    GeometryId,
+    GeometrySet,
+    HalfSpace,
+    Mesh,
+    ProximityProperties,
+    SceneGraph,
+    Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    ModelInstanceIndex,
+    PdControllerGains,
+    PrismaticJoint,
+    RigidBody,
+    RotationalInertia,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_push.errors import ConfigError
+from drake_push.scenario import Scenario
+from drake_push.sim.mesh import bottom_face_cells, elliptic_prism_mesh_path
+
+GRAVITY = 9.81  # [m/s^2]
+FLOOR_SLAB_THICKNESS = 1.0  # compliant floor slab: pressure = modulus * depth / thickness [m]
+INITIAL_PENETRATION = 2e-5  # the object starts this far into the floor (SPEC pitfall) [m]
+MESH_SECTORS = 48  # angular samples of the object's bottom-face mesh [-]
+ROBOT_HEIGHT_FRACTION = 0.8  # robot cylinder height / object height [-]
+CARRIAGE_MASS = 1e-3  # the intermediate x-carriage body of each robot [kg]
+DISCRETE_CONTACT_APPROXIMATION = "lagged"  # see the module docstring for why not "sap"
+# The floor's point stiffness is effectively rigid, so that in "point" mode the compliance
+# of a floor contact is that of the object's contact spheres (Drake puts the two in series).
+POINT_STIFFNESS_FLOOR = 1.0e9  # [N/m]
+POINT_STIFFNESS_OBJECT = 2.0e4  # the object mesh, for robot contacts [N/m]
+POINT_STIFFNESS_ROBOT = 2.0e4  # a robot; robot-object pairs get 1e4 N/m in series [N/m]
+POINT_CONTACT_SECTORS = 16  # "point" mode: angular cells of the object's contact spheres [-]
+POINT_CONTACT_SPHERE_RADIUS = 1e-3  # "point" mode: radius of the object's contact spheres [m]
+ROBOT_HYDROELASTIC_MODULUS = 1.0e7  # robots' modulus, strict "hydroelastic" mode only [Pa]
+
+
+class _DropDeformableHalfSpaceWarning(logging.Filter):
+    """Drops Drake's warning that a half space cannot touch *deformable* bodies, which it
+    logs for every context of a plant with a HalfSpace; this plant has no deformables."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "half spaces are not currently supported for deformable" not in record.getMessage()
+
+
+logging.getLogger("drake").addFilter(_DropDeformableHalfSpaceWarning())
+
+
+@dataclass
+class PlantHandles:
+    """Everything downstream code needs to address the plant's parts."""
+
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    object_instance: ModelInstanceIndex
+    object_body: RigidBody
+    object_geometry: GeometryId  # the object's collision mesh (its robot contacts use it)
+    robot_instances: list[ModelInstanceIndex]  # one per robot, "robot_0", ...
+    robot_bodies: list[RigidBody]  # the cylinder body of each robot
+    robot_geometries: list[GeometryId]  # the robots' collision geometries
+    floor_geometry: GeometryId
+    # (x joint, y joint) of each robot; their translations are the robot's world x, y [m].
+    robot_joints: list[tuple[PrismaticJoint, PrismaticJoint]] = field(default_factory=list)
+    object_height: float = 0.0  # prism height [m]
+    # The object's geometries that touch the floor: [object_geometry], or the contact
+    # spheres under contact_model "point".
+    object_floor_geometries: list[GeometryId] = field(default_factory=list)
+
+
+def geometry_friction(mu_floor_pair: float, mu_robot_pair: float) -> tuple[float, float, float]:
+    """Per-geometry friction coefficients ``(floor, object, robot)`` for the wanted pairs.
+
+    Drake combines two geometries' coefficients as ``mu = 2 mu1 mu2 / (mu1 + mu2)``. With
+    floor = object = ``mu_floor_pair`` the object-floor pair gets ``mu_floor_pair``; the
+    robot's value ``mu_r`` then solves ``2 mu_f mu_r / (mu_f + mu_r) = mu_robot_pair``,
+    i.e. ``mu_r = mu_robot_pair mu_f / (2 mu_f - mu_robot_pair)``. A non-negative solution
+    exists only for ``mu_robot_pair < 2 mu_floor_pair``.
+
+    Raises :class:`~drake_push.errors.ConfigError` (a ``ValueError``) naming the scenario
+    field otherwise.
+    """
+    mu_f, mu = float(mu_floor_pair), float(mu_robot_pair)
+    if not (math.isfinite(mu_f) and mu_f > 0):
+        raise ConfigError("friction.object_floor", f"must be > 0, got {mu_floor_pair}")
+    if not (math.isfinite(mu) and mu >= 0):
+        raise ConfigError("friction.robot_object", f"must be >= 0, got {mu_robot_pair}")
+    if mu >= 2 * mu_f:
+        raise ConfigError(
+            "friction.robot_object",
+            f"must be < 2 friction.object_floor = {2 * mu_f} for Drake's combination rule "
+            f"2 mu1 mu2 / (mu1 + mu2) to reach it with object friction {mu_f}, got {mu}",
+        )
+    mu_robot = mu * mu_f / (2 * mu_f - mu)
+    return mu_f, mu_f, mu_robot
+
+
+def floor_vertical_stiffness(scenario: Scenario) -> float:
+    """Vertical stiffness of the object on the hydroelastic floor, ``E A / slab`` [N/m].
+
+    The floor's pressure is ``E depth / slab_thickness``, so a flat face of area
+    ``A = pi a b`` sinks ``m g / (E A / slab)`` (37.5 um for the paper's object).
+    """
+    area = math.pi * scenario.object.semi_axis_a * scenario.object.semi_axis_b
+    return scenario.plant.floor_hydroelastic_modulus * area / FLOOR_SLAB_THICKNESS
+
+
+def _object_inertia(mass: float, izz: float, height: float) -> SpatialInertia:
+    """Central spatial inertia of the object, about Bo, in B (see the module docstring)."""
+    ixx = 0.5 * izz + mass * height**2 / 12.0
+    return SpatialInertia.MakeFromCentralInertia(
+        mass, np.zeros(3), RotationalInertia(ixx, ixx, izz)
+    )
+
+
+def add_pushing_plant(
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    *,
+    discrete_contact_approximation: str = DISCRETE_CONTACT_APPROXIMATION,
+) -> PlantHandles:
+    """Adds the finalised plant (floor, object, ``robots.count`` robots) to ``builder``.
+
+    The plant is discrete (``plant.time_step``) with ``plant.contact_model`` and the given
+    discrete contact approximation (``lagged`` by default; ``sap``, ``similar`` possible,
+    see the module docstring). Nothing is connected: the caller feeds each robot's
+    ``get_desired_state_input_port(robot_instance)`` (``[q_x, q_y, v_x, v_y]``, W, m and m/s)
+    and may leave the actuation (feed-forward) ports unconnected (zero).
+    """
+    obj, robots, fric, cfg = scenario.object, scenario.robots, scenario.friction, scenario.plant
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=cfg.time_step,
+            contact_model=cfg.contact_model,
+            discrete_contact_approximation=discrete_contact_approximation,
+        ),
+        builder,
+    )
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -GRAVITY])
+    mu_floor, mu_object, mu_robot = geometry_friction(fric.object_floor, fric.robot_object)
+    world = plant.world_body()
+
+    # Floor: HalfSpace's outward normal is its frame's +z, boundary through its origin.
+    floor_props = ProximityProperties()
+    AddCompliantHydroelasticPropertiesForHalfSpace(
+        FLOOR_SLAB_THICKNESS, cfg.floor_hydroelastic_modulus, floor_props
+    )
+    AddContactMaterial(
+        dissipation=cfg.floor_dissipation,
+        point_stiffness=POINT_STIFFNESS_FLOOR,
+        friction=CoulombFriction(mu_floor, mu_floor),
+        properties=floor_props,
+    )
+    floor_geometry = plant.RegisterCollisionGeometry(
+        world, RigidTransform(), HalfSpace(), "floor", floor_props
+    )
+
+    # Object.
+    object_instance = plant.AddModelInstance("object")
+    object_body = plant.AddRigidBody(
+        "object", object_instance, _object_inertia(obj.mass, obj.inertia, obj.height)
+    )
+    mesh_path = elliptic_prism_mesh_path(
+        obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
+    )
+    object_props = ProximityProperties()
+    AddRigidHydroelasticProperties(object_props)
+    AddContactMaterial(
+        dissipation=cfg.floor_dissipation,
+        point_stiffness=POINT_STIFFNESS_OBJECT,
+        friction=CoulombFriction(mu_object, mu_object),
+        properties=object_props,
+    )
+    object_geometry = plant.RegisterCollisionGeometry(
+        object_body, RigidTransform(), Mesh(str(mesh_path)), "object_collision", object_props
+    )
+    object_floor_geometries = [object_geometry]
+    if cfg.contact_model == "point":
+        object_floor_geometries = _add_contact_spheres(plant, object_body, scenario, mu_object)
+    plant.RegisterVisualGeometry(
+        object_body,
+        RigidTransform(),
+        Mesh(str(mesh_path)),
+        "object_visual",
+        np.array([0.9, 0.6, 0.2, 1.0]),
+    )
+
+    # Robots.
+    robot_height = ROBOT_HEIGHT_FRACTION * obj.height
+    robot_inertia = SpatialInertia(
+        cfg.robot_mass,
+        np.zeros(3),
+        UnitInertia.SolidCylinder(robots.radius, robot_height, [0.0, 0.0, 1.0]),
+    )
+    carriage_inertia = SpatialInertia(CARRIAGE_MASS, np.zeros(3), UnitInertia.SolidSphere(0.01))
+    # Joint frames at the object's mid-height, so a robot's body origin is its cylinder centre.
+    base_frame = plant.AddFrame(
+        FixedOffsetFrame("robot_base", world.body_frame(), RigidTransform([0, 0, 0.5 * obj.height]))
+    )
+    robot_instances, robot_bodies, robot_geometries, robot_joints = [], [], [], []
+    for i in range(robots.count):
+        name = f"robot_{i}"
+        instance = plant.AddModelInstance(name)
+        carriage = plant.AddRigidBody(f"{name}_carriage", instance, carriage_inertia)
+        body = plant.AddRigidBody(name, instance, robot_inertia)
+        joint_x = plant.AddJoint(
+            PrismaticJoint(f"{name}_x", base_frame, carriage.body_frame(), [1.0, 0.0, 0.0])
+        )
+        joint_y = plant.AddJoint(
+            PrismaticJoint(f"{name}_y", carriage.body_frame(), body.body_frame(), [0.0, 1.0, 0.0])
+        )
+        for joint in (joint_x, joint_y):
+            actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
+            actuator.set_controller_gains(PdControllerGains(p=0.0, d=cfg.robot_damping))
+        props = ProximityProperties()
+        if cfg.contact_model == "hydroelastic":
+            AddCompliantHydroelasticProperties(
+                0.5 * robots.radius, ROBOT_HYDROELASTIC_MODULUS, props
+            )
+        AddContactMaterial(
+            dissipation=cfg.floor_dissipation,
+            point_stiffness=POINT_STIFFNESS_ROBOT,
+            friction=CoulombFriction(mu_robot, mu_robot),
+            properties=props,
+        )
+        cylinder = Cylinder(robots.radius, robot_height)
+        geometry = plant.RegisterCollisionGeometry(
+            body, RigidTransform(), cylinder, f"{name}_collision", props
+        )
+        plant.RegisterVisualGeometry(
+            body, RigidTransform(), cylinder, f"{name}_visual", np.array([0.2, 0.4, 0.9, 1.0])
+        )
+        robot_instances.append(instance)
+        robot_bodies.append(body)
+        robot_geometries.append(geometry)
+        robot_joints.append((joint_x, joint_y))
+
+    # Robots never touch the floor; filtering the pair also keeps it out of the narrow phase.
+    filters = CollisionFilterDeclaration()
+    if robot_geometries:
+        filters.ExcludeBetween(GeometrySet(floor_geometry), GeometrySet(robot_geometries))
+    if cfg.contact_model == "point":  # only the contact spheres touch the floor
+        filters.ExcludeBetween(GeometrySet(floor_geometry), GeometrySet(object_geometry))
+        if robot_geometries:
+            filters.ExcludeBetween(
+                GeometrySet(object_floor_geometries), GeometrySet(robot_geometries)
+            )
+    scene_graph.collision_filter_manager().Apply(filters)
+
+    plant.Finalize()
+    return PlantHandles(
+        plant=plant,
+        scene_graph=scene_graph,
+        object_instance=object_instance,
+        object_body=object_body,
+        object_geometry=object_geometry,
+        robot_instances=robot_instances,
+        robot_bodies=robot_bodies,
+        robot_geometries=robot_geometries,
+        floor_geometry=floor_geometry,
+        robot_joints=robot_joints,
+        object_height=obj.height,
+        object_floor_geometries=object_floor_geometries,
+    )
+
+
+def _add_contact_spheres(
+    plant: MultibodyPlant, body: RigidBody, scenario: Scenario, mu_object: float
+) -> list[GeometryId]:
+    """Area-weighted point-contact spheres on the object's bottom face ("point" mode).
+
+    Each sphere touches the plane z = -height/2 of B from above, at the centroid of one
+    cell of :func:`~drake_push.sim.mesh.bottom_face_cells`; its point stiffness is the
+    cell's share of :func:`floor_vertical_stiffness`, so a flat object presses with
+    uniform pressure.
+    """
+    obj, cfg = scenario.object, scenario.plant
+    centroids, areas = bottom_face_cells(
+        obj.semi_axis_a, obj.semi_axis_b, cfg.mesh_rings, POINT_CONTACT_SECTORS
+    )
+    k_total = floor_vertical_stiffness(scenario)
+    z = -0.5 * obj.height + POINT_CONTACT_SPHERE_RADIUS
+    geometries = []
+    for i, ((x, y), area) in enumerate(zip(centroids, areas, strict=True)):
+        props = ProximityProperties()
+        AddContactMaterial(
+            dissipation=cfg.floor_dissipation,
+            point_stiffness=k_total * area / areas.sum(),
+            friction=CoulombFriction(mu_object, mu_object),
+            properties=props,
+        )
+        geometries.append(
+            plant.RegisterCollisionGeometry(
+                body,
+                RigidTransform([x, y, z]),
+                Sphere(POINT_CONTACT_SPHERE_RADIUS),
+                f"object_contact_{i}",
+                props,
+            )
+        )
+    return geometries
+
+
+def set_initial_state(
+    plant: MultibodyPlant,
+    plant_context,
+    handles: PlantHandles,
+    object_pose_xyt,
+    robot_positions,
+) -> None:
+    """Places the object and robots at rest.
+
+    ``object_pose_xyt = [x, y, yaw]`` of B in W (m, m, rad); the object is set flat with its
+    bottom face :data:`INITIAL_PENETRATION` below the floor (Drake aborts when a rigid mesh's
+    vertices lie exactly on a compliant half space's boundary). ``robot_positions`` is
+    ``(n, 2)``, the robots' world x-y [m]. All velocities are set to zero.
+    """
+    positions = np.asarray(robot_positions, dtype=float)
+    if positions.shape != (len(handles.robot_joints), 2):
+        raise ValueError(
+            f"robot_positions must be ({len(handles.robot_joints)}, 2), got {positions.shape}"
+        )
+    x, y, yaw = (float(v) for v in np.asarray(object_pose_xyt, dtype=float).reshape(3))
+    z = 0.5 * handles.object_height - INITIAL_PENETRATION
+    X_WB = RigidTransform(RotationMatrix.MakeZRotation(yaw), [x, y, z])
+    plant.SetFreeBodyPose(plant_context, handles.object_body, X_WB)
+    plant.SetVelocities(plant_context, np.zeros(plant.num_velocities()))
+    for (joint_x, joint_y), (px, py) in zip(handles.robot_joints, positions, strict=True):
+        joint_x.set_translation(plant_context, px)
+        joint_y.set_translation(plant_context, py)
+
+
+def object_pose_xyt(plant: MultibodyPlant, plant_context, handles: PlantHandles) -> np.ndarray:
+    """The object's planar pose ``[x, y, yaw]`` in W (m, m, rad; yaw in (-pi, pi])."""
+    X_WB = plant.EvalBodyPoseInWorld(plant_context, handles.object_body)
+    R = X_WB.rotation().matrix()
+    p = X_WB.translation()
+    return np.array([p[0], p[1], math.atan2(R[1, 0], R[0, 0])])
+
+
+def robot_positions(plant: MultibodyPlant, plant_context, handles: PlantHandles) -> np.ndarray:
+    """The robots' world x-y positions, ``(n, 2)`` [m]."""
+    return np.array(
+        [
+            [joint_x.get_translation(plant_context), joint_y.get_translation(plant_context)]
+            for joint_x, joint_y in handles.robot_joints
+        ]
+    ).reshape(-1, 2)

@@ -1,0 +1,232 @@
+"""Headless closed-loop simulation, logs and the metrics of SPEC section 8."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import Simulator
+
+from drake_push.diagram import LOGGED, PushingDiagram, build_diagram
+from drake_push.errors import SimulationError
+from drake_push.model.dynamics import rotation, wrap_angle
+from drake_push.model.grasp import grasp_matrix
+from drake_push.model.shapes import Ellipse
+from drake_push.scenario import Scenario
+from drake_push.sim.plant import set_initial_state
+
+CONTACT_THRESHOLD_N = 0.02  # a robot pressing with less than this is "out of contact" [N]
+
+
+def start_positions(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Robots start ``approach_standoff`` out along the outward normal of their contact
+    point (W) [m], (n, 2): their approach is a straight drive inwards."""
+    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    geo = shape.contact(theta, scenario.robots.radius)
+    R = rotation(pose[2])
+    return pose[:2] + (geo.p_BR + scenario.controller.approach_standoff * geo.n) @ R.T
+
+
+@dataclass
+class SimulationResult:
+    metrics: dict
+    logs: dict[str, np.ndarray]  # name -> (samples, dim); "time" -> (samples,)
+    task_start_time: float
+    theta: np.ndarray
+    files: list[Path] = field(default_factory=list)
+
+
+class PushingSimulation:
+    """A built diagram with its simulator: ``advance_to``, then ``result``.
+
+    Args:
+        scenario: validated scenario.
+        theta: contact angles [rad].
+        progress: print a progress bar on stderr.
+        pose_dropout: optional ``(t0, t1)`` of NaN pose measurements (fault injection).
+        seed: seed of the measurement noise.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        theta,
+        *,
+        progress: bool = False,
+        pose_dropout: tuple[float, float] | None = None,
+        seed: int = 0,
+    ):
+        self.scenario = scenario
+        self.built: PushingDiagram = build_diagram(scenario, theta, pose_dropout=pose_dropout)
+        self.theta = self.built.theta
+        self.progress = progress
+        diagram = self.built.diagram
+        self.simulator = Simulator(diagram)
+        self.context = self.simulator.get_mutable_context()
+        diagram.SetRandomContext(self.context, RandomGenerator(seed))
+        plant = self.built.plant
+        self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        x0 = self.built.task.pose.value(0.0).ravel()
+        set_initial_state(
+            plant,
+            self.plant_context,
+            self.built.plant_handles,
+            x0,
+            start_positions(scenario, self.theta, x0),
+        )
+        estimator = self.built.systems["object_state_estimator"]
+        estimator.set_initial_estimate(estimator.GetMyMutableContextFromRoot(self.context), x0)
+        self.simulator.Initialize()
+        self.wall_time = 0.0
+
+    @property
+    def time(self) -> float:
+        return self.context.get_time()
+
+    def task_start_time(self) -> float:
+        supervisor = self.built.systems["phase_supervisor"]
+        return float(
+            supervisor.get_task_start_time_output_port().Eval(
+                supervisor.GetMyContextFromRoot(self.context)
+            )[0]
+        )
+
+    def advance_to(self, t: float) -> None:
+        start = time.perf_counter()
+        self.simulator.AdvanceTo(t)
+        self.wall_time += time.perf_counter() - start
+
+    def run(self, *, max_approach_time: float = 30.0, settle_time: float = 1.0) -> None:
+        """Runs the approach, then the whole task (plus ``settle_time``)."""
+        T = self.built.task.duration
+        chunk = 0.5
+        while True:
+            start = self.task_start_time()
+            if not np.isfinite(start) and self.time > max_approach_time:
+                raise SimulationError(
+                    f"the robots did not reach their contact points within {max_approach_time} s"
+                )
+            end = start + T + settle_time if np.isfinite(start) else np.inf
+            if self.time >= end - 1e-9:
+                break
+            self.advance_to(min(self.time + chunk, end))
+            if self.progress:
+                self._print_progress(start, T)
+        if self.progress:
+            print(file=sys.stderr)
+
+    def _print_progress(self, start: float, T: float) -> None:
+        if np.isfinite(start):
+            frac = min(max((self.time - start) / T, 0.0), 1.0)
+            label = f"task {self.time - start:5.1f}/{T:.0f} s"
+        else:
+            frac, label = 0.0, f"approach {self.time:4.1f} s"
+        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
+        rtf = self.time / max(self.wall_time, 1e-9)
+        print(f"\r[{bar}] {label}  (x{rtf:.1f} real time)", end="", file=sys.stderr)
+
+    def logs(self) -> dict[str, np.ndarray]:
+        out = {}
+        for name in LOGGED:
+            log = self.built.loggers[name].FindLog(self.context)
+            out[name] = log.data().T.copy()
+            out["time"] = log.sample_times().copy()
+        return out
+
+    def result(self) -> SimulationResult:
+        logs = self.logs()
+        metrics = compute_metrics(
+            self.scenario, self.theta, logs, self.task_start_time(), self.built.task.duration
+        )
+        metrics["sim_time_s"] = self.time
+        metrics["wall_time_s"] = self.wall_time
+        metrics["real_time_factor"] = self.time / max(self.wall_time, 1e-9)
+        metrics["plant_time_step_s"] = self.scenario.plant.time_step
+        metrics["contact_model"] = self.scenario.plant.contact_model
+        return SimulationResult(metrics, logs, self.task_start_time(), self.theta)
+
+
+def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: float) -> dict:
+    """SPEC section 8 metrics over the task window ``[start, start + duration]``."""
+    t = logs["time"]
+    n = scenario.robots.count
+    window = (t >= start) & (t <= start + duration + 1e-9)
+    if not np.any(window):
+        raise SimulationError("the task never started: no samples in the task window")
+    desired, actual = logs["desired_pose"][window], logs["true_pose"][window]
+    e_p = np.linalg.norm(desired[:, :2] - actual[:, :2], axis=1)
+    e_theta = wrap_angle(desired[:, 2] - actual[:, 2])
+    forces = np.linalg.norm(logs["achieved_forces"][window].reshape(-1, n, 2), axis=2)
+    commanded = np.linalg.norm(logs["commanded_forces"][window].reshape(-1, n, 2), axis=2)
+    residual = np.linalg.norm(logs["wrench_residual"][window], axis=1)
+    # achieved wrench residual: achieved forces into the contact frames, through G
+    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    geo = shape.contact(theta, scenario.robots.radius)
+    G = grasp_matrix(geo)
+    f_W = logs["achieved_forces"][window].reshape(-1, n, 2)
+    R_o = rotation(actual[:, 2])
+    f_C = np.einsum("nji,tkj,tnk->tni", geo.R_BC, R_o, f_W)  # R_BC^T R_o^T f_W
+    achieved_residual = np.linalg.norm(
+        logs["desired_body_wrench"][window] - f_C.reshape(len(f_C), -1) @ G.T, axis=1
+    )
+    positions = logs["robot_positions"].reshape(len(t), n, 2)
+    clearance = np.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = (
+                np.linalg.norm(positions[:, i] - positions[:, j], axis=1)
+                - 2 * scenario.robots.radius
+            )
+            clearance = min(clearance, float(d.min()))
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
+    return {
+        "scenario": scenario.name,
+        "theta": np.asarray(theta).tolist(),
+        "task_start_time_s": float(start),
+        "task_duration_s": float(duration),
+        "rms_position_error_m": rms(e_p),
+        "max_position_error_m": float(e_p.max()),
+        "final_position_error_m": float(e_p[-1]),
+        "rms_orientation_error_rad": rms(e_theta),
+        "max_orientation_error_rad": float(np.abs(e_theta).max()),
+        "contact_force_mean_N": forces.mean(axis=0).tolist(),
+        "contact_force_max_N": forces.max(axis=0).tolist(),
+        "commanded_force_mean_N": commanded.mean(axis=0).tolist(),
+        "contact_force_spread_N": float(np.mean(np.std(forces, axis=1))),
+        "rms_wrench_residual": rms(residual),
+        "rms_achieved_wrench_residual": rms(achieved_residual),
+        "out_of_contact_fraction": np.mean(forces < CONTACT_THRESHOLD_N, axis=0).tolist(),
+        "min_robot_clearance_m": clearance if np.isfinite(clearance) else None,
+        "max_robot_penetration_m": float(np.max(logs["max_penetration"])),
+        "allocator_failures": int(logs["allocator_failures"][-1, 0]),
+        "rejected_measurements": int(logs["rejected_measurements"][-1, 0]),
+    }
+
+
+def simulate(
+    scenario: Scenario, theta, *, progress: bool = False, out_dir=None, seed: int = 0
+) -> SimulationResult:
+    """Simulates the closed loop at ``theta`` and, with ``out_dir``, writes
+    ``metrics.json``, ``log.npz`` and the plots there."""
+    sim = PushingSimulation(scenario, theta, progress=progress, seed=seed)
+    sim.run()
+    result = sim.result()
+    if out_dir is not None:
+        result.files = write_outputs(result, Path(out_dir))
+    return result
+
+
+def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
+    from drake_push.plots import plot_run
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics_path = out_dir / "metrics.json"
+    metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n")
+    log_path = out_dir / "log.npz"
+    np.savez_compressed(log_path, **result.logs)
+    return [metrics_path, log_path, *plot_run(result, out_dir)]

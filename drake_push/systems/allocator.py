@@ -1,0 +1,165 @@
+"""Contact-force allocation QP (paper eq. 12-14, SPEC section 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.systems.framework import LeafSystem
+
+from drake_push.errors import ConfigError
+
+
+class AllocationQP:
+    """``min 1/2 |F_od - A Lambda|^2 + 1/2 rho |Lambda|^2`` s.t. ``Lambda >= 0``, with
+    ``A = G(Theta*) Fhat`` (3 x 2n), built once in a ``MathematicalProgram``; each
+    :meth:`solve` only updates the linear cost term in place (``UpdateCoefficients``).
+
+    Args:
+        A: the 3 x 2n matrix ``G Fhat``.
+        rho: the regularisation weight.
+        solver: ``"clarabel"`` or ``"osqp"``.
+        lower_bound: ``Lambda >= lower_bound`` (0 in the paper; a small positive value
+            keeps every robot pressing lightly, see ``controller.min_contact_force``).
+    """
+
+    def __init__(
+        self, A: np.ndarray, rho: float, solver: str = "clarabel", *, lower_bound: float = 0.0
+    ):
+        self.A = np.asarray(A, dtype=float)
+        self.lower_bound = lower_bound
+        m = self.A.shape[1]
+        self.prog = MathematicalProgram()
+        self.lam = self.prog.NewContinuousVariables(m, "lambda")
+        self._Q = self.A.T @ self.A + rho * np.eye(m)
+        self._cost = self.prog.AddQuadraticCost(self._Q, np.zeros(m), self.lam, is_convex=True)
+        self.prog.AddBoundingBoxConstraint(lower_bound, np.inf, self.lam)
+        self.options = SolverOptions()
+        if solver == "clarabel":
+            self.solver = ClarabelSolver()
+            for key, value in (("tol_gap_abs", 1e-10), ("tol_gap_rel", 1e-10), ("tol_feas", 1e-10)):
+                self.options.SetOption(self.solver.solver_id(), key, value)
+        elif solver == "osqp":
+            self.solver = OsqpSolver()
+            for key, value in (
+                ("eps_abs", 1e-10),
+                ("eps_rel", 1e-10),
+                ("max_iter", 20000),
+                ("polishing", 1),
+            ):
+                self.options.SetOption(self.solver.solver_id(), key, value)
+        else:
+            raise ConfigError(
+                "controller.allocator_solver", f"must be clarabel or osqp, got '{solver}'"
+            )
+        self.solver_name = solver
+
+    def solve(self, F_od: np.ndarray):
+        """Returns ``(Lambda, success, status)``."""
+        self._cost.evaluator().UpdateCoefficients(self._Q, -self.A.T @ F_od)
+        result = self.solver.Solve(self.prog, None, self.options)
+        lam = np.maximum(result.GetSolution(self.lam), self.lower_bound)
+        ok = result.is_success() and bool(np.all(np.isfinite(lam)))
+        return lam, ok, result.get_solution_result().name
+
+
+class ContactForceAllocator(LeafSystem):
+    """Splits the desired body wrench into friction-cone contact forces (eq. 12-14).
+
+    .. pydrake_system::
+
+        name: ContactForceAllocator
+        input_ports:
+        - desired_body_wrench
+        output_ports:
+        - contact_forces
+        - cone_coefficients
+        - wrench_residual
+        - allocator_failures
+
+    Every ``period`` seconds a discrete update solves :class:`AllocationQP` for the
+    input ``F_od`` (B frame [N, N, N m]) and stores ``Lambda``. ``contact_forces`` is
+    ``F_c = Fhat Lambda``, per robot ``[f_t, f_n]`` in its contact frame C_i [N];
+    ``wrench_residual`` is ``F_od - G F_c`` (B) of the last solve. A failed solve keeps
+    the previous ``Lambda`` and increments ``allocator_failures``. With
+    ``min_normal_force`` > 0 every ``lambda`` is bounded below so that each robot keeps
+    at least that normal force (a contact preload; the paper's bound is 0).
+    """
+
+    def __init__(
+        self,
+        G: np.ndarray,
+        Fhat: np.ndarray,
+        *,
+        period: float,
+        rho: float,
+        solver: str = "clarabel",
+        min_normal_force: float = 0.0,
+    ):
+        super().__init__()
+        self._G, self._Fhat = np.asarray(G), np.asarray(Fhat)
+        # both cone edges of a robot at lambda_min give a normal force 2 lambda_min cos(alpha)
+        lower = min_normal_force / (2.0 * float(self._Fhat[1, 0]))
+        self.qp = AllocationQP(self._G @ self._Fhat, rho, solver, lower_bound=lower)
+        m = self._Fhat.shape[1]
+        self._m = m
+        self._input = self.DeclareVectorInputPort("desired_body_wrench", 3)
+        # state: Lambda (m), residual (3), failures (1)
+        self._state = self.DeclareDiscreteState(m + 4)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
+        tickets = {self.xd_ticket()}
+        self._forces_output = self.DeclareVectorOutputPort(
+            "contact_forces", m, self._calc_forces, prerequisites_of_calc=tickets
+        )
+        self._lam_output = self.DeclareVectorOutputPort(
+            "cone_coefficients", m, self._calc_lam, prerequisites_of_calc=tickets
+        )
+        self._residual_output = self.DeclareVectorOutputPort(
+            "wrench_residual", 3, self._calc_residual, prerequisites_of_calc=tickets
+        )
+        self._failures_output = self.DeclareVectorOutputPort(
+            "allocator_failures", 1, self._calc_failures, prerequisites_of_calc=tickets
+        )
+
+    def get_desired_body_wrench_input_port(self):
+        return self._input
+
+    def get_contact_forces_output_port(self):
+        return self._forces_output
+
+    def get_cone_coefficients_output_port(self):
+        return self._lam_output
+
+    def get_wrench_residual_output_port(self):
+        return self._residual_output
+
+    def get_allocator_failures_output_port(self):
+        return self._failures_output
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).get_value().copy()
+        F_od = self._input.Eval(context)
+        m = self._m
+        lam, ok, _ = self.qp.solve(F_od) if np.all(np.isfinite(F_od)) else (None, False, "nan")
+        if ok:
+            x[:m] = lam
+        else:
+            x[m + 3] += 1
+        if np.all(np.isfinite(F_od)):
+            x[m : m + 3] = F_od - self._G @ (self._Fhat @ x[:m])
+        discrete_state.set_value(self._state, x)
+
+    def _value(self, context):
+        return context.get_discrete_state(self._state).get_value()
+
+    def _calc_forces(self, context, output):
+        output.SetFromVector(self._Fhat @ self._value(context)[: self._m])
+
+    def _calc_lam(self, context, output):
+        output.SetFromVector(self._value(context)[: self._m])
+
+    def _calc_residual(self, context, output):
+        output.SetFromVector(self._value(context)[self._m : self._m + 3])
+
+    def _calc_failures(self, context, output):
+        output.SetFromVector(self._value(context)[self._m + 3 :])

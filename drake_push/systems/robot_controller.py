@@ -1,0 +1,232 @@
+"""Robot velocity commands (paper eq. 15, SPEC section 5) and the approach phase."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_push.model.dynamics import rotation
+from drake_push.model.shapes import ContactGeometry
+
+PHASE_APPROACH, PHASE_PUSH = 0.0, 1.0
+
+
+def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
+    """``p*_i = p_o + R_o c_i``: where each robot's centre should be (W) [m], (n, 2)."""
+    return pose[:2] + p_BR @ rotation(pose[2]).T
+
+
+class RobotController(LeafSystem):
+    """Velocity commands of the robots, sampled every ``period`` seconds.
+
+    .. pydrake_system::
+
+        name: RobotController
+        input_ports:
+        - robot_positions
+        - estimated_pose
+        - desired_velocity
+        - contact_forces
+        - phase
+        output_ports:
+        - velocity_commands
+        - robot_0_desired_state
+        - ...
+        - robot_{n-1}_desired_state
+
+    Pushing (``phase`` = 1), paper eq. 15 plus the contact point's velocity:
+
+        u_i = v_ci + K_PR (p*_i - p_i) + K_VR R_o R_ci f_ci,
+
+    where ``p*_i = p_o + R_o c_i`` is the robot centre's place on the object, ``v_ci`` the
+    *desired* velocity of that point (``v_d + omega_d x R_o c_i``, from the task) and
+    ``f_ci`` the allocated force in C_i. The ``v_ci`` term is not in the paper: a
+    velocity-servoed robot (the plant's actuators apply ``k_d (u - v)``) otherwise needs a
+    position lag ``|v_o| / K_PR`` behind the object to keep up, i.e. it loses contact.
+    With it, a robot in contact moving with the object presses with about
+    ``k_d K_VR |f_ci|``: ``K_VR = 1 / k_d`` makes the achieved contact force equal the
+    commanded one. A robot that has fallen behind its place (an open gap along its
+    normal, ``g_i > 0``) also gets ``-K_gap g_i n_i``: one-sided, so it closes gaps
+    quickly without adding squeeze. (Feeding forward the *estimated* object velocity
+    instead closes a positive loop robot -> object -> estimate -> robot.)
+
+    Approach (``phase`` = 0): ``u_i = K_PR (target_i - p_i)`` with the target on the
+    outward normal ray through the contact point, ``target_i = p*_i + s_i n_i``, where
+    ``s_i = clip(2 (d_i - 5 mm), 0, standoff)`` and ``d_i`` is the robot's distance from
+    that ray. A robot on its ray drives straight in; one off its ray first heads for a
+    point outside the object on the ray, so it does not cut through the convex object
+    and, the rays of a convex shape diverging outwards, does not cross a neighbour's
+    path. Robots start on their rays (``standoff`` out). The same funnel brings a robot
+    that was knocked off its contact back during pushing.
+
+    Every ``|u_i|`` is saturated at ``max_speed``. Positions and commands are in W [m,
+    m/s]. ``robot_i_desired_state`` is ``[0, 0, u_x, u_y]`` for the plant's velocity servo
+    (``k_p = 0``, so the position entries are ignored).
+    """
+
+    def __init__(
+        self,
+        contacts: ContactGeometry,
+        *,
+        period: float,
+        kp: float,
+        kv: float,
+        max_speed: float,
+        standoff: float,
+        kp_gap: float = 0.0,
+    ):
+        super().__init__()
+        self._p_BR = np.asarray(contacts.p_BR)
+        self._R_BC = np.asarray(contacts.R_BC)
+        self._n_B = np.asarray(contacts.n)
+        self._n = len(self._p_BR)
+        self._kp, self._kv, self._vmax, self._standoff = kp, kv, max_speed, standoff
+        self._kp_gap = kp_gap
+        n = self._n
+        self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
+        self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
+        self._velocity = self.DeclareVectorInputPort("desired_velocity", 3)
+        self._forces = self.DeclareVectorInputPort("contact_forces", 2 * n)
+        self._phase = self.DeclareVectorInputPort("phase", 1)
+        self._state = self.DeclareDiscreteState(2 * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
+        tickets = {self.xd_ticket()}
+        self._commands_output = self.DeclareVectorOutputPort(
+            "velocity_commands", 2 * n, self._calc_commands, prerequisites_of_calc=tickets
+        )
+        self._desired_state_outputs = [
+            self.DeclareVectorOutputPort(
+                f"robot_{i}_desired_state",
+                4,
+                lambda context, output, i=i: self._calc_desired_state(context, output, i),
+                prerequisites_of_calc=tickets,
+            )
+            for i in range(n)
+        ]
+
+    def get_robot_positions_input_port(self):
+        return self._positions
+
+    def get_estimated_pose_input_port(self):
+        return self._pose
+
+    def get_desired_velocity_input_port(self):
+        return self._velocity
+
+    def get_contact_forces_input_port(self):
+        return self._forces
+
+    def get_phase_input_port(self):
+        return self._phase
+
+    def get_velocity_commands_output_port(self):
+        return self._commands_output
+
+    def get_robot_desired_state_output_port(self, i: int):
+        return self._desired_state_outputs[i]
+
+    def commands(self, positions, pose, velocity, forces, phase) -> np.ndarray:
+        """The (n, 2) saturated velocity commands for the given inputs (W) [m/s]."""
+        p = np.asarray(positions, dtype=float).reshape(self._n, 2)
+        R_o = rotation(pose[2])
+        target = contact_targets(pose, self._p_BR)
+        n_W = self._n_B @ R_o.T
+        offset = p - target
+        off_ray = np.linalg.norm(offset - np.sum(offset * n_W, axis=1, keepdims=True) * n_W, axis=1)
+        s = np.clip(2.0 * (off_ray - 0.005), 0.0, self._standoff)
+        u = self._kp * (target + s[:, None] * n_W - p)
+        if phase >= PHASE_PUSH:
+            # close an open gap along the normal quickly (one-sided: no extra squeeze)
+            gap = np.maximum(np.sum(offset * n_W, axis=1), 0.0) * (off_ray < 0.01)
+            u = u - self._kp_gap * gap[:, None] * n_W
+            r_W = self._p_BR @ R_o.T
+            v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+            f_W = np.einsum("ij,njk,nk->ni", R_o, self._R_BC, np.reshape(forces, (self._n, 2)))
+            u = u + v_c + self._kv * f_W
+        speed = np.linalg.norm(u, axis=1, keepdims=True)
+        return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
+
+    def _update(self, context, discrete_state):
+        u = self.commands(
+            self._positions.Eval(context),
+            self._pose.Eval(context),
+            self._velocity.Eval(context),
+            self._forces.Eval(context),
+            self._phase.Eval(context)[0],
+        )
+        discrete_state.set_value(self._state, u.ravel())
+
+    def _calc_commands(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._state).get_value())
+
+    def _calc_desired_state(self, context, output, i):
+        u = context.get_discrete_state(self._state).get_value()[2 * i : 2 * i + 2]
+        output.SetFromVector([0.0, 0.0, u[0], u[1]])
+
+
+class PhaseSupervisor(LeafSystem):
+    """Ends the approach phase and starts the task clock (SPEC section 5.4).
+
+    .. pydrake_system::
+
+        name: PhaseSupervisor
+        input_ports:
+        - robot_positions
+        - estimated_pose
+        output_ports:
+        - phase
+        - task_start_time
+
+    Checked every ``period`` seconds: once every robot is within ``tolerance`` [m] of
+    its place ``p*_i`` the phase switches from approach (0) to push (1) for good and
+    ``task_start_time`` [s] (``inf`` before) is set to that time.
+    """
+
+    def __init__(self, p_BR: np.ndarray, *, period: float, tolerance: float):
+        super().__init__()
+        self._p_BR = np.asarray(p_BR)
+        self._tolerance = tolerance
+        n = len(self._p_BR)
+        self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
+        self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
+        self._state = self.DeclareDiscreteState(np.array([PHASE_APPROACH, np.inf]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
+        tickets = {self.xd_ticket()}
+        self._phase_output = self.DeclareVectorOutputPort(
+            "phase",
+            1,
+            lambda c, o: o.SetFromVector(self._value(c)[:1]),
+            prerequisites_of_calc=tickets,
+        )
+        self._start_output = self.DeclareVectorOutputPort(
+            "task_start_time",
+            1,
+            lambda c, o: o.SetFromVector(self._value(c)[1:]),
+            prerequisites_of_calc=tickets,
+        )
+
+    def get_robot_positions_input_port(self):
+        return self._positions
+
+    def get_estimated_pose_input_port(self):
+        return self._pose
+
+    def get_phase_output_port(self):
+        return self._phase_output
+
+    def get_task_start_time_output_port(self):
+        return self._start_output
+
+    def _value(self, context):
+        return context.get_discrete_state(self._state).get_value()
+
+    def _update(self, context, discrete_state):
+        x = self._value(context).copy()
+        if x[0] == PHASE_APPROACH:
+            p = self._positions.Eval(context).reshape(-1, 2)
+            error = contact_targets(self._pose.Eval(context), self._p_BR) - p
+            if np.all(np.linalg.norm(error, axis=1) < self._tolerance):
+                x[:] = [PHASE_PUSH, context.get_time()]
+        discrete_state.set_value(self._state, x)

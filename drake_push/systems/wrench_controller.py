@@ -1,0 +1,80 @@
+"""Desired body wrench: PD + limit-surface feed-forward (paper eq. 10-11, SPEC section 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_push.model.dynamics import world_to_body, wrap_angle
+from drake_push.model.limit_surface import LimitSurface
+
+
+def desired_body_wrench(
+    x_d, v_d, x_o, v_o, kp: np.ndarray, kd: np.ndarray, limit_surface: LimitSurface
+) -> np.ndarray:
+    """Paper eq. 10 with SPEC's frames: ``F_W = K_P (x_d - x_o) + K_D (v_d - v_o)`` in W
+    (angle error wrapped), then ``F_od = Rbar_o^T F_W + f_mu(Rbar_o^T v_d)`` in B."""
+    error = np.asarray(x_d, dtype=float) - x_o
+    error[2] = wrap_angle(error[2])
+    F_W = kp * error + kd * (np.asarray(v_d, dtype=float) - v_o)
+    theta_o = x_o[2]
+    return world_to_body(theta_o, F_W) + limit_surface.wrench(world_to_body(theta_o, v_d))
+
+
+class WrenchController(LeafSystem):
+    """The object-level controller of paper eq. 10-11.
+
+    .. pydrake_system::
+
+        name: WrenchController
+        input_ports:
+        - desired_pose
+        - desired_velocity
+        - estimated_pose
+        - estimated_velocity
+        output_ports:
+        - desired_body_wrench
+
+    Inputs are in the world frame W ([m, m, rad] and [m/s, m/s, rad/s]); the output
+    ``F_od = [f_x, f_y, tau_z]`` is in the object frame B [N, N, N m]. ``kp`` and ``kd``
+    are the diagonals of K_P [N/m, N/m, N m/rad] and K_D [N s/m, N s/m, N m s/rad].
+    """
+
+    def __init__(self, limit_surface: LimitSurface, *, kp, kd):
+        super().__init__()
+        self._ls = limit_surface
+        self._kp = np.asarray(kp, dtype=float)
+        self._kd = np.asarray(kd, dtype=float)
+        self._x_d = self.DeclareVectorInputPort("desired_pose", 3)
+        self._v_d = self.DeclareVectorInputPort("desired_velocity", 3)
+        self._x_o = self.DeclareVectorInputPort("estimated_pose", 3)
+        self._v_o = self.DeclareVectorInputPort("estimated_velocity", 3)
+        self._output = self.DeclareVectorOutputPort("desired_body_wrench", 3, self._calc)
+
+    def get_desired_pose_input_port(self):
+        return self._x_d
+
+    def get_desired_velocity_input_port(self):
+        return self._v_d
+
+    def get_estimated_pose_input_port(self):
+        return self._x_o
+
+    def get_estimated_velocity_input_port(self):
+        return self._v_o
+
+    def get_desired_body_wrench_output_port(self):
+        return self._output
+
+    def _calc(self, context, output: BasicVector):
+        output.SetFromVector(
+            desired_body_wrench(
+                self._x_d.Eval(context),
+                self._v_d.Eval(context),
+                self._x_o.Eval(context),
+                self._v_o.Eval(context),
+                self._kp,
+                self._kd,
+                self._ls,
+            )
+        )

@@ -1,0 +1,231 @@
+"""Each LeafSystem alone: fixed inputs, evaluated outputs against the model functions."""
+
+import numpy as np
+import pytest
+from scipy.optimize import nnls
+
+from drake_push.model.dynamics import rotation, world_to_body
+from drake_push.model.friction_cone import friction_cone_matrix
+from drake_push.model.grasp import grasp_matrix
+from drake_push.model.limit_surface import LimitSurface
+from drake_push.systems.allocator import AllocationQP, ContactForceAllocator
+from drake_push.systems.estimator import ObjectStateEstimator
+from drake_push.systems.robot_controller import (
+    PHASE_APPROACH,
+    PHASE_PUSH,
+    PhaseSupervisor,
+    RobotController,
+    contact_targets,
+)
+from drake_push.systems.trajectory_source import TaskTrajectorySource
+from drake_push.systems.wrench_controller import WrenchController
+from drake_push.tasks import bspline_task
+
+THETA = np.array([5.27, 4.36, 3.18])
+
+
+def _discrete_step(system, context):
+    """Runs the system's periodic discrete update once."""
+    state = context.get_discrete_state().Clone()
+    system.CalcForcedDiscreteVariableUpdate(context, state)
+    context.SetDiscreteState(state)
+
+
+def test_trajectory_source_clock():
+    task = bspline_task([[0, 0], [0, 0.3], [0.3, 0.6], [0.6, 0.6]], 4, 10.0)
+    source = TaskTrajectorySource(task)
+    ctx = source.CreateDefaultContext()
+    source.get_task_start_time_input_port().FixValue(ctx, [np.inf])
+    ctx.SetTime(3.0)
+    np.testing.assert_allclose(source.get_desired_pose_output_port().Eval(ctx), [0, 0, 0])
+    np.testing.assert_allclose(source.get_desired_velocity_output_port().Eval(ctx), 0)
+    source.get_task_start_time_input_port().FixValue(ctx, [2.0])
+    ctx.SetTime(5.0)
+    np.testing.assert_allclose(
+        source.get_desired_pose_output_port().Eval(ctx), task.pose.value(3.0).ravel()
+    )
+    np.testing.assert_allclose(
+        source.get_desired_velocity_output_port().Eval(ctx), task.velocity.value(3.0).ravel()
+    )
+    ctx.SetTime(20.0)
+    np.testing.assert_allclose(source.get_desired_pose_output_port().Eval(ctx), [0.6, 0.6, 0])
+    np.testing.assert_allclose(source.get_desired_velocity_output_port().Eval(ctx), 0)
+
+
+def test_wrench_controller_against_hand_computation():
+    ls = LimitSurface(0.3, 0.0072, 0.6)
+    system = WrenchController(ls, kp=[40, 40, 2], kd=[20, 20, 0.5])
+    ctx = system.CreateDefaultContext()
+    x_o = np.array([0.0, 0.0, np.pi / 2])
+    v_d = np.array([0.0, 0.04, 0.0])
+    system.get_desired_pose_input_port().FixValue(ctx, [0.1, 0.0, np.pi / 2 + 0.1])
+    system.get_desired_velocity_input_port().FixValue(ctx, v_d)
+    system.get_estimated_pose_input_port().FixValue(ctx, x_o)
+    system.get_estimated_velocity_input_port().FixValue(ctx, [0.0, 0.03, 0.0])
+    out = system.get_desired_body_wrench_output_port().Eval(ctx)
+    # world PD: [4, 0.2, 0.2]; in B (heading pi/2): [0.2, -4, 0.2]; feed-forward: v_d is
+    # body +x at 0.04 m/s -> mu m g * 0.04 / sqrt(0.04^2 + 1e-6) along body x
+    ff = 0.6 * 0.3 * 9.81 * 0.04 / np.sqrt(0.04**2 + 1e-6)
+    np.testing.assert_allclose(out, [0.2 + ff, -4.0, 0.2], atol=1e-12)
+
+
+def test_wrench_controller_wraps_the_angle_error():
+    ls = LimitSurface(0.3, 0.0072, 0.6)
+    system = WrenchController(ls, kp=[0, 0, 1], kd=[0, 0, 0])
+    ctx = system.CreateDefaultContext()
+    system.get_desired_pose_input_port().FixValue(ctx, [0, 0, np.pi - 0.1])
+    system.get_desired_velocity_input_port().FixValue(ctx, np.zeros(3))
+    system.get_estimated_pose_input_port().FixValue(ctx, [0, 0, -np.pi + 0.1])
+    system.get_estimated_velocity_input_port().FixValue(ctx, np.zeros(3))
+    np.testing.assert_allclose(system.get_desired_body_wrench_output_port().Eval(ctx)[2], -0.2)
+
+
+@pytest.fixture
+def allocation(ellipse):
+    G = grasp_matrix(ellipse.contact(THETA, 0.05))
+    Fhat = friction_cone_matrix(0.2, 3)
+    return G, Fhat
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+def test_allocation_qp_matches_nnls(allocation, rng, solver):
+    G, Fhat = allocation
+    A = G @ Fhat
+    rho = 1e-6
+    qp = AllocationQP(A, rho, solver)
+    stacked = np.vstack([A, np.sqrt(rho) * np.eye(6)])
+    worst = 0.0
+    for _ in range(50):
+        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
+        lam, ok, status = qp.solve(F_od)
+        assert ok, status
+        ref, _ = nnls(stacked, np.concatenate([F_od, np.zeros(6)]))
+        r_qp = np.linalg.norm(F_od - A @ lam)
+        r_ref = np.linalg.norm(F_od - A @ ref)
+        worst = max(worst, abs(r_qp - r_ref))
+        # Lambda itself is determined only to ~rho accuracy along A's null space, so the
+        # comparison is on the objective and on the residual (the quantity that matters)
+        objective = lambda x: 0.5 * np.sum((F_od - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)  # noqa: E731
+        assert objective(lam) <= objective(ref) + 1e-8
+    assert worst < 1e-6
+
+
+def test_allocation_lower_bound_is_a_preload(allocation):
+    G, Fhat = allocation
+    qp = AllocationQP(G @ Fhat, 1e-6, lower_bound=0.05)
+    lam, ok, _ = qp.solve(np.zeros(3))
+    assert ok and np.all(lam >= 0.05 - 1e-9)
+
+
+def test_allocator_system_updates_and_counts_failures(allocation):
+    G, Fhat = allocation
+    system = ContactForceAllocator(G, Fhat, period=1 / 128, rho=1e-6)
+    ctx = system.CreateDefaultContext()
+    F_od = np.array([0.2, 1.5, 0.05])
+    system.get_desired_body_wrench_input_port().FixValue(ctx, F_od)
+    _discrete_step(system, ctx)
+    lam = system.get_cone_coefficients_output_port().Eval(ctx)
+    np.testing.assert_allclose(system.get_contact_forces_output_port().Eval(ctx), Fhat @ lam)
+    np.testing.assert_allclose(
+        system.get_wrench_residual_output_port().Eval(ctx), F_od - G @ Fhat @ lam, atol=1e-12
+    )
+    assert system.get_allocator_failures_output_port().Eval(ctx)[0] == 0
+    system.get_desired_body_wrench_input_port().FixValue(ctx, [np.nan, 0, 0])
+    _discrete_step(system, ctx)
+    np.testing.assert_allclose(system.get_cone_coefficients_output_port().Eval(ctx), lam)
+    assert system.get_allocator_failures_output_port().Eval(ctx)[0] == 1
+
+
+def test_estimator_tracks_constant_velocity_and_rejects_nan():
+    h = 1 / 128
+    system = ObjectStateEstimator(h, measurement_noise=(1e-4, 1e-4))
+    ctx = system.CreateDefaultContext()
+    v = np.array([0.04, -0.02, 0.1])
+    x0 = np.array([0.1, 0.2, 0.3])
+    for k in range(400):
+        ctx.SetTime(k * h)
+        system.get_measured_pose_input_port().FixValue(ctx, x0 + v * k * h)
+        _discrete_step(system, ctx)
+    np.testing.assert_allclose(system.get_estimated_velocity_output_port().Eval(ctx), v, atol=1e-4)
+    np.testing.assert_allclose(
+        system.get_estimated_pose_output_port().Eval(ctx), x0 + v * 399 * h, atol=1e-5
+    )
+    system.get_measured_pose_input_port().FixValue(ctx, [np.nan, 0.0, 0.0])
+    for _ in range(10):
+        _discrete_step(system, ctx)
+    pose = system.get_estimated_pose_output_port().Eval(ctx)
+    assert np.all(np.isfinite(pose))
+    np.testing.assert_allclose(pose, x0 + v * 409 * h, atol=1e-4)  # predicted through
+    assert system.get_rejected_measurements_output_port().Eval(ctx)[0] == 10
+
+
+def _robot_controller(ellipse, **kwargs):
+    contacts = ellipse.contact(THETA, 0.05)
+    args = {"period": 1 / 128, "kp": 2.0, "kv": 0.02, "max_speed": 0.13, "standoff": 0.15}
+    return contacts, RobotController(contacts, **(args | kwargs))
+
+
+def test_robot_controller_eq15_in_contact(ellipse):
+    contacts, rc = _robot_controller(ellipse)
+    pose = np.array([0.3, -0.2, 0.4])
+    positions = contact_targets(pose, contacts.p_BR)  # exactly at their places
+    v_d = np.array([0.01, 0.03, 0.05])
+    forces = np.array([0.05, 0.6, -0.02, 0.4, 0.0, 0.9])
+    u = rc.commands(positions.ravel(), pose, v_d, forces, PHASE_PUSH)
+    R = rotation(pose[2])
+    r_W = contacts.p_BR @ R.T
+    v_c = v_d[:2] + v_d[2] * np.stack([-r_W[:, 1], r_W[:, 0]], 1)
+    f_W = np.array([R @ contacts.R_BC[i] @ forces[2 * i : 2 * i + 2] for i in range(3)])
+    np.testing.assert_allclose(u, v_c + 0.02 * f_W, atol=1e-12)
+
+
+def test_robot_controller_saturates_and_approaches_along_the_normal(ellipse):
+    contacts, rc = _robot_controller(ellipse)
+    pose = np.zeros(3)
+    start = contacts.p_BR + 0.15 * contacts.n
+    u = rc.commands(start.ravel(), pose, np.zeros(3), np.zeros(6), PHASE_APPROACH)
+    np.testing.assert_allclose(np.linalg.norm(u, axis=1), 0.13)  # 2/s * 0.15 m saturates
+    np.testing.assert_allclose(u / 0.13, -contacts.n, atol=1e-12)  # straight in
+
+
+def test_robot_controller_system_holds_commands_between_ticks(ellipse):
+    contacts, rc = _robot_controller(ellipse)
+    ctx = rc.CreateDefaultContext()
+    rc.get_robot_positions_input_port().FixValue(ctx, (contacts.p_BR + 0.01 * contacts.n).ravel())
+    rc.get_estimated_pose_input_port().FixValue(ctx, np.zeros(3))
+    rc.get_desired_velocity_input_port().FixValue(ctx, np.zeros(3))
+    rc.get_contact_forces_input_port().FixValue(ctx, np.zeros(6))
+    rc.get_phase_input_port().FixValue(ctx, [PHASE_APPROACH])
+    np.testing.assert_allclose(rc.get_velocity_commands_output_port().Eval(ctx), 0)
+    _discrete_step(rc, ctx)
+    u = rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)
+    np.testing.assert_allclose(u, -2.0 * 0.01 * contacts.n, atol=1e-12)
+    np.testing.assert_allclose(rc.get_robot_desired_state_output_port(1).Eval(ctx), [0, 0, *u[1]])
+
+
+def test_phase_supervisor_starts_the_task_once_all_robots_are_in_place(ellipse):
+    contacts = ellipse.contact(THETA, 0.05)
+    sup = PhaseSupervisor(contacts.p_BR, period=1 / 128, tolerance=0.005)
+    ctx = sup.CreateDefaultContext()
+    sup.get_estimated_pose_input_port().FixValue(ctx, np.zeros(3))
+    far = contacts.p_BR.copy()
+    far[0] += 0.01
+    sup.get_robot_positions_input_port().FixValue(ctx, far.ravel())
+    ctx.SetTime(1.0)
+    _discrete_step(sup, ctx)
+    assert sup.get_phase_output_port().Eval(ctx)[0] == PHASE_APPROACH
+    assert np.isinf(sup.get_task_start_time_output_port().Eval(ctx)[0])
+    sup.get_robot_positions_input_port().FixValue(ctx, contacts.p_BR.ravel())
+    ctx.SetTime(2.0)
+    _discrete_step(sup, ctx)
+    assert sup.get_phase_output_port().Eval(ctx)[0] == PHASE_PUSH
+    assert sup.get_task_start_time_output_port().Eval(ctx)[0] == 2.0
+    # stays pushing even if a robot is knocked away later
+    sup.get_robot_positions_input_port().FixValue(ctx, far.ravel())
+    ctx.SetTime(3.0)
+    _discrete_step(sup, ctx)
+    assert sup.get_task_start_time_output_port().Eval(ctx)[0] == 2.0
+
+
+def test_world_to_body_is_used_consistently():
+    np.testing.assert_allclose(world_to_body(np.pi / 2, [1.0, 0, 0]), [0, -1, 0], atol=1e-15)
