@@ -30,3 +30,8 @@ paper_theta: [5.1121, 4.6237, 3.5693]
 plant:
   time_step: 0.005    # s; 1 ms gives the same path within 0.2 mm RMS (tests, README)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
+controller:
+  # Track the orientation the optimiser predicts for these contacts instead of holding
+  # 0 rad (measured: RMS position error 2.3 cm vs 7.7 cm (polynomial), 2.9 vs 11.3 cm
+  # (diagonal); the paper_bspline_3 run is better holding 0: 0.5 vs 3.7 cm).
+  orientation_reference: plan

@@ -150,7 +150,7 @@ def build_diagram(
         "object_pose_sensor", ObjectPoseSensor(plant, handles.object_body, dropout=pose_dropout)
     )
     builder.Connect(plant.get_body_poses_output_port(), true_pose.get_body_poses_input_port())
-    measured = true_pose.get_pose_output_port()
+    measured = true_pose.get_measured_pose_output_port()
     noise_std = np.array([c.pose_noise_position, c.pose_noise_position, c.pose_noise_orientation])
     if np.any(noise_std > 0):
         noise = add("pose_noise", RandomSource(RandomDistribution.kGaussian, 3, period))

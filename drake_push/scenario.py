@@ -117,6 +117,7 @@ class ControllerConfig:
     pose_noise_position: float = 0.0  # std of measured position noise [m]
     pose_noise_orientation: float = 0.0  # std of measured orientation noise [rad]
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
+    orientation_reference: str = "task"  # task (held, as the paper) | plan (optimiser theta_o(k))
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
 
 
@@ -372,6 +373,7 @@ def validate(s: Scenario) -> None:
     _positive("controller.approach_tolerance", c.approach_tolerance, "m")
     _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
+    _choice("controller.orientation_reference", c.orientation_reference, ("plan", "task"))
 
     _positive("plant.time_step", p.time_step, "s")
     _choice("plant.contact_model", p.contact_model, CONTACT_MODELS)

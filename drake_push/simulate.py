@@ -12,13 +12,14 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
-from drake_push.diagram import LOGGED, PushingDiagram, build_diagram
+from drake_push.diagram import LOGGED, PushingDiagram, build_diagram, check_theta
 from drake_push.errors import SimulationError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
 from drake_push.scenario import Scenario
 from drake_push.sim.plant import set_initial_state
+from drake_push.tasks import Task, make_task
 
 CONTACT_THRESHOLD_N = 0.02  # a robot pressing with less than this is "out of contact" [N]
 
@@ -30,6 +31,22 @@ def start_positions(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> 
     geo = shape.contact(theta, scenario.robots.radius)
     R = rotation(pose[2])
     return pose[:2] + (geo.p_BR + scenario.controller.approach_standoff * geo.n) @ R.T
+
+
+def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
+    """The closed loop's reference: the task's path, and for the orientation either the
+    task's (``controller.orientation_reference: task``, the paper's setting) or the one
+    the optimiser predicts for these contacts (``plan``). The paper observes that the
+    object turns towards the motion direction; holding it at 0 instead makes the
+    orientation loop fight the contacts."""
+    task = make_task(scenario.task)
+    if scenario.controller.orientation_reference == "task":
+        return task
+    from drake_push.planning.contact_optimizer import ContactOptimizer
+
+    plan = ContactOptimizer(scenario).evaluate(theta)
+    times = np.linspace(0.0, task.duration, len(plan.poses))
+    return task.with_orientation(times, plan.poses[:, 2])
 
 
 @dataclass
@@ -62,7 +79,10 @@ class PushingSimulation:
         seed: int = 0,
     ):
         self.scenario = scenario
-        self.built: PushingDiagram = build_diagram(scenario, theta, pose_dropout=pose_dropout)
+        task = reference_task(scenario, check_theta(scenario, theta))
+        self.built: PushingDiagram = build_diagram(
+            scenario, theta, task=task, pose_dropout=pose_dropout
+        )
         self.theta = self.built.theta
         self.progress = progress
         diagram = self.built.diagram
@@ -71,7 +91,7 @@ class PushingSimulation:
         diagram.SetRandomContext(self.context, RandomGenerator(seed))
         plant = self.built.plant
         self.plant_context = plant.GetMyMutableContextFromRoot(self.context)
-        x0 = self.built.task.pose.value(0.0).ravel()
+        x0 = self.built.task.pose_at(0.0)
         set_initial_state(
             plant,
             self.plant_context,
@@ -160,7 +180,8 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
         raise SimulationError("the task never started: no samples in the task window")
     desired, actual = logs["desired_pose"][window], logs["true_pose"][window]
     e_p = np.linalg.norm(desired[:, :2] - actual[:, :2], axis=1)
-    e_theta = wrap_angle(desired[:, 2] - actual[:, 2])
+    e_theta = wrap_angle(scenario.task.orientation - actual[:, 2])  # against the task's
+    e_theta_ref = wrap_angle(desired[:, 2] - actual[:, 2])  # against the reference used
     forces = np.linalg.norm(logs["achieved_forces"][window].reshape(-1, n, 2), axis=2)
     commanded = np.linalg.norm(logs["commanded_forces"][window].reshape(-1, n, 2), axis=2)
     residual = np.linalg.norm(logs["wrench_residual"][window], axis=1)
@@ -194,6 +215,8 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
         "final_position_error_m": float(e_p[-1]),
         "rms_orientation_error_rad": rms(e_theta),
         "max_orientation_error_rad": float(np.abs(e_theta).max()),
+        "rms_orientation_error_vs_reference_rad": rms(e_theta_ref),
+        "orientation_reference": scenario.controller.orientation_reference,
         "contact_force_mean_N": forces.mean(axis=0).tolist(),
         "contact_force_max_N": forces.max(axis=0).tolist(),
         "commanded_force_mean_N": commanded.mean(axis=0).tolist(),

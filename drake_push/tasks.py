@@ -18,22 +18,48 @@ from drake_push.scenario import TaskConfig
 
 @dataclass(frozen=True)
 class Task:
-    """A desired trajectory and its derivative, both ``Trajectory`` with 3 rows."""
+    """A desired trajectory and its derivative, both ``Trajectory`` with 3 rows.
+
+    ``orientation`` optionally replaces the third row of ``pose`` (and its derivative
+    that of ``velocity``): see :meth:`with_orientation`.
+    """
 
     pose: Trajectory  # x_d(t) [m, m, rad]
     velocity: Trajectory  # v_d(t) [m/s, m/s, rad/s], world frame
+    orientation: Trajectory | None = None  # theta_d(t) override, 1 row [rad]
+    orientation_rate: Trajectory | None = None  # its derivative [rad/s]
 
     @property
     def duration(self) -> float:
         return self.pose.end_time() - self.pose.start_time()
+
+    def pose_at(self, t: float) -> np.ndarray:
+        x = self.pose.value(t).ravel()
+        if self.orientation is not None:
+            x[2] = self.orientation.value(t)[0, 0]
+        return x
+
+    def velocity_at(self, t: float) -> np.ndarray:
+        v = self.velocity.value(t).ravel()
+        if self.orientation_rate is not None:
+            v[2] = self.orientation_rate.value(t)[0, 0]
+        return v
+
+    def with_orientation(self, times, theta) -> Task:
+        """The same path with the orientation reference ``theta(times)`` (shape-preserving
+        cubic through the samples), e.g. the optimiser's predicted ``theta_o(k)``."""
+        theta_traj = PiecewisePolynomial.CubicShapePreserving(
+            np.asarray(times, dtype=float), np.asarray(theta, dtype=float)[None, :], True
+        )
+        return Task(self.pose, self.velocity, theta_traj, theta_traj.MakeDerivative(1))
 
     def sample(self, times) -> tuple[np.ndarray, np.ndarray]:
         """Poses and velocities at ``times``: two arrays of shape ``(len(times), 3)``."""
         times = np.clip(
             np.asarray(times, dtype=float), self.pose.start_time(), self.pose.end_time()
         )
-        X = np.array([self.pose.value(t).ravel() for t in times])
-        V = np.array([self.velocity.value(t).ravel() for t in times])
+        X = np.array([self.pose_at(t) for t in times])
+        V = np.array([self.velocity_at(t) for t in times])
         return X, V
 
     def path_length(self, samples: int = 2001) -> float:

@@ -103,9 +103,12 @@ def test_allocation_qp_matches_nnls(allocation, rng, solver):
         r_qp = np.linalg.norm(F_od - A @ lam)
         r_ref = np.linalg.norm(F_od - A @ ref)
         worst = max(worst, abs(r_qp - r_ref))
+
         # Lambda itself is determined only to ~rho accuracy along A's null space, so the
         # comparison is on the objective and on the residual (the quantity that matters)
-        objective = lambda x: 0.5 * np.sum((F_od - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)  # noqa: E731
+        def objective(x, F=F_od):
+            return 0.5 * np.sum((F - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)
+
         assert objective(lam) <= objective(ref) + 1e-8
     assert worst < 1e-6
 

@@ -19,9 +19,11 @@ class ObjectPoseSensor(LeafSystem):
         - body_poses
         output_ports:
         - pose
+        - measured_pose
 
-    ``dropout`` is an optional ``(t_start, t_end)`` interval during which the sensor
-    reports NaN, as a motion-capture system does when it loses its markers.
+    ``pose`` is the ground truth; ``measured_pose`` equals it except during the optional
+    ``dropout`` interval ``(t_start, t_end)``, when it is NaN, as a motion-capture system
+    reports when it loses its markers.
     """
 
     def __init__(self, plant, body, *, dropout: tuple[float, float] | None = None):
@@ -32,6 +34,9 @@ class ObjectPoseSensor(LeafSystem):
             "body_poses", plant.get_body_poses_output_port().Allocate()
         )
         self._pose_output = self.DeclareVectorOutputPort("pose", 3, self._calc_pose)
+        self._measured_output = self.DeclareVectorOutputPort(
+            "measured_pose", 3, self._calc_measured
+        )
 
     def get_body_poses_input_port(self):
         return self._poses_input
@@ -39,11 +44,17 @@ class ObjectPoseSensor(LeafSystem):
     def get_pose_output_port(self):
         return self._pose_output
 
-    def _calc_pose(self, context, output: BasicVector):
+    def get_measured_pose_output_port(self):
+        return self._measured_output
+
+    def _calc_measured(self, context, output: BasicVector):
         t = context.get_time()
         if self._dropout is not None and self._dropout[0] <= t < self._dropout[1]:
             output.SetFromVector(np.full(3, np.nan))
-            return
+        else:
+            output.SetFromVector(self._pose_output.Eval(context))
+
+    def _calc_pose(self, context, output: BasicVector):
         X_WB = self._poses_input.Eval(context)[self._body_index]
         p = X_WB.translation()
         yaw = RollPitchYaw(X_WB.rotation()).yaw_angle()

@@ -23,7 +23,9 @@ class TaskTrajectorySource(LeafSystem):
     ``task_start_time`` [s] is when the approach phase ended (``inf`` while it has
     not). Before the start the source holds ``x_d(0)`` with zero velocity; after the end
     ``T`` it holds ``x_d(T)`` with zero velocity. Poses ``[x, y, theta]`` and velocities
-    ``[v_x, v_y, omega]`` are in the world frame W [m, rad, m/s, rad/s].
+    ``[v_x, v_y, omega]`` are in the world frame W [m, rad, m/s, rad/s]. The orientation
+    reference is the task's, or the plan's when the task carries one
+    (:meth:`Task.with_orientation`).
     """
 
     def __init__(self, task: Task):
@@ -50,11 +52,11 @@ class TaskTrajectorySource(LeafSystem):
 
     def _calc_pose(self, context, output: BasicVector):
         tau = float(np.clip(self._task_time(context), 0.0, self._task.duration))
-        output.SetFromVector(self._task.pose.value(tau).ravel())
+        output.SetFromVector(self._task.pose_at(tau))
 
     def _calc_velocity(self, context, output: BasicVector):
         tau = self._task_time(context)
         if 0.0 <= tau <= self._task.duration:
-            output.SetFromVector(self._task.velocity.value(tau).ravel())
+            output.SetFromVector(self._task.velocity_at(tau))
         else:
             output.SetFromVector(np.zeros(3))

@@ -1,0 +1,103 @@
+"""Closed-loop speed on a paper scenario: real-time factor and the controller's share.
+
+    python benchmarks/bench_closed_loop.py [--scenario paper_bspline_3] [--seconds 10]
+        [--runs 3] [--contact-model hydroelastic_with_fallback|point] [--time-step 0.005]
+
+Simulates ``--seconds`` of the task (after the approach), single-threaded, and prints
+the median real-time factor of (a) the full closed loop and (b) the same plant and
+diagram with the controller's discrete updates replaced by constant commands (the
+robots driven at the speeds the controller commanded at the start of the window), and
+the ratio: the controller's overhead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+from threadpoolctl import threadpool_limits
+
+from drake_push.cli import resolve_contacts
+from drake_push.scenario import load_scenario, replace
+from drake_push.sim.plant import add_pushing_plant, set_initial_state
+from drake_push.simulate import PushingSimulation
+
+
+def closed_loop_rtf(scenario, theta, seconds):
+    sim = PushingSimulation(scenario, theta)
+    while not np.isfinite(sim.task_start_time()):
+        sim.advance_to(sim.time + 0.25)
+    start = sim.time
+    t0 = time.perf_counter()
+    sim.advance_to(start + seconds)
+    wall = time.perf_counter() - t0
+    commands = sim.logs()["velocity_commands"][-1]
+    return seconds / wall, sim, commands
+
+
+def plant_only_rtf(scenario, sim, commands, seconds):
+    """The same plant (and pose) driven by constant commands: no controller systems."""
+    builder = DiagramBuilder()
+    handles = add_pushing_plant(builder, scenario)
+    plant = handles.plant
+    for i, instance in enumerate(handles.robot_instances):
+        u = commands[2 * i : 2 * i + 2]
+        source = builder.AddSystem(ConstantVectorSource([0.0, 0.0, *u]))
+        builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    src = sim.built.plant
+    pose = sim.built.systems["object_pose_sensor"]
+    x = pose.get_pose_output_port().Eval(pose.GetMyContextFromRoot(sim.context))
+    positions = sim.logs()["robot_positions"][-1].reshape(-1, 2)
+    set_initial_state(plant, plant_context, handles, x, positions)
+    del src
+    simulator.Initialize()
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(seconds)
+    return seconds / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="paper_bspline_3")
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--contact-model", default=None)
+    parser.add_argument("--time-step", type=float, default=None)
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario)
+    plant = {}
+    if args.contact_model:
+        plant["contact_model"] = args.contact_model
+    if args.time_step:
+        plant["time_step"] = args.time_step
+    if plant:
+        scenario = replace(scenario, plant=plant)
+    theta = resolve_contacts(scenario, "optimal")
+    closed, open_ = [], []
+    with threadpool_limits(1):
+        for _ in range(args.runs):
+            rtf, sim, commands = closed_loop_rtf(scenario, theta, args.seconds)
+            closed.append(rtf)
+            open_.append(plant_only_rtf(scenario, sim, commands, args.seconds))
+    c, o = statistics.median(closed), statistics.median(open_)
+    print(
+        f"{scenario.name}: {scenario.plant.contact_model}, time step "
+        f"{scenario.plant.time_step * 1000:g} ms, mesh rings {scenario.plant.mesh_rings}, "
+        f"{args.seconds:g} s of task, {args.runs} runs"
+    )
+    print(f"closed loop: median real-time factor {c:.2f} (runs {[round(x, 2) for x in closed]})")
+    print(f"plant only (constant commands): median real-time factor {o:.2f}")
+    print(f"controller overhead: closed-loop wall time / plant-only wall time = {o / c:.2f}")
+
+
+if __name__ == "__main__":
+    main()

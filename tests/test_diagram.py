@@ -1,0 +1,147 @@
+"""Whole-diagram tests: short closed-loop runs with measured bounds, and faults."""
+
+import json
+
+import numpy as np
+import pytest
+
+from drake_push.cli import main, resolve_contacts
+from drake_push.diagram import build_diagram, check_theta
+from drake_push.errors import ConfigError
+from drake_push.scenario import DIAGRAMS_DIR, load_scenario, replace
+from drake_push.simulate import PushingSimulation
+
+pytestmark = pytest.mark.slow
+
+# RMS position error over the first 10 s of the task, measured on this project's 2-core
+# machine (5 ms plant step, hydroelastic): bspline_3 4.6 mm, polynomial_3 7.8 mm,
+# diagonal_2 35 mm, bspline_2 143 mm (the 2-robot b-spline does not track, see README).
+BOUNDS_10S = {
+    "paper_bspline_3": 0.01,
+    "paper_polynomial_3": 0.015,
+    "paper_diagonal_2": 0.06,
+    "paper_bspline_2": 0.25,
+}
+
+
+def _start(sim: PushingSimulation) -> float:
+    while not np.isfinite(sim.task_start_time()):
+        sim.advance_to(sim.time + 0.25)
+        assert sim.time < 20, "approach did not finish"
+    return sim.task_start_time()
+
+
+@pytest.mark.parametrize("name", list(BOUNDS_10S))
+def test_short_closed_loop_run_tracks(name):
+    scenario = load_scenario(name)
+    sim = PushingSimulation(scenario, resolve_contacts(scenario, "optimal"))
+    start = _start(sim)
+    sim.advance_to(start + 10.0)
+    m = sim.result().metrics
+    assert m["rms_position_error_m"] < BOUNDS_10S[name]
+    assert m["allocator_failures"] == 0
+    assert m["min_robot_clearance_m"] > 0
+    assert m["max_robot_penetration_m"] < 1e-3
+
+
+def test_overlapping_contacts_are_refused_before_simulating():
+    scenario = load_scenario("paper_bspline_3")
+    with pytest.raises(ConfigError, match="overlap") as info:
+        build_diagram(scenario, [4.75, 4.65, 3.0])
+    assert info.value.field == "theta"
+    # the paper's own Theta* overlaps on the SPEC's 0.25 x 0.10 m ellipse
+    with pytest.raises(ConfigError, match="overlap"):
+        check_theta(scenario, scenario.paper_theta)
+
+
+def test_knocked_off_robot_returns_and_the_task_goes_on():
+    scenario = load_scenario("paper_bspline_3")
+    sim = PushingSimulation(scenario, resolve_contacts(scenario, "optimal"))
+    start = _start(sim)
+    sim.advance_to(start + 4.0)
+    handles, plant = sim.built.plant_handles, sim.built.plant
+    robot = handles.robot_instances[0]
+    p = plant.GetPositions(sim.plant_context, robot)
+    pose = sim.built.systems["object_pose_sensor"]
+    x = pose.get_pose_output_port().Eval(pose.GetMyContextFromRoot(sim.context))
+    normal = sim.built.systems["robot_controller"]._n_B[0]
+    c, s = np.cos(x[2]), np.sin(x[2])
+    plant.SetPositions(
+        sim.plant_context,
+        robot,
+        p + 0.06 * np.array([c * normal[0] - s * normal[1], s * normal[0] + c * normal[1]]),
+    )
+    sim.advance_to(start + 12.0)
+    logs = sim.logs()
+    late = logs["time"] > start + 10.0
+    force = np.linalg.norm(logs["achieved_forces"][late].reshape(-1, 3, 2)[:, 0], axis=1)
+    assert np.mean(force > 0.02) > 0.9  # back in contact
+    m = sim.result().metrics
+    assert m["rms_position_error_m"] < 0.02  # measured 6 mm
+
+
+def test_nan_pose_measurements_are_rejected_not_propagated():
+    scenario = load_scenario("paper_bspline_3")
+    sim = PushingSimulation(
+        scenario, resolve_contacts(scenario, "optimal"), pose_dropout=(5.0, 5.3)
+    )
+    start = _start(sim)
+    sim.advance_to(start + 8.0)
+    logs = sim.logs()
+    assert logs["rejected_measurements"][-1, 0] >= 30  # 0.3 s at 128 Hz
+    for name in ("estimated_pose", "velocity_commands", "commanded_forces", "true_pose"):
+        assert np.all(np.isfinite(logs[name])), name
+    assert sim.result().metrics["rms_position_error_m"] < 0.01
+
+
+def test_one_millisecond_reference_gives_the_same_path():
+    scenario = load_scenario("paper_bspline_3")
+    theta = resolve_contacts(scenario, "optimal")
+    paths = {}
+    for dt in (0.005, 0.001):
+        sim = PushingSimulation(replace(scenario, plant={"time_step": dt}), theta)
+        start = _start(sim)
+        sim.advance_to(start + 10.0)
+        logs = sim.logs()
+        keep = logs["time"] >= start
+        paths[dt] = (logs["time"][keep] - start, logs["true_pose"][keep, :2])
+    t5, p5 = paths[0.005]
+    t1, p1 = paths[0.001]
+    n = min(len(t5), len(t1))
+    np.testing.assert_allclose(t5[:n], t1[:n], atol=0.01)
+    rms = np.sqrt(np.mean(np.sum((p5[:n] - p1[:n]) ** 2, axis=1)))
+    assert rms < 0.005
+
+
+def test_simulate_cli_writes_metrics_and_plots(tmp_path, capsys):
+    text = (DIAGRAMS_DIR / "paper_bspline_3.yaml").read_text()
+    text = text.replace("duration: 40.0", "duration: 4.0").replace("knots: 100", "knots: 20")
+    path = tmp_path / "short.yaml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert (
+        main(["simulate", str(path), "--contacts", "baseline", "--out", str(out), "--quiet"]) == 0
+    )
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in (
+        "rms_position_error_m",
+        "max_position_error_m",
+        "rms_orientation_error_rad",
+        "final_position_error_m",
+        "contact_force_mean_N",
+        "contact_force_max_N",
+        "rms_wrench_residual",
+        "out_of_contact_fraction",
+        "min_robot_clearance_m",
+        "allocator_failures",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "theta",
+    ):
+        assert key in metrics
+    assert len(metrics["contact_force_mean_N"]) == 3
+    for name in ("log.npz", "path.png", "error.png", "forces.png", "residual.png"):
+        assert (out / name).is_file()
+    assert main(["simulate", str(path), "--contacts", "4.75,4.65,3.0", "--quiet"]) == 2
+    assert "overlap" in capsys.readouterr().err
