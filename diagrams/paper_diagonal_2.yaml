@@ -31,7 +31,7 @@ task:
 baseline_theta: [5.497787143782138, 3.9269908169872414]  # [7/4, 5/4] pi
 paper_theta: [5.1868, 3.7398]
 plant:
-  time_step: 0.005    # s; 1 ms gives the same path within 0.2 mm RMS (tests, README)
+  time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
 controller:
   # Track the orientation the optimiser predicts for these contacts instead of holding

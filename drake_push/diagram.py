@@ -281,7 +281,7 @@ def build_diagram(
     }
     loggers = {}
     for name in LOGGED:
-        loggers[name] = LogVectorOutput(sources[name], builder, period)
+        loggers[name] = LogVectorOutput(sources[name], builder, c.log_period)
         loggers[name].set_name(f"log_{name}")
 
     builder.ExportOutput(true_pose.get_pose_output_port(), "object_pose")

@@ -102,6 +102,7 @@ class ControllerConfig:
     """Online control gains (SPEC section 5, paper eq. 10 and 15)."""
 
     period: float = 0.0078125  # control period, 1/128 s, exact in binary [s]
+    log_period: float = 0.03125  # sampling period of the logged time series, 1/32 s [s]
     kp_position: float = 40.0  # K_P on x, y [N/m]
     kp_orientation: float = 2.0  # K_P on theta [N m/rad]
     kd_position: float = 20.0  # K_D on v_x, v_y [N s/m]
@@ -354,6 +355,7 @@ def validate(s: Scenario) -> None:
     _theta_list("paper_theta", s.paper_theta, r.count)
 
     _positive("controller.period", c.period, "s")
+    _positive("controller.log_period", c.log_period, "s")
     for name in (
         "kp_position",
         "kp_orientation",

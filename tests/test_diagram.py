@@ -14,7 +14,7 @@ from drake_push.simulate import PushingSimulation
 pytestmark = pytest.mark.slow
 
 # RMS position error over the first 10 s of the task, measured on this project's 2-core
-# machine (5 ms plant step, hydroelastic): bspline_3 4.6 mm, polynomial_3 7.8 mm,
+# machine (1/128 s plant step, hydroelastic): bspline_3 4.6 mm, polynomial_3 7.8 mm,
 # diagonal_2 35 mm, bspline_2 143 mm (the 2-robot b-spline does not track, see README).
 BOUNDS_10S = {
     "paper_bspline_3": 0.01,
@@ -98,14 +98,15 @@ def test_one_millisecond_reference_gives_the_same_path():
     scenario = load_scenario("paper_bspline_3")
     theta = resolve_contacts(scenario, "optimal")
     paths = {}
-    for dt in (0.005, 0.001):
+    default = scenario.plant.time_step
+    for dt in (default, 0.001):
         sim = PushingSimulation(replace(scenario, plant={"time_step": dt}), theta)
         start = _start(sim)
         sim.advance_to(start + 10.0)
         logs = sim.logs()
         keep = logs["time"] >= start
         paths[dt] = (logs["time"][keep] - start, logs["true_pose"][keep, :2])
-    t5, p5 = paths[0.005]
+    t5, p5 = paths[default]
     t1, p1 = paths[0.001]
     n = min(len(t5), len(t1))
     np.testing.assert_allclose(t5[:n], t1[:n], atol=0.01)

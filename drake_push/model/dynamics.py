@@ -24,12 +24,17 @@ def rotation(theta) -> np.ndarray:
     """2-D rotation matrices ``R(theta)``, shape ``theta.shape + (2, 2)``."""
     theta = np.asarray(theta, dtype=float)
     c, s = np.cos(theta), np.sin(theta)
+    if theta.ndim == 0:  # fast path: per-tick controller code rotates one angle
+        return np.array([[c, -s], [s, c]])
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
 def body_to_world(theta_o, V_B: np.ndarray) -> np.ndarray:
     """``Rbar(theta_o) V_B``: a body-frame twist (or wrench) expressed in W."""
     V_B = np.asarray(V_B, dtype=float)
+    if V_B.ndim == 1 and np.ndim(theta_o) == 0:  # fast path for per-tick controller code
+        c, s = np.cos(theta_o), np.sin(theta_o)
+        return np.array([c * V_B[0] - s * V_B[1], s * V_B[0] + c * V_B[1], V_B[2]])
     out = np.empty(np.broadcast_shapes((*np.shape(theta_o), 3), V_B.shape))
     out[..., :2] = np.einsum("...ij,...j->...i", rotation(theta_o), V_B[..., :2])
     out[..., 2] = V_B[..., 2]

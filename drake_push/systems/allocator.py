@@ -44,7 +44,7 @@ class AllocationQP:
                 ("eps_abs", 1e-10),
                 ("eps_rel", 1e-10),
                 ("max_iter", 20000),
-                ("polishing", 1),
+                ("polishing", 0),
             ):
                 self.options.SetOption(self.solver.solver_id(), key, value)
         else:

@@ -6,8 +6,6 @@ import numpy as np
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_push.model.dynamics import wrap_angle
-
 
 class ObjectPoseSensor(LeafSystem):
     """Reads the object's planar pose ``[x, y, yaw]`` (W) from the plant's body poses.
@@ -62,7 +60,8 @@ class ObjectPoseSensor(LeafSystem):
 
 
 class ObjectStateEstimator(LeafSystem):
-    """Constant-velocity Kalman filter on the measured planar pose (the paper used an EKF).
+    """Steady-state constant-velocity Kalman filter on the measured planar pose (the
+    paper used an EKF on motion-capture poses).
 
     .. pydrake_system::
 
@@ -75,12 +74,16 @@ class ObjectStateEstimator(LeafSystem):
         - rejected_measurements
 
     Per axis (x, y, theta, independently) the state is ``[position, velocity]`` with
-    the model ``position' = velocity``, ``velocity'`` white noise of spectral density
-    ``accel_noise^2``, and the measurement ``position + N(0, measurement_noise^2)``;
-    the filter runs every ``period`` seconds. The theta innovation is wrapped to
-    (-pi, pi]. A measurement containing NaN or inf is rejected (the filter only
+    ``position' = velocity``, ``velocity'`` white noise of spectral density
+    ``accel_noise^2`` and the measurement ``position + N(0, measurement_noise^2)``,
+    sampled every ``period`` seconds. The filter uses the steady-state gains of that
+    model (the Riccati recursion iterated to convergence at construction), so a tick is a
+    few multiplications: for a time-invariant model the time-varying filter converges
+    to these gains within a fraction of a second anyway. The theta innovation is wrapped
+    to (-pi, pi]. A measurement containing NaN or inf is rejected (the filter only
     predicts) and counted in ``rejected_measurements``: it never reaches the controller.
-    The filter initialises on its first valid measurement. Outputs are in W.
+    The filter starts at :meth:`set_initial_estimate`, or else at its first valid
+    measurement with zero velocity. Outputs are in W.
     """
 
     def __init__(
@@ -91,26 +94,35 @@ class ObjectStateEstimator(LeafSystem):
         accel_noise: tuple[float, float] = (0.05, 0.3),
     ):
         super().__init__()
-        self._period = period
+        self._period = h = period
         std_pos, std_rot = (max(s, 1e-4) for s in measurement_noise)
-        self._R = np.array([std_pos, std_pos, std_rot]) ** 2
+        R = np.array([std_pos, std_pos, std_rot]) ** 2
         qa = np.array([accel_noise[0], accel_noise[0], accel_noise[1]]) ** 2
-        h = period
-        self._F = np.array([[1.0, h], [0.0, 1.0]])
-        self._Qd = qa[:, None, None] * np.array([[h**3 / 3, h**2 / 2], [h**2 / 2, h]])
+        F = np.array([[1.0, h], [0.0, 1.0]])
+        Qd = qa[:, None, None] * np.array([[h**3 / 3, h**2 / 2], [h**2 / 2, h]])
+        P = np.tile(np.eye(2), (3, 1, 1))
+        for _ in range(20000):  # Riccati recursion to its fixed point
+            P_pred = F @ P @ F.T + Qd
+            K = P_pred[:, :, 0] / (P_pred[:, 0, 0] + R)[:, None]
+            P_new = P_pred - K[:, :, None] * P_pred[:, None, 0, :]
+            if np.allclose(P_new, P, rtol=1e-12, atol=0):
+                break
+            P = P_new
+        self.gains = K  # (3, 2): [position gain, velocity gain] per axis
         self._measured_input = self.DeclareVectorInputPort("measured_pose", 3)
-        # state: mean [pose(3), velocity(3)], covariance 3 x (2x2), initialised flag, rejects
-        self._state = self.DeclareDiscreteState(6 + 12 + 2)
+        # state: pose (3), velocity (3), initialised flag, rejected count
+        self._state = self.DeclareDiscreteState(8)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
+        tickets = {self.xd_ticket()}
         self._pose_output = self.DeclareVectorOutputPort(
-            "estimated_pose", 3, self._calc_pose, prerequisites_of_calc={self.xd_ticket()}
+            "estimated_pose", 3, self._calc_pose, prerequisites_of_calc=tickets
         )
         self._velocity_output = self.DeclareVectorOutputPort(
-            "estimated_velocity", 3, self._calc_velocity, prerequisites_of_calc={self.xd_ticket()}
+            "estimated_velocity", 3, self._calc_velocity, prerequisites_of_calc=tickets
         )
         self._rejects_output = self.DeclareVectorOutputPort(
-            "rejected_measurements", 1, self._calc_rejects, prerequisites_of_calc={self.xd_ticket()}
+            "rejected_measurements", 1, self._calc_rejects, prerequisites_of_calc=tickets
         )
 
     def get_measured_pose_input_port(self):
@@ -127,42 +139,31 @@ class ObjectStateEstimator(LeafSystem):
 
     def set_initial_estimate(self, context, pose) -> None:
         """Starts the filter at a known pose with zero velocity."""
-        x = np.zeros(20)
+        x = np.zeros(8)
         x[:3] = pose
-        x[6:18] = np.tile([1e-6, 0, 0, 1e-4], 3)
-        x[18] = 1.0
+        x[6] = 1.0
         context.get_mutable_discrete_state(self._state).SetFromVector(x)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value().copy()
         z = self._measured_input.Eval(context)
-        valid = bool(np.all(np.isfinite(z)))
-        mean = np.stack([x[0:3], x[3:6]], axis=1)  # (3, 2): per axis [pos, vel]
-        P = x[6:18].reshape(3, 2, 2)
-        if x[18] == 0.0:
+        valid = bool(np.isfinite(z).all())
+        if x[6] == 0.0:  # not initialised yet
             if valid:
-                x[:3] = z
-                x[3:6] = 0.0
-                x[6:18] = np.tile([self._R[0], 0, 0, 1e-2], 3)
-                x[18] = 1.0
+                x[:3], x[3:6], x[6] = z, 0.0, 1.0
             else:
-                x[19] += 1
+                x[7] += 1
             discrete_state.set_value(self._state, x)
             return
-        mean = mean @ self._F.T
-        P = self._F @ P @ self._F.T + self._Qd
+        x[:3] += self._period * x[3:6]  # predict
         if valid:
-            innovation = z - mean[:, 0]
-            innovation[2] = wrap_angle(innovation[2])
-            S = P[:, 0, 0] + self._R
-            K = P[:, :, 0] / S[:, None]  # (3, 2)
-            mean = mean + K * innovation[:, None]
-            P = P - K[:, :, None] * P[:, None, 0, :]
+            innovation = z - x[:3]
+            innovation[2] = (innovation[2] + np.pi) % (2 * np.pi) - np.pi
+            x[:3] += self.gains[:, 0] * innovation
+            x[3:6] += self.gains[:, 1] * innovation
         else:
-            x[19] += 1
-        x[0:3], x[3:6] = mean[:, 0], mean[:, 1]
-        x[2] = wrap_angle(x[2])
-        x[6:18] = P.ravel()
+            x[7] += 1
+        x[2] = (x[2] + np.pi) % (2 * np.pi) - np.pi
         discrete_state.set_value(self._state, x)
 
     def _calc_pose(self, context, output):
@@ -172,4 +173,4 @@ class ObjectStateEstimator(LeafSystem):
         output.SetFromVector(context.get_discrete_state(self._state).get_value()[3:6])
 
     def _calc_rejects(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[19:20])
+        output.SetFromVector(context.get_discrete_state(self._state).get_value()[7:8])

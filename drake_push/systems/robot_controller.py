@@ -142,7 +142,8 @@ class RobotController(LeafSystem):
             u = u - self._kp_gap * gap[:, None] * n_W
             r_W = self._p_BR @ R_o.T
             v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
-            f_W = np.einsum("ij,njk,nk->ni", R_o, self._R_BC, np.reshape(forces, (self._n, 2)))
+            f_B = np.einsum("njk,nk->nj", self._R_BC, np.reshape(forces, (self._n, 2)))
+            f_W = f_B @ R_o.T
             u = u + v_c + self._kv * f_W
         speed = np.linalg.norm(u, axis=1, keepdims=True)
         return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
