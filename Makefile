@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/drake-push table
+	$(BIN)/drake-push reproduce --out $(OUT)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -117,6 +117,27 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK
 
 
+def _cmd_reproduce(args) -> int:
+    from pathlib import Path
+
+    from drake_push.reproduce import run_all
+
+    run_all(Path(args.out), animate=not args.no_animation)
+    print(f"wrote {Path(args.out) / 'report.md'}")
+    return EXIT_OK
+
+
+def _cmd_diagram(args) -> int:
+    from drake_push.graphviz import write_scenario_graphviz
+    from drake_push.scenario import load_scenario, scenario_names
+
+    names = scenario_names() if args.scenario == "all" else [args.scenario]
+    for name in names:
+        for path in write_scenario_graphviz(load_scenario(name)):
+            print(f"wrote {path}")
+    return EXIT_OK
+
+
 def _cmd_table(args) -> int:
     """Optimises every shipped paper scenario and prints Theta* beside the paper's."""
     from drake_push.model.shapes import Ellipse
@@ -188,6 +209,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", help="output directory (default results/<scenario>_<contacts>)")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_cmd_simulate)
+
+    rep = sub.add_parser("reproduce", help="every paper experiment: figures, animations, report")
+    rep.add_argument("--out", default="results", help="output directory (default results/)")
+    rep.add_argument("--no-animation", action="store_true", help="skip the GIFs (faster)")
+    rep.set_defaults(func=_cmd_reproduce)
+
+    dia = sub.add_parser("diagram", help="write diagrams/<scenario>.dot (and .svg with dot)")
+    dia.add_argument("scenario", help="a scenario name in diagrams/, or all")
+    dia.set_defaults(func=_cmd_diagram)
 
     table = sub.add_parser("table", help="Theta* of every paper scenario beside the paper's")
     table.add_argument("--json", action="store_true")

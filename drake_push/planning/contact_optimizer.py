@@ -276,6 +276,13 @@ class ContactOptimizer:
             raise SolverError(cfg.solver, "unavailable", "this pydrake build cannot run it")
         return solver, options
 
+    def _stalled(self, result) -> bool:
+        return (
+            not result.is_success()
+            and self.config.solver == "snopt"
+            and result.get_solver_details().info == 41
+        )
+
     @staticmethod
     def _status(solver_name: str, result) -> str:
         details = result.get_solver_details()
@@ -321,6 +328,11 @@ class ContactOptimizer:
         start = time.perf_counter()
         with threadpool_limits(1, user_api="blas"):  # small dense systems: threads only contend
             result = solver.Solve(prog, theta0, options)
+            if self._stalled(result):
+                # SNOPT info 41 ("current point cannot be improved"): its line search met
+                # the inner solve's round-off (~1e-10 of J). A restart from that point
+                # with a fresh Hessian approximation settles it (or reports a real failure).
+                result = solver.Solve(prog, result.GetSolution(theta), options)
         th = result.GetSolution(theta)
         solution = self.inner(th)
         elapsed = time.perf_counter() - start

@@ -1,0 +1,342 @@
+"""Runs every experiment of the paper (SPEC section 7) and writes figures and a report.
+
+``drake-push reproduce --out results`` (``make demo``) writes, per run, a folder with
+``metrics.json``, ``log.npz``, plots and an animation, then the paper's figures
+(``fig6.png`` ... ``fig11.png``) and ``report.md`` with every run's metrics, Theta*
+beside the paper's values and the paper's claims checked against the numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from drake_push.animation import animate_run
+from drake_push.model.shapes import Ellipse
+from drake_push.planning.clearance import min_robot_clearance
+from drake_push.planning.contact_optimizer import (
+    ContactOptimizer,
+    baseline_theta,
+    optimize_contacts,
+)
+from drake_push.scenario import Scenario, load_scenario, replace
+from drake_push.simulate import PushingSimulation, write_outputs
+
+# Fig. 11 stand-in: the real experiment's 0.255 m x 0.175 m plywood ellipse (full axes).
+# Its mass is not given; 5 mm plywood at ~600 kg/m^3 gives about 0.105 kg. The prism is
+# kept 5 cm tall so that the simulated robots' bumpers meet its side.
+REAL_ELLIPSE = {
+    "semi_axis_a": 0.1275,
+    "semi_axis_b": 0.0875,
+    "mass": 0.105,
+    "inertia": 0.105 * (0.1275**2 + 0.0875**2) / 4,
+}
+REAL_NOISE = {"pose_noise_position": 0.001, "pose_noise_orientation": 0.01}
+
+
+@dataclass
+class Run:
+    key: str
+    scenario: Scenario
+    contacts: str  # optimal | baseline
+    figure: str
+    theta: np.ndarray | None = None
+    metrics: dict = field(default_factory=dict)
+    result: object = None
+
+
+def _experiments() -> list[Run]:
+    runs = []
+    for name, figure in (
+        ("paper_bspline_3", "Fig. 6, 8"),
+        ("paper_bspline_2", "Fig. 7"),
+        ("paper_polynomial_3", "Fig. 9"),
+        ("paper_diagonal_2", "Fig. 10"),
+    ):
+        scenario = load_scenario(name)
+        runs.append(Run(f"{name}_optimal", scenario, "optimal", figure))
+        runs.append(Run(f"{name}_baseline", scenario, "baseline", figure))
+    diagonal = load_scenario("paper_diagonal_2")
+    real = replace(
+        diagonal,
+        object=REAL_ELLIPSE,
+        name="real_ellipse_diagonal_2",
+        baseline_theta=[],
+        paper_theta=list(diagonal.paper_theta),
+    )
+    runs.append(Run("real_ellipse_noise_free", real, "optimal", "Fig. 11"))
+    runs.append(
+        Run("real_ellipse_noisy", replace(real, controller=REAL_NOISE), "optimal", "Fig. 11")
+    )
+    return runs
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def run_all(out: Path, *, animate: bool = True) -> dict:
+    """Runs every experiment; returns the report data (also written to ``out``)."""
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    runs = _experiments()
+    optima = {}
+    for run in runs:
+        s = run.scenario
+        if run.contacts == "optimal":
+            key = (s.name, s.object.semi_axis_a)
+            if key not in optima:
+                optima[key] = optimize_contacts(s)
+                _say(
+                    f"[{time.perf_counter() - start:6.1f} s] optimised {s.name}: Theta* "
+                    f"{np.round(optima[key].theta, 3).tolist()}"
+                )
+            run.theta = optima[key].theta
+        else:
+            run.theta = baseline_theta(s)
+    for i, run in enumerate(runs, 1):
+        sim = PushingSimulation(run.scenario, run.theta)
+        sim.run()
+        run.result = sim.result()
+        run.metrics = run.result.metrics
+        folder = out / run.key
+        write_outputs(run.result, folder)
+        if animate:
+            shape = Ellipse(run.scenario.object.semi_axis_a, run.scenario.object.semi_axis_b)
+            animate_run(run.result, shape, run.scenario.robots.radius, folder / "animation.gif")
+        _say(
+            f"[{time.perf_counter() - start:6.1f} s] {i}/{len(runs)} {run.key}: RMS "
+            f"{run.metrics['rms_position_error_m'] * 100:.2f} cm"
+        )
+    by_key = {run.key: run for run in runs}
+    figures = _figures(by_key, out)
+    report = _report(runs, optima, by_key, figures)
+    (out / "report.md").write_text(report)
+    (out / "runs.json").write_text(json.dumps({r.key: r.metrics for r in runs}, indent=1))
+    _say(f"[{time.perf_counter() - start:6.1f} s] wrote {out / 'report.md'}")
+    return {"runs": {r.key: r.metrics for r in runs}}
+
+
+def _task_window(result):
+    t = result.logs["time"] - result.task_start_time
+    return t, (t >= 0) & (t <= result.metrics["task_duration_s"])
+
+
+def _figures(runs: dict, out: Path) -> list[str]:
+    names = []
+    # Fig. 6: optimal vs baseline, b-spline, 3 robots
+    opt, base = runs["paper_bspline_3_optimal"].result, runs["paper_bspline_3_baseline"].result
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9))
+    for ax, res, label in ((axes[0, 0], opt, "optimal"), (axes[0, 1], base, "baseline")):
+        ax.plot(
+            res.logs["desired_pose"][:, 0], res.logs["desired_pose"][:, 1], "k--", label="desired"
+        )
+        ax.plot(res.logs["true_pose"][:, 0], res.logs["true_pose"][:, 1], "r-", label="executed")
+        ax.set_aspect("equal")
+        ax.set_title(f"{label} Theta = {np.round(res.theta, 3).tolist()}")
+        ax.legend()
+    for res, style, label in ((opt, "-", "optimal"), (base, "--", "baseline")):
+        t, w = _task_window(res)
+        e = np.linalg.norm(res.logs["desired_pose"][:, :2] - res.logs["true_pose"][:, :2], axis=1)
+        axes[1, 0].plot(t[w], e[w] * 100, style, label=label)
+        F = np.linalg.norm(res.logs["achieved_forces"].reshape(len(t), -1, 2), axis=2)
+        for i in range(F.shape[1]):
+            axes[1, 1].plot(t[w], F[w, i], style, color=f"C{i}", label=f"|f_c{i + 1}| {label}")
+    axes[1, 0].set(xlabel="task time [s]", ylabel="|e_p| [cm]")
+    axes[1, 1].set(xlabel="task time [s]", ylabel="contact force [N]")
+    axes[1, 0].legend()
+    axes[1, 1].legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out / "fig6.png", dpi=100)
+    plt.close(fig)
+    names.append("fig6.png")
+
+    # Fig. 8: wrench residual
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for res, style, label in ((opt, "-", "optimal"), (base, "--", "baseline")):
+        t, w = _task_window(res)
+        ax.plot(t[w], np.linalg.norm(res.logs["wrench_residual"][w], axis=1), style, label=label)
+    ax.set(xlabel="task time [s]", ylabel="|F_od - G F_c|", title="paper_bspline_3")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "fig8.png", dpi=100)
+    plt.close(fig)
+    names.append("fig8.png")
+
+    # Fig. 7, 9, 10, 11: paths
+    for fig_name, keys in (
+        ("fig7.png", ["paper_bspline_2_optimal"]),
+        ("fig9.png", ["paper_polynomial_3_optimal"]),
+        ("fig10.png", ["paper_diagonal_2_optimal"]),
+        ("fig11.png", ["real_ellipse_noise_free", "real_ellipse_noisy"]),
+    ):
+        fig, axes = plt.subplots(1, len(keys), figsize=(5.5 * len(keys), 5.5), squeeze=False)
+        for ax, key in zip(axes[0], keys, strict=True):
+            res = runs[key].result
+            ax.plot(
+                res.logs["desired_pose"][:, 0],
+                res.logs["desired_pose"][:, 1],
+                "b--",
+                label="desired",
+            )
+            ax.plot(
+                res.logs["true_pose"][:, 0],
+                res.logs["true_pose"][:, 1],
+                color="orange",
+                label="object",
+            )
+            ax.set_aspect("equal")
+            ax.set_title(f"{key}: RMS {res.metrics['rms_position_error_m'] * 100:.1f} cm")
+            ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / fig_name, dpi=100)
+        plt.close(fig)
+        names.append(fig_name)
+    return names
+
+
+def _fmt(v):
+    return "[" + ", ".join(f"{x:.3f}" for x in v) + "]"
+
+
+def _claims(runs: dict) -> list[tuple[str, str, bool]]:
+    o, b = runs["paper_bspline_3_optimal"], runs["paper_bspline_3_baseline"]
+
+    def second_half_std(run):
+        res = run.result
+        t, w = _task_window(res)
+        e = np.linalg.norm(res.logs["desired_pose"][:, :2] - res.logs["true_pose"][:, :2], axis=1)
+        half = w & (t > res.metrics["task_duration_s"] / 2)
+        return float(np.sqrt(np.mean(e[half] ** 2))), float(np.std(e[w]))
+
+    (o_half, o_std), (b_half, b_std) = second_half_std(o), second_half_std(b)
+
+    def imbalance(run):
+        f = np.asarray(run.metrics["contact_force_mean_N"])
+        return float(f.std() / f.mean())
+
+    two = runs["paper_bspline_2_optimal"].metrics
+    plan_turn = [
+        min(float(np.min(run.result.logs["desired_pose"][:, 2])), 0.0)
+        for run in (runs["paper_polynomial_3_optimal"], runs["paper_diagonal_2_optimal"])
+    ]
+    o_m, b_m = o.metrics, b.metrics
+    return [
+        (
+            "Optimal contacts track with lower error than the baseline (b-spline, 3 robots)",
+            f"RMS {o_m['rms_position_error_m'] * 100:.2f} cm vs "
+            f"{b_m['rms_position_error_m'] * 100:.2f} cm",
+            o_m["rms_position_error_m"] < b_m["rms_position_error_m"],
+        ),
+        (
+            "... and less varying error",
+            f"std of |e_p| {o_std * 100:.2f} cm vs {b_std * 100:.2f} cm",
+            o_std < b_std,
+        ),
+        (
+            "... especially once the path turns (second half)",
+            f"RMS over the second half {o_half * 100:.2f} cm vs {b_half * 100:.2f} cm",
+            o_half < b_half,
+        ),
+        (
+            "Contact forces are spread more evenly across robots (optimal)",
+            f"std/mean of the robots' mean force {imbalance(o):.2f} vs {imbalance(b):.2f} "
+            "(baseline)",
+            imbalance(o) < imbalance(b),
+        ),
+        (
+            "The residual |F_od - G F_c| is smaller / falls faster with optimal contacts",
+            f"RMS {o_m['rms_wrench_residual']:.3f} vs {b_m['rms_wrench_residual']:.3f}",
+            o_m["rms_wrench_residual"] < b_m["rms_wrench_residual"],
+        ),
+        (
+            "With 2 robots both push along the whole path (b-spline, Fig. 7)",
+            f"out-of-contact fractions {_fmt(two['out_of_contact_fraction'])}, RMS "
+            f"{two['rms_position_error_m'] * 100:.1f} cm",
+            max(two["out_of_contact_fraction"]) < 0.05 and two["rms_position_error_m"] < 0.05,
+        ),
+        (
+            "Orientation tracking is sacrificed: the object turns towards the motion direction",
+            "optimiser's predicted heading reaches "
+            f"{_fmt(plan_turn)} rad (polynomial, diagonal; clockwise = towards +x); closed-loop "
+            "RMS orientation error (b-spline 3, held at 0) "
+            f"{o_m['rms_orientation_error_rad']:.3f} rad",
+            all(p < -0.2 for p in plan_turn),
+        ),
+    ]
+
+
+def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> str:
+    lines = [
+        "# drake_push: reproduction of the paper's experiments",
+        "",
+        "Generated by `drake-push reproduce`. Every number below was measured in this run.",
+        "",
+        "## Theta* beside the paper's",
+        "",
+        "| scenario | Theta* (ours) [rad] | Theta* (paper) [rad] | cost ours | cost at the paper's "
+        "Theta* | cost baseline | robot clearance ours / paper [mm] | solve [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (name, a), res in optima.items():
+        s = next(
+            r.scenario
+            for r in runs
+            if r.scenario.name == name and r.scenario.object.semi_axis_a == a
+        )
+        paper = np.asarray(s.paper_theta)
+        shape = Ellipse(s.object.semi_axis_a, s.object.semi_axis_b)
+        paper_cost = ContactOptimizer(s).evaluate(paper).cost
+        base = f"{res.baseline_cost:.2f}" if res.baseline_cost is not None else "-"
+        lines.append(
+            f"| {name} | {_fmt(res.theta)} | {_fmt(paper)} | {res.cost:.2f} | {paper_cost:.2f} | "
+            f"{base} | {res.min_robot_clearance_m * 1000:.1f} / "
+            f"{min_robot_clearance(shape, paper, s.robots.radius) * 1000:.1f} | "
+            f"{res.solve_time_s:.2f} |"
+        )
+    lines += [
+        "",
+        "## Closed-loop runs",
+        "",
+        "| run | figure | Theta [rad] | RMS pos. [cm] | max pos. [cm] | final [cm] | RMS orient. "
+        "[rad] | mean force per robot [N] | RMS residual | out of contact | min clearance "
+        "[mm] | alloc. failures | real-time factor |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        m = r.metrics
+        lines.append(
+            f"| {r.key} | {r.figure} | {_fmt(m['theta'])} | "
+            f"{m['rms_position_error_m'] * 100:.2f} | "
+            f"{m['max_position_error_m'] * 100:.2f} | {m['final_position_error_m'] * 100:.2f} | "
+            f"{m['rms_orientation_error_rad']:.3f} | {_fmt(m['contact_force_mean_N'])} | "
+            f"{m['rms_wrench_residual']:.3f} | {_fmt(m['out_of_contact_fraction'])} | "
+            f"{m['min_robot_clearance_m'] * 1000:.1f} | {m['allocator_failures']} | "
+            f"{m['real_time_factor']:.1f} |"
+        )
+    lines += [
+        "",
+        "## The paper's claims, checked",
+        "",
+        "| claim | measured | holds? |",
+        "|---|---|---|",
+    ]
+    for claim, measured, holds in _claims(by_key):
+        lines.append(f"| {claim} | {measured} | {'holds' if holds else 'does not hold'} |")
+    lines += ["", "## Figures", ""] + [f"- ![{f}]({f})" for f in figures]
+    lines += [
+        "",
+        "Each run's folder has `metrics.json`, `log.npz`, `path.png`, `error.png`, "
+        "`forces.png`, `residual.png` and `animation.gif`.",
+        "",
+    ]
+    return "\n".join(lines)

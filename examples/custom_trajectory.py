@@ -1,0 +1,43 @@
+"""Define your own task in YAML (an S-shaped B-spline), optimise and simulate it.
+
+python examples/custom_trajectory.py [--short]
+"""
+
+import argparse
+
+from drake_push.planning.contact_optimizer import optimize_contacts
+from drake_push.scenario import load_scenario, replace
+from drake_push.simulate import PushingSimulation
+
+parser = argparse.ArgumentParser()
+parser.add_argument("--short", action="store_true", help="a few seconds only (test suite)")
+args = parser.parse_args()
+
+scenario = load_scenario(
+    data="""
+name: s_curve
+description: an S-shaped path, 3 robots, the paper's object
+task:
+  kind: bspline
+  duration: 30.0
+  order: 4
+  points: [[0, 0], [0, 0.3], [0.3, 0.5], [0.3, 0.8], [0, 1.0], [0, 1.2]]
+plant:
+  time_step: 0.0078125
+  mesh_rings: 2
+"""
+)
+if args.short:
+    scenario = replace(scenario, optimizer={"knots": 20})
+theta = optimize_contacts(scenario, with_baseline=False).theta
+print("Theta* =", theta.round(3))
+sim = PushingSimulation(scenario, theta)
+if args.short:
+    sim.advance_to(4.0)
+else:
+    sim.run()
+m = sim.result().metrics
+print(
+    f"RMS position error {m['rms_position_error_m'] * 100:.2f} cm, "
+    f"real-time factor {m['real_time_factor']:.1f}"
+)
