@@ -33,3 +33,12 @@ paper_theta: [5.497, 3.734]
 plant:
   time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
+optimizer:
+  # With the default q_orientation = 1 the optimiser picks contacts ([5.50, 3.25] rad)
+  # whose plan turns the object by -1.2 rad; the closed loop cannot execute that (measured
+  # RMS position error 35 cm). Weighting orientation makes it choose [4.75, 3.15] rad.
+  q_orientation: 100.0   # 1/rad^2
+controller:
+  # ... and tracking the plan's (nearly constant) orientation: RMS 0.40 cm, both robots
+  # in contact 99 % of the task (holding 0 rad instead: 7.4 cm).
+  orientation_reference: plan

@@ -34,7 +34,8 @@ plant:
   time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
 controller:
-  # Track the orientation the optimiser predicts for these contacts instead of holding
-  # 0 rad (measured: RMS position error 2.3 cm vs 7.7 cm (polynomial), 2.9 vs 11.3 cm
-  # (diagonal); the paper_bspline_3 run is better holding 0: 0.5 vs 3.7 cm).
+  # Track the orientation the optimiser predicts for these contacts (it turns the object
+  # by up to -0.6 rad) instead of holding 0 rad. Measured on this machine (full 36 s run):
+  # RMS position error 2.9 cm, against 11.3 cm holding 0. Heavier orientation weights in
+  # the optimiser (q_orientation 10 or 30) made it worse here (26-39 cm).
   orientation_reference: plan

@@ -30,8 +30,8 @@ paper_theta: [5.1121, 4.6237, 3.5693]
 plant:
   time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-controller:
-  # Track the orientation the optimiser predicts for these contacts instead of holding
-  # 0 rad (measured: RMS position error 2.3 cm vs 7.7 cm (polynomial), 2.9 vs 11.3 cm
-  # (diagonal); the paper_bspline_3 run is better holding 0: 0.5 vs 3.7 cm).
-  orientation_reference: plan
+optimizer:
+  # A heavier orientation weight makes the optimiser pick contacts that can hold the
+  # orientation the closed loop holds. Measured on this machine (full 35 s run):
+  # RMS position error 0.75 cm, against 2.35 cm with the default q_orientation = 1.
+  q_orientation: 100.0   # 1/rad^2

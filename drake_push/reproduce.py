@@ -41,6 +41,9 @@ REAL_ELLIPSE = {
     "inertia": 0.105 * (0.1275**2 + 0.0875**2) / 4,
 }
 REAL_NOISE = {"pose_noise_position": 0.001, "pose_noise_orientation": 0.01}
+# On this small ellipse the diagonal scenario's q_orientation = 1 gives contacts whose
+# plan the closed loop cannot follow (measured RMS 43 cm); weighting orientation: 7 cm.
+REAL_OPTIMIZER = {"q_orientation": 100.0}
 
 
 @dataclass
@@ -69,6 +72,7 @@ def _experiments() -> list[Run]:
     real = replace(
         diagonal,
         object=REAL_ELLIPSE,
+        optimizer=REAL_OPTIMIZER,
         name="real_ellipse_diagonal_2",
         baseline_theta=[],
         paper_theta=list(diagonal.paper_theta),
@@ -239,7 +243,7 @@ def _claims(runs: dict) -> list[tuple[str, str, bool]]:
         ),
         (
             "... and less varying error",
-            f"std of |e_p| {o_std * 100:.2f} cm vs {b_std * 100:.2f} cm",
+            f"std of \\|e_p\\| {o_std * 100:.2f} cm vs {b_std * 100:.2f} cm",
             o_std < b_std,
         ),
         (
@@ -254,7 +258,7 @@ def _claims(runs: dict) -> list[tuple[str, str, bool]]:
             imbalance(o) < imbalance(b),
         ),
         (
-            "The residual |F_od - G F_c| is smaller / falls faster with optimal contacts",
+            "The residual \\|F_od - G F_c\\| is smaller / falls faster with optimal contacts",
             f"RMS {o_m['rms_wrench_residual']:.3f} vs {b_m['rms_wrench_residual']:.3f}",
             o_m["rms_wrench_residual"] < b_m["rms_wrench_residual"],
         ),

@@ -14,13 +14,13 @@ from drake_push.simulate import PushingSimulation
 pytestmark = pytest.mark.slow
 
 # RMS position error over the first 10 s of the task, measured on this project's 2-core
-# machine (1/128 s plant step, hydroelastic): bspline_3 4.6 mm, polynomial_3 7.8 mm,
-# diagonal_2 35 mm, bspline_2 143 mm (the 2-robot b-spline does not track, see README).
+# machine (1/128 s plant step, hydroelastic): bspline_3 5.3 mm, polynomial_3 5.6 mm,
+# diagonal_2 35 mm, bspline_2 3.1 mm.
 BOUNDS_10S = {
     "paper_bspline_3": 0.01,
-    "paper_polynomial_3": 0.015,
+    "paper_polynomial_3": 0.01,
     "paper_diagonal_2": 0.06,
-    "paper_bspline_2": 0.25,
+    "paper_bspline_2": 0.01,
 }
 
 
