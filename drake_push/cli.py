@@ -17,6 +17,10 @@ from drake_push.errors import ConfigError, SimulationError, SolverError
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
 
 
+def _fmt(values) -> str:
+    return "[" + ", ".join(f"{x:.3f}" for x in values) + "]"
+
+
 class _ArgumentParser(argparse.ArgumentParser):
     def error(self, message):  # argparse's own errors are bad input too
         self.print_usage(sys.stderr)
@@ -56,22 +60,21 @@ def _cmd_optimize(args) -> int:
 
 
 def _print_result(scenario, out):
-    fmt = lambda v: "[" + ", ".join(f"{x:.3f}" for x in v) + "]"  # noqa: E731
     print(f"scenario      {scenario.name}: {scenario.description}")
     print(
         f"solver        {out['solver']}  status {out['status']}  ({out['solve_time_s']:.2f} s, "
         f"{out['evaluations']} evaluations, {out['starts']} start(s))"
     )
-    print(f"Theta*        {fmt(out['theta'])} rad")
+    print(f"Theta*        {_fmt(out['theta'])} rad")
     if out["paper_theta"]:
-        print(f"paper Theta*  {fmt(out['paper_theta'])} rad")
+        print(f"paper Theta*  {_fmt(out['paper_theta'])} rad")
     print(
         f"cost          {out['cost']:.4f}  (tracking {out['cost_tracking']:.4f}, "
         f"effort {out['cost_effort']:.4f})"
     )
     base = out["baseline"]
     if base["cost"] is not None:
-        print(f"baseline      {fmt(base['theta'])} rad  cost {base['cost']:.4f}")
+        print(f"baseline      {_fmt(base['theta'])} rad  cost {base['cost']:.4f}")
     print(f"min robot-robot clearance {out['min_robot_clearance_m'] * 1000:.1f} mm")
 
 
@@ -172,7 +175,6 @@ def _cmd_table(args) -> int:
     if args.json:
         print(json.dumps(rows))
         return EXIT_OK
-    fmt = lambda v: "[" + ", ".join(f"{x:.3f}" for x in v) + "]"  # noqa: E731
     print(
         "| scenario | Theta* (ours) | Theta* (paper) | cost ours | cost at paper Theta* | "
         "cost baseline | clearance ours / paper [mm] | time [s] |"
@@ -180,7 +182,8 @@ def _cmd_table(args) -> int:
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['scenario']} | {fmt(r['theta'])} | {fmt(r['paper_theta'])} | {r['cost']:.2f} | "
+            f"| {r['scenario']} | {_fmt(r['theta'])} | {_fmt(r['paper_theta'])} | "
+            f"{r['cost']:.2f} | "
             f"{r['paper_theta_cost']:.2f} | {r['baseline_cost']:.2f} | "
             f"{r['clearance_mm']:.1f} / {r['paper_clearance_mm']:.1f} | {r['solve_time_s']:.1f} |"
         )

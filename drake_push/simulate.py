@@ -204,7 +204,10 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
                 - 2 * scenario.robots.radius
             )
             clearance = min(clearance, float(d.min()))
-    rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
+
+    def rms(x) -> float:
+        return float(np.sqrt(np.mean(np.square(x))))
+
     return {
         "scenario": scenario.name,
         "theta": np.asarray(theta).tolist(),
