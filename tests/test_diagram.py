@@ -77,7 +77,7 @@ def test_knocked_off_robot_returns_and_the_task_goes_on():
     force = np.linalg.norm(logs["achieved_forces"][late].reshape(-1, 3, 2)[:, 0], axis=1)
     assert np.mean(force > 0.02) > 0.9  # back in contact
     m = sim.result().metrics
-    assert m["rms_position_error_m"] < 0.02  # measured 6 mm
+    assert m["rms_position_error_m"] < 0.02  # measured 11.5 mm (6 cm knock at 4 s)
 
 
 def test_nan_pose_measurements_are_rejected_not_propagated():
@@ -111,7 +111,7 @@ def test_one_millisecond_reference_gives_the_same_path():
     n = min(len(t5), len(t1))
     np.testing.assert_allclose(t5[:n], t1[:n], atol=0.01)
     rms = np.sqrt(np.mean(np.sum((p5[:n] - p1[:n]) ** 2, axis=1)))
-    assert rms < 0.005
+    assert rms < 0.005  # measured 1.2 mm
 
 
 def test_simulate_cli_writes_metrics_and_plots(tmp_path, capsys):
