@@ -299,10 +299,13 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         )
         paper = np.asarray(s.paper_theta)
         shape = Ellipse(s.object.semi_axis_a, s.object.semi_axis_b)
-        paper_cost = ContactOptimizer(s).evaluate(paper).cost
+        paper_eval = ContactOptimizer(s).evaluate(paper)
+        paper_cost = f"{paper_eval.cost:.2f}" + ("" if paper_eval.success else " (upper bound)")
         base = f"{res.baseline_cost:.2f}" if res.baseline_cost is not None else "-"
+        if res.baseline_converged is False:
+            base += " (upper bound)"
         lines.append(
-            f"| {name} | {_fmt(res.theta)} | {_fmt(paper)} | {res.cost:.2f} | {paper_cost:.2f} | "
+            f"| {name} | {_fmt(res.theta)} | {_fmt(paper)} | {res.cost:.2f} | {paper_cost} | "
             f"{base} | {res.min_robot_clearance_m * 1000:.1f} / "
             f"{min_robot_clearance(shape, paper, s.robots.radius) * 1000:.1f} | "
             f"{res.solve_time_s:.2f} |"

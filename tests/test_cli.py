@@ -34,7 +34,8 @@ def test_optimize_json(small_yaml, capsys):
     ):
         assert key in out
     assert out["success"] and out["solver"] == "snopt" and len(out["theta"]) == 3
-    assert set(out["baseline"]) == {"theta", "cost"} and out["baseline"]["cost"] > out["cost"]
+    assert {"theta", "cost", "converged"} <= set(out["baseline"])
+    assert out["baseline"]["cost"] > out["cost"]
 
 
 @pytest.mark.parametrize(

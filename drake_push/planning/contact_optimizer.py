@@ -91,6 +91,7 @@ class ContactPlacementResult:
     initial_theta: np.ndarray
     baseline_theta: np.ndarray | None = None
     baseline_cost: float | None = None
+    baseline_converged: bool | None = None  # False: baseline_cost is an upper bound
     starts: int = 1
     all_costs: list[float] = field(default_factory=list)  # one per start (multi-start)
 
@@ -115,6 +116,7 @@ class ContactPlacementResult:
             "baseline": {
                 "theta": None if self.baseline_theta is None else self.baseline_theta.tolist(),
                 "cost": self.baseline_cost,
+                "converged": self.baseline_converged,
             },
         }
 
@@ -197,7 +199,7 @@ class ContactOptimizer:
                 )
 
     # -- program -------------------------------------------------------------------
-    def inner(self, theta: np.ndarray) -> ForceSolution:
+    def inner(self, theta: np.ndarray, max_iterations: int = 20) -> ForceSolution:
         """``Lambda*(Theta)``, warm-started from the previous inner solution."""
         theta = np.array(theta, dtype=float)
         warm = None
@@ -206,10 +208,10 @@ class ContactOptimizer:
             if np.array_equal(near_theta, theta):
                 return warm  # solvers re-evaluate the same point
         lam0, active0 = (warm.lam, warm.active) if warm is not None else (None, None)
-        solution = solve_forces(self.problem, theta, lam0, active0)
+        solution = solve_forces(self.problem, theta, lam0, active0, max_iterations=max_iterations)
         if not solution.converged and warm is not None:
             # the warm start may come from a poor trial point: try the cold start too
-            cold = solve_forces(self.problem, theta)
+            cold = solve_forces(self.problem, theta, max_iterations=max_iterations)
             self._inner_iterations += solution.iterations
             solution = min(solution, cold, key=lambda s: (not s.converged, s.cost))
         self._inner_iterations += solution.iterations
@@ -307,7 +309,7 @@ class ContactOptimizer:
         self._inner_iterations = self._inner_failures = 0
         start = time.perf_counter()
         with threadpool_limits(1, user_api="blas"):
-            solution = self.inner(theta)
+            solution = self.inner(theta, max_iterations=200)  # cold start: allow more steps
         elapsed = time.perf_counter() - start
         status = (
             f"inner solve converged (KKT residual {solution.kkt_residual:.1e})"
@@ -446,5 +448,6 @@ def optimize_contacts(
     if with_baseline:
         base = baseline_theta(scenario)
         best.baseline_theta = base
-        best.baseline_cost = optimizer.evaluate(base).cost
+        evaluated = optimizer.evaluate(base)
+        best.baseline_cost, best.baseline_converged = evaluated.cost, evaluated.success
     return best
