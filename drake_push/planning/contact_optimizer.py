@@ -346,7 +346,10 @@ class ContactOptimizer:
         success = bool(result.is_success()) and solution.converged
         status = self._status(self.config.solver, result)
         if self._inner_failures:
-            status += f"; {self._inner_failures} inner solves did not converge"
+            status += (
+                f"; the inner solve stopped early at {self._inner_failures} trial point(s),"
+                " whose cost is then an upper bound"
+            )
         return self._result(
             th, solution, theta0, success, status, self.config.solver, violation, elapsed
         )
