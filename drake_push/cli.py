@@ -143,9 +143,7 @@ def _cmd_diagram(args) -> int:
 
 def _cmd_table(args) -> int:
     """Optimises every shipped paper scenario and prints Theta* beside the paper's."""
-    from drake_push.model.shapes import Ellipse
-    from drake_push.planning.clearance import min_robot_clearance
-    from drake_push.planning.contact_optimizer import ContactOptimizer, optimize_contacts
+    from drake_push.planning.contact_optimizer import compare_with_paper, optimize_contacts
     from drake_push.scenario import load_scenario, scenario_names
 
     names = [n for n in scenario_names() if n.startswith("paper_")]
@@ -153,20 +151,17 @@ def _cmd_table(args) -> int:
     for name in names:
         scenario = load_scenario(name)
         result = optimize_contacts(scenario)
-        shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
-        paper = np.asarray(scenario.paper_theta)
-        paper_cost = ContactOptimizer(scenario).evaluate(paper).cost
+        comparison = compare_with_paper(scenario, result)
         rows.append(
             {
                 "scenario": name,
                 "theta": result.theta.tolist(),
-                "paper_theta": paper.tolist(),
+                "paper_theta": comparison["paper_theta"],
                 "cost": result.cost,
                 "baseline_cost": result.baseline_cost,
-                "paper_theta_cost": paper_cost,
-                "clearance_mm": 1000 * result.min_robot_clearance_m,
-                "paper_clearance_mm": 1000
-                * min_robot_clearance(shape, paper, scenario.robots.radius),
+                "paper_theta_cost": comparison["paper_theta_cost"],
+                "clearance_mm": 1000 * comparison["clearance_m"],
+                "paper_clearance_mm": 1000 * comparison["paper_clearance_m"],
                 "solve_time_s": result.solve_time_s,
                 "status": result.status,
             }

@@ -22,10 +22,9 @@ import numpy as np
 
 from drake_push.animation import animate_run
 from drake_push.model.shapes import Ellipse
-from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.contact_optimizer import (
-    ContactOptimizer,
     baseline_theta,
+    compare_with_paper,
     optimize_contacts,
 )
 from drake_push.scenario import Scenario, load_scenario, replace
@@ -113,9 +112,9 @@ def run_all(out: Path, *, animate: bool = True) -> dict:
         run.result = sim.result()
         run.metrics = run.result.metrics
         folder = out / run.key
-        write_outputs(run.result, folder)
+        shape = Ellipse(run.scenario.object.semi_axis_a, run.scenario.object.semi_axis_b)
+        write_outputs(run.result, folder, shape)
         if animate:
-            shape = Ellipse(run.scenario.object.semi_axis_a, run.scenario.object.semi_axis_b)
             animate_run(run.result, shape, run.scenario.robots.radius, folder / "animation.gif")
         _say(
             f"[{time.perf_counter() - start:6.1f} s] {i}/{len(runs)} {run.key}: RMS "
@@ -297,17 +296,17 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
             for r in runs
             if r.scenario.name == name and r.scenario.object.semi_axis_a == a
         )
-        paper = np.asarray(s.paper_theta)
-        shape = Ellipse(s.object.semi_axis_a, s.object.semi_axis_b)
-        paper_eval = ContactOptimizer(s).evaluate(paper)
-        paper_cost = f"{paper_eval.cost:.2f}" + ("" if paper_eval.success else " (upper bound)")
+        c = compare_with_paper(s, res)
+        paper_cost = f"{c['paper_theta_cost']:.2f}"
+        if not c["paper_theta_cost_converged"]:
+            paper_cost += " (upper bound)"
         base = f"{res.baseline_cost:.2f}" if res.baseline_cost is not None else "-"
         if res.baseline_converged is False:
             base += " (upper bound)"
         lines.append(
-            f"| {name} | {_fmt(res.theta)} | {_fmt(paper)} | {res.cost:.2f} | {paper_cost} | "
-            f"{base} | {res.min_robot_clearance_m * 1000:.1f} / "
-            f"{min_robot_clearance(shape, paper, s.robots.radius) * 1000:.1f} | "
+            f"| {name} | {_fmt(res.theta)} | {_fmt(c['paper_theta'])} | {res.cost:.2f} | "
+            f"{paper_cost} | {base} | {c['clearance_m'] * 1000:.1f} / "
+            f"{c['paper_clearance_m'] * 1000:.1f} | "
             f"{res.solve_time_s:.2f} |"
         )
     lines += [

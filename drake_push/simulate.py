@@ -243,11 +243,13 @@ def simulate(
     sim.run()
     result = sim.result()
     if out_dir is not None:
-        result.files = write_outputs(result, Path(out_dir))
+        shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+        result.files = write_outputs(result, Path(out_dir), shape)
     return result
 
 
-def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
+def write_outputs(result: SimulationResult, out_dir: Path, shape=None) -> list[Path]:
+    """Writes metrics.json, log.npz and the plots (object outlines when ``shape`` is given)."""
     from drake_push.plots import plot_run
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -255,4 +257,4 @@ def write_outputs(result: SimulationResult, out_dir: Path) -> list[Path]:
     metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n")
     log_path = out_dir / "log.npz"
     np.savez_compressed(log_path, **result.logs)
-    return [metrics_path, log_path, *plot_run(result, out_dir)]
+    return [metrics_path, log_path, *plot_run(result, out_dir, shape)]

@@ -454,3 +454,16 @@ def optimize_contacts(
         evaluated = optimizer.evaluate(base)
         best.baseline_cost, best.baseline_converged = evaluated.cost, evaluated.success
     return best
+
+
+def compare_with_paper(scenario: Scenario, result: ContactPlacementResult) -> dict:
+    """The paper's Theta* evaluated in this program beside ``result`` (for reports)."""
+    paper = np.asarray(scenario.paper_theta, dtype=float)
+    evaluated = ContactOptimizer(scenario).evaluate(paper)
+    return {
+        "paper_theta": paper.tolist(),
+        "paper_theta_cost": evaluated.cost,
+        "paper_theta_cost_converged": evaluated.success,  # False: an upper bound
+        "clearance_m": result.min_robot_clearance_m,
+        "paper_clearance_m": evaluated.min_robot_clearance_m,
+    }
