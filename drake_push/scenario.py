@@ -7,6 +7,7 @@ raises :class:`~drake_push.errors.ConfigError` naming the offending key.
 
 import dataclasses
 import math
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -117,6 +118,8 @@ class ControllerConfig:
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
     pose_noise_position: float = 0.0  # std of measured position noise [m]
     pose_noise_orientation: float = 0.0  # std of measured orientation noise [rad]
+    pose_delay: float = 0.0  # the pose measurement arrives this late (whole ticks) [s]
+    pose_rate: float = 0.0  # pose measurements per second; 0 = one per control tick [Hz]
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
     orientation_reference: str = "task"  # task (held, as the paper) | plan (optimiser theta_o(k))
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
@@ -137,6 +140,35 @@ class PlantConfig:
 
 
 @dataclass
+class FloorPatchesConfig:
+    """A non-uniform floor (SPEC section 10): square patches of side ``size`` tiling the
+    floor from the world origin, patch ``(i, j)`` covering ``[i size, (i + 1) size) x
+    [j size, (j + 1) size)``, each with its own object-floor friction coefficient
+    ``mu_f_true (1 + u_ij)``, ``u_ij`` uniform in ``[-spread, spread]``, drawn from
+    ``(seed, i, j)`` alone (:func:`drake_push.sim.floor.patch_friction`)."""
+
+    size: float = 0.0  # side of a square patch [m]; 0 = a uniform floor
+    spread: float = 0.0  # relative half-range of the patches' coefficients [-], < 1
+    seed: int = 0  # seed of the patches' coefficients [-]
+
+
+@dataclass
+class TruthConfig:
+    """What the plant really has (SPEC section 10). The optimiser, the wrench law and the
+    allocator use the nominal ``object`` and ``friction`` sections; only the plant reads
+    this one. ``null`` (the default) = the nominal value, so by default truth = nominal."""
+
+    mass: float | None = None  # true object mass [kg]
+    inertia: float | None = (
+        None  # true moment of inertia about the vertical through the CoM [kg m^2]
+    )
+    com_offset: list[float] = field(default_factory=lambda: [0.0, 0.0])  # CoM in B [m]
+    object_floor: float | None = None  # true object-floor friction mu_f [-]
+    robot_object: float | None = None  # true robot-object friction mu [-]
+    floor_patches: FloorPatchesConfig = field(default_factory=FloorPatchesConfig)
+
+
+@dataclass
 class Scenario:
     """Everything one run needs."""
 
@@ -149,6 +181,7 @@ class Scenario:
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
+    truth: TruthConfig = field(default_factory=TruthConfig)  # the plant's true parameters
     baseline_theta: list[float] = field(default_factory=list)  # non-optimised Theta [rad]
     paper_theta: list[float] = field(default_factory=list)  # the paper's Theta*, for reports [rad]
 
@@ -189,6 +222,12 @@ def _check_yaml_types(node, schema, path: str) -> None:
             _check_yaml_types(value, hints[key], where)
         return
     origin = typing.get_origin(schema)
+    if origin in (typing.Union, types.UnionType):  # float | None: null or the type
+        if node is None:
+            return
+        (inner,) = [a for a in typing.get_args(schema) if a is not type(None)]
+        _check_yaml_types(node, inner, path)
+        return
     if origin is list:
         if not isinstance(node, list):
             raise ConfigError(path, f"must be a list, got {node!r}")
@@ -386,3 +425,73 @@ def validate(s: Scenario) -> None:
     _positive("plant.robot_damping", p.robot_damping, "N s/m")
     _positive("plant.robot_effort_limit", p.robot_effort_limit, "N")
     _positive("plant.robot_mass", p.robot_mass, "kg")
+    _validate_truth(s)
+    _non_negative("controller.pose_delay", c.pose_delay, "s")
+    _non_negative("controller.pose_rate", c.pose_rate, "Hz")
+    if c.pose_rate > 1.0 / c.period + 1e-9:
+        raise ConfigError(
+            "controller.pose_rate",
+            f"must be in [0, {1.0 / c.period:g}] Hz (one per control tick at most), "
+            f"got {c.pose_rate}",
+        )
+
+
+@dataclass(frozen=True)
+class TrueParameters:
+    """The truth section resolved against the nominal values (what the plant simulates)."""
+
+    mass: float  # [kg]
+    inertia: float  # [kg m^2]
+    com_offset: tuple[float, float]  # CoM in B [m]
+    object_floor: float  # [-]
+    robot_object: float  # [-]
+
+
+def true_parameters(s: Scenario) -> TrueParameters:
+    """The plant's parameters: ``truth`` where given, the nominal value elsewhere."""
+    t = s.truth
+
+    def pick(value, nominal):
+        return float(nominal if value is None else value)
+
+    return TrueParameters(
+        mass=pick(t.mass, s.object.mass),
+        inertia=pick(t.inertia, s.object.inertia),
+        com_offset=(float(t.com_offset[0]), float(t.com_offset[1])),
+        object_floor=pick(t.object_floor, s.friction.object_floor),
+        robot_object=pick(t.robot_object, s.friction.robot_object),
+    )
+
+
+def _validate_truth(s: Scenario) -> None:
+    t = s.truth
+    for name, unit in (("mass", "kg"), ("inertia", "kg m^2"), ("object_floor", "")):
+        if getattr(t, name) is not None:
+            _positive(f"truth.{name}", getattr(t, name), unit)
+    if t.robot_object is not None:
+        _non_negative("truth.robot_object", t.robot_object, "")
+    if len(t.com_offset) != 2 or not all(_finite(v) for v in t.com_offset):
+        raise ConfigError("truth.com_offset", f"must be a finite [x, y] in m, got {t.com_offset}")
+    limit = min(s.object.semi_axis_a, s.object.semi_axis_b) / 2
+    if math.hypot(*t.com_offset) > limit:
+        raise ConfigError(
+            "truth.com_offset",
+            f"must lie within {limit:.3f} m of the centre (half the smaller semi-axis), "
+            f"got {t.com_offset}",
+        )
+    p = t.floor_patches
+    _non_negative("truth.floor_patches.size", p.size, "m")
+    if not (_finite(p.spread) and 0 <= p.spread < 1):
+        raise ConfigError("truth.floor_patches.spread", f"must be in [0, 1), got {p.spread}")
+    if p.size > 0 and p.size < 0.02:
+        raise ConfigError(
+            "truth.floor_patches.size", f"must be 0 (uniform) or >= 0.02 m, got {p.size}"
+        )
+    true = true_parameters(s)
+    if true.robot_object >= 2 * true.object_floor * (1 - p.spread):
+        raise ConfigError(
+            "truth.robot_object",
+            f"must be < 2 x the lowest true floor coefficient "
+            f"({2 * true.object_floor * (1 - p.spread):.3f}) for Drake's friction combination "
+            f"rule, got {true.robot_object}",
+        )
