@@ -1,13 +1,15 @@
-# Paper Fig. 7: the same b-spline task as paper_bspline_3, pushed by 2 robots.
+# Paper Fig. 7: the same b-spline task as paper_bspline_3, pushed by 2 robots, on the
+# 0.5 x 0.2 m (semi-axes) object; the half-size reading is small_bspline_2.
 # The paper gives no 2-robot baseline; ours is [7/4, 5/4] pi, symmetric below the object.
+# No per-scenario optimiser or controller overrides.
 name: paper_bspline_2
 description: "b-spline (Fig. 7), 2 robots, same path as paper_bspline_3"
 object:
-  semi_axis_a: 0.25   # m
-  semi_axis_b: 0.10   # m
+  semi_axis_a: 0.5    # m (the paper's "principal axes 0.5 m and 0.2 m" read as semi-axes, SPEC 2)
+  semi_axis_b: 0.2    # m
   height: 0.05        # m
   mass: 0.3           # kg
-  inertia: 0.0072     # kg m^2
+  inertia: 0.0072     # kg m^2, the paper's value (not m (a^2 + b^2) / 4 of a uniform ellipse)
 robots:
   count: 2
   radius: 0.05        # m
@@ -33,12 +35,3 @@ paper_theta: [5.497, 3.734]
 plant:
   time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-optimizer:
-  # With the default q_orientation = 1 the optimiser picks contacts ([5.50, 3.25] rad)
-  # whose plan turns the object by -1.2 rad; the closed loop cannot execute that (measured
-  # RMS position error 35 cm). Weighting orientation makes it choose [4.75, 3.15] rad.
-  q_orientation: 100.0   # 1/rad^2
-controller:
-  # ... and tracking the plan's (nearly constant) orientation: RMS 0.40 cm, both robots
-  # in contact 99 % of the task (holding 0 rad instead: 7.4 cm).
-  orientation_reference: plan

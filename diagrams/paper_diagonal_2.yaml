@@ -1,17 +1,19 @@
-# Paper Fig. 10 (simulation) and Fig. 11 (real robots): a path with a diagonal portion,
-# 2 robots.
+# Paper Fig. 10 (simulation): a path with a diagonal portion, 2 robots, on the
+# 0.5 x 0.2 m (semi-axes) object; the half-size reading is small_diagonal_2, the real
+# plywood ellipse of Fig. 11 is real_ellipse_diagonal_2.
 #
 # Reconstruction: straight segments at constant speed through the waypoints
 # (0, 0) -> (0, 0.3) -> (0.5, 0.8) -> (0.5, 1.1) m: up, 45 degrees up-right, up.
 # 36 s, path length 1.31 m, mean speed 0.036 m/s. The velocity jumps at the two corners.
+# No per-scenario optimiser or controller overrides.
 name: paper_diagonal_2
 description: "diagonal (Fig. 10), 2 robots: up, diagonal up-right, up"
 object:
-  semi_axis_a: 0.25   # m
-  semi_axis_b: 0.10   # m
+  semi_axis_a: 0.5    # m (the paper's "principal axes 0.5 m and 0.2 m" read as semi-axes, SPEC 2)
+  semi_axis_b: 0.2    # m
   height: 0.05        # m
   mass: 0.3           # kg
-  inertia: 0.0072     # kg m^2
+  inertia: 0.0072     # kg m^2, the paper's value (not m (a^2 + b^2) / 4 of a uniform ellipse)
 robots:
   count: 2
   radius: 0.05        # m
@@ -33,9 +35,3 @@ paper_theta: [5.1868, 3.7398]
 plant:
   time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-controller:
-  # Track the orientation the optimiser predicts for these contacts (it turns the object
-  # by up to -0.6 rad) instead of holding 0 rad. Measured on this machine (full 36 s run):
-  # RMS position error 2.9 cm, against 11.3 cm holding 0. Heavier orientation weights in
-  # the optimiser (q_orientation 10 or 30) made it worse here (26-39 cm).
-  orientation_reference: plan

@@ -1,17 +1,19 @@
-# Paper Fig. 9: polynomial task, 3 robots.
+# Paper Fig. 9: polynomial task, 3 robots, on the 0.5 x 0.2 m (semi-axes) object; the
+# half-size reading is small_polynomial_3.
 #
 # Reconstruction: one cubic segment in normalised time s = t/T,
 #   x(s) = 0.8 s^3,   y(s) = 1.2 s - 0.3 s^3,
 # which leaves the origin along +y (dx/ds = 0) and arrives at (0.8, 0.9) m heading
 # mostly +x (dx/ds = 2.4, dy/ds = 0.3). 35 s, path length 1.33 m, mean speed 0.038 m/s.
+# No per-scenario optimiser or controller overrides.
 name: paper_polynomial_3
 description: "polynomial (Fig. 9), 3 robots"
 object:
-  semi_axis_a: 0.25   # m
-  semi_axis_b: 0.10   # m
+  semi_axis_a: 0.5    # m (the paper's "principal axes 0.5 m and 0.2 m" read as semi-axes, SPEC 2)
+  semi_axis_b: 0.2    # m
   height: 0.05        # m
   mass: 0.3           # kg
-  inertia: 0.0072     # kg m^2
+  inertia: 0.0072     # kg m^2, the paper's value (not m (a^2 + b^2) / 4 of a uniform ellipse)
 robots:
   count: 3
   radius: 0.05        # m
@@ -30,8 +32,3 @@ paper_theta: [5.1121, 4.6237, 3.5693]
 plant:
   time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
   mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-optimizer:
-  # A heavier orientation weight makes the optimiser pick contacts that can hold the
-  # orientation the closed loop holds. Measured on this machine (full 35 s run):
-  # RMS position error 0.75 cm, against 2.35 cm with the default q_orientation = 1.
-  q_orientation: 100.0   # 1/rad^2

@@ -142,21 +142,26 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_table(args) -> int:
-    """Optimises every shipped paper scenario and prints Theta* beside the paper's."""
+    """Optimises every shipped scenario that has a ``paper_theta`` (both readings of the
+    paper's object, SPEC 2) and prints Theta* beside the paper's."""
     from drake_push.planning.contact_optimizer import compare_with_paper, optimize_contacts
     from drake_push.scenario import load_scenario, scenario_names
 
-    names = [n for n in scenario_names() if n.startswith("paper_")]
     rows = []
-    for name in names:
+    for name in scenario_names():
         scenario = load_scenario(name)
+        if not scenario.paper_theta:
+            continue
         result = optimize_contacts(scenario)
         comparison = compare_with_paper(scenario, result)
         rows.append(
             {
                 "scenario": name,
+                "semi_axes_m": [scenario.object.semi_axis_a, scenario.object.semi_axis_b],
                 "theta": result.theta.tolist(),
                 "paper_theta": comparison["paper_theta"],
+                "theta_difference": comparison["theta_difference"],
+                "mean_abs_theta_difference": comparison["mean_abs_theta_difference"],
                 "cost": result.cost,
                 "baseline_cost": result.baseline_cost,
                 "paper_theta_cost": comparison["paper_theta_cost"],
@@ -171,14 +176,16 @@ def _cmd_table(args) -> int:
         print(json.dumps(rows))
         return EXIT_OK
     print(
-        "| scenario | Theta* (ours) | Theta* (paper) | cost ours | cost at paper Theta* | "
-        "cost baseline | clearance ours / paper [mm] | time [s] |"
+        "| scenario | semi-axes [m] | Theta* (ours) | Theta* (paper) | ours - paper | "
+        "mean \\|diff\\| | cost ours | cost at paper Theta* | cost baseline | "
+        "clearance ours / paper [mm] | time [s] |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['scenario']} | {_fmt(r['theta'])} | {_fmt(r['paper_theta'])} | "
-            f"{r['cost']:.2f} | "
+            f"| {r['scenario']} | {r['semi_axes_m'][0]:g} x {r['semi_axes_m'][1]:g} | "
+            f"{_fmt(r['theta'])} | {_fmt(r['paper_theta'])} | {_fmt(r['theta_difference'])} | "
+            f"{r['mean_abs_theta_difference']:.3f} | {r['cost']:.2f} | "
             f"{r['paper_theta_cost']:.2f} | {r['baseline_cost']:.2f} | "
             f"{r['clearance_mm']:.1f} / {r['paper_clearance_mm']:.1f} | {r['solve_time_s']:.1f} |"
         )
@@ -217,7 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     dia.add_argument("scenario", help="a scenario name in diagrams/, or all")
     dia.set_defaults(func=_cmd_diagram)
 
-    table = sub.add_parser("table", help="Theta* of every paper scenario beside the paper's")
+    table = sub.add_parser(
+        "table", help="Theta* of every scenario with a paper_theta beside the paper's"
+    )
     table.add_argument("--json", action="store_true")
     table.set_defaults(func=_cmd_table)
     return parser

@@ -30,19 +30,12 @@ from drake_push.planning.contact_optimizer import (
 from drake_push.scenario import Scenario, load_scenario, replace
 from drake_push.simulate import PushingSimulation, write_outputs
 
-# Fig. 11 stand-in: the real experiment's 0.255 m x 0.175 m plywood ellipse (full axes).
-# Its mass is not given; 5 mm plywood at ~600 kg/m^3 gives about 0.105 kg. The prism is
-# kept 5 cm tall so that the simulated robots' bumpers meet its side.
-REAL_ELLIPSE = {
-    "semi_axis_a": 0.1275,
-    "semi_axis_b": 0.0875,
-    "mass": 0.105,
-    "inertia": 0.105 * (0.1275**2 + 0.0875**2) / 4,
-}
+# Fig. 11 stand-in (diagrams/real_ellipse_diagonal_2.yaml), also run with the pose noise of
+# a motion-capture system.
 REAL_NOISE = {"pose_noise_position": 0.001, "pose_noise_orientation": 0.01}
-# On this small ellipse the diagonal scenario's q_orientation = 1 gives contacts whose
-# plan the closed loop cannot follow (measured RMS 43 cm); weighting orientation: 7 cm.
-REAL_OPTIMIZER = {"q_orientation": 100.0}
+# The paper's object read as full axes (semi-axes 0.25 x 0.10 m, SPEC 2): optimised for the
+# Theta* table beside the semi-axes reading of the paper_* scenarios.
+SMALL_SCENARIOS = ("small_bspline_3", "small_bspline_2", "small_polynomial_3", "small_diagonal_2")
 
 
 @dataclass
@@ -67,15 +60,7 @@ def _experiments() -> list[Run]:
         scenario = load_scenario(name)
         runs.append(Run(f"{name}_optimal", scenario, "optimal", figure))
         runs.append(Run(f"{name}_baseline", scenario, "baseline", figure))
-    diagonal = load_scenario("paper_diagonal_2")
-    real = replace(
-        diagonal,
-        object=REAL_ELLIPSE,
-        optimizer=REAL_OPTIMIZER,
-        name="real_ellipse_diagonal_2",
-        baseline_theta=[],
-        paper_theta=list(diagonal.paper_theta),
-    )
+    real = load_scenario("real_ellipse_diagonal_2")
     runs.append(Run("real_ellipse_noise_free", real, "optimal", "Fig. 11"))
     runs.append(
         Run("real_ellipse_noisy", replace(real, controller=REAL_NOISE), "optimal", "Fig. 11")
@@ -92,20 +77,24 @@ def run_all(out: Path, *, animate: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     runs = _experiments()
-    optima = {}
+    optima: dict[str, tuple[Scenario, object]] = {}  # scenario name -> (scenario, result)
+
+    def optimise(s: Scenario):
+        if s.name not in optima:
+            optima[s.name] = (s, optimize_contacts(s))
+            _say(
+                f"[{time.perf_counter() - start:6.1f} s] optimised {s.name}: Theta* "
+                f"{np.round(optima[s.name][1].theta, 3).tolist()}"
+            )
+        return optima[s.name][1]
+
     for run in runs:
-        s = run.scenario
         if run.contacts == "optimal":
-            key = (s.name, s.object.semi_axis_a)
-            if key not in optima:
-                optima[key] = optimize_contacts(s)
-                _say(
-                    f"[{time.perf_counter() - start:6.1f} s] optimised {s.name}: Theta* "
-                    f"{np.round(optima[key].theta, 3).tolist()}"
-                )
-            run.theta = optima[key].theta
+            run.theta = optimise(run.scenario).theta
         else:
-            run.theta = baseline_theta(s)
+            run.theta = baseline_theta(run.scenario)
+    for name in SMALL_SCENARIOS:  # the half-size reading of the object: Theta* table only
+        optimise(load_scenario(name))
     for i, run in enumerate(runs, 1):
         sim = PushingSimulation(run.scenario, run.theta)
         sim.run()
@@ -286,16 +275,18 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "",
         "## Theta* beside the paper's",
         "",
-        "| scenario | Theta* (ours) [rad] | Theta* (paper) [rad] | cost ours | cost at the paper's "
-        "Theta* | cost baseline | robot clearance ours / paper [mm] | solve [s] |",
-        "|---|---|---|---|---|---|---|---|",
+        'Both readings of the paper\'s "principal axes 0.5 m and 0.2 m" (SPEC 2): semi-axes '
+        "0.5 x 0.2 m (paper_*, real_ellipse: 0.255 x 0.175 m) and full axes, i.e. semi-axes "
+        "0.25 x 0.10 m (small_*). `ours - paper` is per angle, wrapped; the clearance of the "
+        "paper's Theta* is the smallest robot-robot gap it leaves on that object (negative: "
+        "the robots overlap).",
+        "",
+        "| scenario | semi-axes [m] | Theta* (ours) [rad] | Theta* (paper) [rad] | ours - paper "
+        "[rad] | mean \\|diff\\| [rad] | cost ours | cost at the paper's Theta* | cost baseline | "
+        "robot clearance ours / paper [mm] | solve [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for (name, a), res in optima.items():
-        s = next(
-            r.scenario
-            for r in runs
-            if r.scenario.name == name and r.scenario.object.semi_axis_a == a
-        )
+    for name, (s, res) in optima.items():
         c = compare_with_paper(s, res)
         paper_cost = f"{c['paper_theta_cost']:.2f}"
         if not c["paper_theta_cost_converged"]:
@@ -304,7 +295,9 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         if res.baseline_converged is False:
             base += " (upper bound)"
         lines.append(
-            f"| {name} | {_fmt(res.theta)} | {_fmt(c['paper_theta'])} | {res.cost:.2f} | "
+            f"| {name} | {s.object.semi_axis_a:g} x {s.object.semi_axis_b:g} | "
+            f"{_fmt(res.theta)} | {_fmt(c['paper_theta'])} | {_fmt(c['theta_difference'])} | "
+            f"{c['mean_abs_theta_difference']:.3f} | {res.cost:.2f} | "
             f"{paper_cost} | {base} | {c['clearance_m'] * 1000:.1f} / "
             f"{c['paper_clearance_m'] * 1000:.1f} | "
             f"{res.solve_time_s:.2f} |"

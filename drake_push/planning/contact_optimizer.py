@@ -205,7 +205,7 @@ class ContactOptimizer:
         warm = None
         if self._cache:  # warm start from the nearest configuration solved so far
             near_theta, warm = min(self._cache, key=lambda e: np.max(np.abs(e[0] - theta)))
-            if np.array_equal(near_theta, theta):
+            if np.array_equal(near_theta, theta) and (warm.converged or max_iterations <= 20):
                 return warm  # solvers re-evaluate the same point
         lam0, active0 = (warm.lam, warm.active) if warm is not None else (None, None)
         solution = solve_forces(self.problem, theta, lam0, active0, max_iterations=max_iterations)
@@ -336,15 +336,21 @@ class ContactOptimizer:
                 # with a fresh Hessian approximation settles it (or reports a real failure).
                 result = solver.Solve(prog, result.GetSolution(theta), options)
         th = result.GetSolution(theta)
-        solution = self.inner(th)
+        solution = self.inner(th, max_iterations=200)  # the answer: converge it fully
         elapsed = time.perf_counter() - start
         violation = 0.0
         for binding in prog.GetAllConstraints():
             value = result.EvalBinding(binding)
             lb, ub = binding.evaluator().lower_bound(), binding.evaluator().upper_bound()
             violation = max(violation, float(np.max(np.maximum(lb - value, value - ub), initial=0)))
-        success = bool(result.is_success()) and solution.converged
         status = self._status(self.config.solver, result)
+        success = bool(result.is_success()) and solution.converged
+        if self._stalled(result) and solution.converged and violation <= cfg_tol(self.config):
+            # Stalled again after the restart (seen on paper_polynomial_3: the point is the
+            # optimum that 8 random starts find, to 1e-11 of J). A feasible point that SNOPT
+            # cannot improve twice is accepted, and the status says so.
+            success = True
+            status += "; stalled again after a restart, accepted: feasible, inner solve converged"
         if self._inner_failures:
             status += (
                 f"; the inner solve stopped early at {self._inner_failures} trial point(s),"
@@ -357,6 +363,8 @@ class ContactOptimizer:
     def _result(self, th, solution, theta0, success, status, solver, violation, elapsed):
         p = self.problem
         L = solution.lam
+        # the same configuration, shifted by whole turns so that theta_1 lies in [0, 2 pi)
+        th = np.asarray(th, dtype=float) - 2 * np.pi * np.floor(th[0] / (2 * np.pi))
         tracking = p.tracking(th, L)
         effort = p.effort(L)
         return ContactPlacementResult(
@@ -392,6 +400,12 @@ class ContactOptimizer:
         gaps = eps + spare * rng.dirichlet(np.ones(n))
         start = rng.uniform(0.0, 2 * np.pi)
         return start - np.concatenate([[0.0], np.cumsum(gaps[:-1])])
+
+
+def cfg_tol(config: OptimizerConfig) -> float:
+    """Constraint violation accepted at a stalled SNOPT point (its feasibility tolerance
+    on the clearance, scaled to metres, and the angular gaps)."""
+    return max(10 * config.tolerance, 1e-6)
 
 
 def _solve_one(args):
@@ -457,11 +471,16 @@ def optimize_contacts(
 
 
 def compare_with_paper(scenario: Scenario, result: ContactPlacementResult) -> dict:
-    """The paper's Theta* evaluated in this program beside ``result`` (for reports)."""
+    """The paper's Theta* evaluated in this program beside ``result`` (for reports):
+    its cost, its robot clearance and the per-angle difference ``theta_i - paper_i``
+    (wrapped to (-pi, pi]) [rad]."""
     paper = np.asarray(scenario.paper_theta, dtype=float)
     evaluated = ContactOptimizer(scenario).evaluate(paper)
+    difference = np.angle(np.exp(1j * (np.asarray(result.theta) - paper)))
     return {
         "paper_theta": paper.tolist(),
+        "theta_difference": difference.tolist(),
+        "mean_abs_theta_difference": float(np.mean(np.abs(difference))),
         "paper_theta_cost": evaluated.cost,
         "paper_theta_cost_converged": evaluated.success,  # False: an upper bound
         "clearance_m": result.min_robot_clearance_m,
