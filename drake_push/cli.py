@@ -41,7 +41,11 @@ def _load(args):
         overrides["starts"] = args.starts
     if getattr(args, "knots", None) is not None:
         overrides["knots"] = args.knots
-    return replace(scenario, optimizer=overrides) if overrides else scenario
+    scenario = replace(scenario, optimizer=overrides) if overrides else scenario
+    from drake_push.feasibility import check_feasible
+
+    check_feasible(scenario)
+    return scenario
 
 
 def _cmd_optimize(args) -> int:
@@ -192,6 +196,47 @@ def _cmd_table(args) -> int:
     return EXIT_OK
 
 
+def _cmd_campaign(args) -> int:
+    from pathlib import Path
+
+    from drake_push.campaign.config import load_campaign
+    from drake_push.campaign.runner import run_campaign
+
+    campaign = load_campaign(args.campaign)
+    out = Path(args.out) if args.out else Path("results") / "campaigns" / campaign.name
+    try:
+        s = run_campaign(
+            campaign,
+            out,
+            trials=args.trials,
+            workers=args.workers,
+            address=args.address,
+            resume=args.resume,
+            quiet=args.quiet,
+            engine=args.engine,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"interrupted: the finished trials are in {out}; re-run with --resume to go on",
+            file=sys.stderr,
+        )
+        return 130
+
+    def pct(x):
+        return "-" if x is None else f"{100 * x:.1f} %"
+
+    failures = ", ".join(f"{k} {v}" for k, v in s["failures"].items() if v)
+    print(
+        f"{campaign.name}: {s['succeeded']} of {s['run']} run trials succeeded "
+        f"({pct(s['success_rate'])}; {s['refused']} refused), trackable "
+        f"{s['trackable']} ({pct(s['trackable_share'])}), of which "
+        f"{pct(s['trackable_success_rate'])} succeeded; failures: {failures or 'none'}; "
+        f"{s['wall_time_s']:.0f} s on {s['engine']}"
+    )
+    print(f"wrote {out / 'trials.jsonl'}, {out / 'summary.json'}, {out / 'report.md'}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _ArgumentParser(prog="drake-push", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_ArgumentParser)
@@ -223,6 +268,21 @@ def build_parser() -> argparse.ArgumentParser:
     dia = sub.add_parser("diagram", help="write diagrams/<scenario>.dot (and .svg with dot)")
     dia.add_argument("scenario", help="a scenario name in diagrams/, or all")
     dia.set_defaults(func=_cmd_diagram)
+
+    camp = sub.add_parser(
+        "campaign", help="many trials: random tasks or model mismatch (Ray, local or cluster)"
+    )
+    camp.add_argument("campaign", help="a name in diagrams/campaigns/ or a path to a YAML file")
+    camp.add_argument("--trials", type=int, help="number of trials (default: the file's)")
+    camp.add_argument("--workers", type=int, help="trials in flight (default: the machine's cores)")
+    camp.add_argument("--address", help="join this Ray cluster (e.g. HEAD:6379) instead")
+    camp.add_argument("--out", help="output directory (default results/campaigns/<name>)")
+    camp.add_argument("--resume", action="store_true", help="continue the campaign in --out")
+    camp.add_argument("--quiet", action="store_true", help="no progress bar")
+    camp.add_argument(
+        "--engine", default="ray", choices=("ray", "inprocess"), help="ray (default) or inprocess"
+    )
+    camp.set_defaults(func=_cmd_campaign)
 
     table = sub.add_parser(
         "table", help="Theta* of every scenario with a paper_theta beside the paper's"

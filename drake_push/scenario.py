@@ -235,7 +235,10 @@ def _check_yaml_types(node, schema, path: str) -> None:
         for i, value in enumerate(node):
             _check_yaml_types(value, item, f"{path}[{i}]")
         return
-    if schema is float:
+    if schema is bool:
+        if not isinstance(node, bool):
+            raise ConfigError(path, f"must be true or false, got {node!r}")
+    elif schema is float:
         if isinstance(node, bool) or not isinstance(node, (int, float)):
             raise ConfigError(path, f"must be a number, got {node!r}")
     elif schema is int:

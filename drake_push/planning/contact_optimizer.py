@@ -438,6 +438,9 @@ def optimize_contacts(
     starts = starts or scenario.optimizer.starts
     if starts < 1:
         raise ConfigError("starts", f"must be >= 1, got {starts}")
+    from drake_push.feasibility import check_feasible
+
+    check_feasible(scenario)
     optimizer = ContactOptimizer(scenario)
     rng = np.random.default_rng(scenario.optimizer.seed)
     initial = [None] + [optimizer.random_initial_theta(rng) for _ in range(starts - 1)]
