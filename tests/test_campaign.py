@@ -162,7 +162,7 @@ def test_random_tasks_cover_the_documented_ranges_and_turn_both_ways():
     assert min(turns) < -0.2 and max(turns) > 0.2  # left and right
     assert {d["robots"] for d in drawn} == {2, 3, 4}
     g = c.generator
-    for s, d in draws:
+    for s, _ in draws:
         assert g.semi_axes.low <= s.object.semi_axis_b <= s.object.semi_axis_a <= g.semi_axes.high
         assert g.mass.low <= s.object.mass <= g.mass.high
         assert g.object_floor.low <= s.friction.object_floor <= g.object_floor.high
