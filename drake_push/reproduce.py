@@ -200,7 +200,7 @@ def _fmt(v):
     return "[" + ", ".join(f"{x:.3f}" for x in v) + "]"
 
 
-def _claims(runs: dict) -> list[tuple[str, str, bool]]:
+def _claims(runs: dict, optima: dict) -> list[tuple[str, str, bool]]:
     o, b = runs["paper_bspline_3_optimal"], runs["paper_bspline_3_baseline"]
 
     def second_half_std(run):
@@ -217,9 +217,10 @@ def _claims(runs: dict) -> list[tuple[str, str, bool]]:
         return float(f.std() / f.mean())
 
     two = runs["paper_bspline_2_optimal"].metrics
+    # the heading the optimiser's own plan predicts (what "the object turns" is about)
     plan_turn = [
-        min(float(np.min(run.result.logs["desired_pose"][:, 2])), 0.0)
-        for run in (runs["paper_polynomial_3_optimal"], runs["paper_diagonal_2_optimal"])
+        min(float(np.min(optima[name][1].poses[:, 2])), 0.0)
+        for name in ("paper_polynomial_3", "paper_diagonal_2")
     ]
     o_m, b_m = o.metrics, b.metrics
     return [
@@ -329,7 +330,7 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "| claim | measured | holds? |",
         "|---|---|---|",
     ]
-    for claim, measured, holds in _claims(by_key):
+    for claim, measured, holds in _claims(by_key, optima):
         lines.append(f"| {claim} | {measured} | {'holds' if holds else 'does not hold'} |")
     lines += ["", "## Figures", ""] + [f"- ![{f}]({f})" for f in figures]
     lines += [

@@ -49,9 +49,12 @@ def test_overlapping_contacts_are_refused_before_simulating():
     with pytest.raises(ConfigError, match="overlap") as info:
         build_diagram(scenario, [4.75, 4.65, 3.0])
     assert info.value.field == "theta"
-    # the paper's own Theta* overlaps on the SPEC's 0.25 x 0.10 m ellipse
+    # the paper's own Theta* overlaps on the half-size (0.25 x 0.10 m) ellipse ...
+    small = load_scenario("small_bspline_3")
     with pytest.raises(ConfigError, match="overlap"):
-        check_theta(scenario, scenario.paper_theta)
+        check_theta(small, small.paper_theta)
+    # ... and leaves its robots apart on the 0.5 x 0.2 m one (issue 11)
+    check_theta(scenario, scenario.paper_theta)
 
 
 def test_knocked_off_robot_returns_and_the_task_goes_on():

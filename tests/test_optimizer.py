@@ -100,7 +100,7 @@ def test_angular_gap_mode_keeps_robots_apart(small_scenario):
 def test_too_many_robots_is_refused(small_scenario):
     with pytest.raises(ConfigError) as info:
         ContactOptimizer(
-            replace(small_scenario, robots={"count": 16}, baseline_theta=[], paper_theta=[])
+            replace(small_scenario, robots={"count": 30}, baseline_theta=[], paper_theta=[])
         )
     assert info.value.field == "robots.count" and "fit" in str(info.value)
     with pytest.raises(ConfigError, match=r"robots\.count"):
