@@ -10,6 +10,13 @@
 
 The plant (:mod:`drake_push.sim.plant`) holds the floor, the object and the robots;
 :class:`ContactForceMeter` reads the achieved forces from its contact results.
+
+Measurement path, sensor to estimator: ``ObjectPoseSensor`` (true pose; NaN during an
+injected dropout), then, only when configured, Gaussian noise (``controller.pose_noise_*``),
+then :class:`~drake_push.systems.sensor_faults.PoseSensorFaults` (``controller.pose_rate``:
+a measurement every ``round((1 / rate) / period)`` ticks, NaN between; then
+``controller.pose_delay``: ``round(delay / period)`` ticks late). Unconfigured faults add
+no systems, so the default diagram is the fault-free one.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ from drake_push.systems.allocator import ContactForceAllocator
 from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.robot_controller import PhaseSupervisor, RobotController
+from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
 from drake_push.systems.trajectory_source import TaskTrajectorySource
 from drake_push.systems.wrench_controller import WrenchController
 from drake_push.tasks import Task, make_task
@@ -160,6 +168,11 @@ def build_diagram(
         builder.Connect(measured, adder.get_input_port(0))
         builder.Connect(scale.get_output_port(), adder.get_input_port(1))
         measured = adder.get_output_port()  # seeded through the context (see simulate)
+    every, delay = pose_fault_ticks(c)  # rate and delay in whole control ticks
+    if every > 1 or delay > 0:
+        faults = add("pose_sensor_faults", PoseSensorFaults(period, every=every, delay=delay))
+        builder.Connect(measured, faults.get_measured_pose_input_port())
+        measured = faults.get_delivered_pose_output_port()
 
     estimator = add(
         "object_state_estimator",
@@ -167,6 +180,8 @@ def build_diagram(
             period,
             measurement_noise=(c.pose_noise_position, c.pose_noise_orientation),
             accel_noise=(c.estimator_acceleration_noise, c.estimator_angular_acceleration_noise),
+            measurement_every=every,
+            measurement_delay=delay,
         ),
     )
     builder.Connect(measured, estimator.get_measured_pose_input_port())

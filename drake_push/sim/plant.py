@@ -1,17 +1,47 @@
 """The Drake ``MultibodyPlant`` that stands in for the paper's CoppeliaSim scene (SPEC section 6).
 
 Frames and units: world W has z up and the floor surface at z = 0; gravity is
-``-9.81 m/s^2`` along W-z. The object frame B sits at the object's centre of mass, x along
-the semi-axis ``a``; its pose is reported as ``[x, y, yaw]`` in W (m, m, rad). Robots are
+``-9.81 m/s^2`` along W-z. The object frame B sits at the geometric centre of the
+ellipse, at mid-height, x along the semi-axis ``a``; its pose is reported as
+``[x, y, yaw]`` in W (m, m, rad): what the pose sensor measures, like motion-capture
+markers. The centre of mass is at ``truth.com_offset`` in B (default: at Bo). Robots are
 reported by the world x-y position of their cylinder's axis (m). Forces in N, torques in
 N m, SI throughout.
+
+Nominal and true parameters (SPEC section 10): the plant is built from the **true**
+parameters, :func:`~drake_push.scenario.true_parameters` (``truth`` where given, the
+nominal ``object`` / ``friction`` values elsewhere); the controller keeps the nominal
+ones. With the default truth the plant is exactly the nominal one (same construction).
 
 Model:
 
 - **Floor**: a compliant hydroelastic ``HalfSpace`` on the world body (top at z = 0), slab
-  thickness :data:`FLOOR_SLAB_THICKNESS`, modulus ``plant.floor_hydroelastic_modulus``.
-- **Object**: a free body with mass ``object.mass`` and inertia ``object.inertia`` about
-  the vertical axis. Roll/pitch inertia is a modelling choice: the paper's
+  thickness :data:`FLOOR_SLAB_THICKNESS`, modulus ``plant.floor_hydroelastic_modulus``,
+  so pressure = modulus x depth / slab thickness.
+- **Patch floor** (``truth.floor_patches.size > 0``, :mod:`drake_push.sim.floor`): the
+  half space is replaced by one compliant hydroelastic cube of side ``size`` per patch
+  over the region the task can reach (:func:`~drake_push.sim.floor.floor_patch_grid`;
+  there is no floor beyond it), top face at z = 0, each with its own friction. Drake's
+  compliant box pressure is ``E_cube x (distance to the boundary) / (size / 2)``, so
+  below the top face it rises at ``E_cube / (size / 2)`` per metre of depth;
+  ``E_cube = modulus x (size / 2) / FLOOR_SLAB_THICKNESS`` makes that the half space's
+  ``modulus / FLOOR_SLAB_THICKNESS``: the object sinks to the same depth and meets the
+  same pressure (checked in ``tests/test_truth.py``), except in a band as wide as the
+  penetration (~40 um) along the patch edges, where the pressure is that of the
+  distance to the cube's side. The cube is a compliant ``Convex`` of its 8 corners:
+  Drake meshes it as 12 tetrahedra from the faces to the centre, with pressure 0 on the
+  boundary and ``E_cube`` at the centre, which for a cube is exactly the box's
+  distance field, but the contact surface has fewer polygons than with Drake's
+  44-tetrahedron ``Box`` mesh (a step 30 % faster; a thin slab is slower still, its
+  medial-axis tetrahedra cut the top layer further). In ``point`` mode the patches are
+  ``Box`` es (exact sphere-box point contact). An object over several patches gets one
+  contact surface per patch, cut into more polygons than on the half space: the speed
+  cost is measured in :mod:`drake_push.sim.floor`.
+- **Object**: a free body with the true mass and the true inertia about the vertical
+  axis through its centre of mass (``truth.mass``, ``truth.inertia``; default
+  ``object.mass``, ``object.inertia``), the centre of mass at ``truth.com_offset`` in B
+  at mid-height; the hydroelastic floor then carries the non-uniform pressure that
+  balances it. Roll/pitch inertia is a modelling choice: the paper's
   ``J_o = 0.0072 kg m^2`` is that of a 0.5 m x 0.2 m *rectangle*, larger than an elliptic
   cylinder's ``m (a^2 + b^2) / 4`` (0.0054 kg m^2), so the lamina's ``Ixx + Iyy = Izz``
   relation cannot be kept with a real footprint. We use ``Ixx = Iyy = Izz / 2 + m h^2 / 12``,
@@ -49,8 +79,15 @@ Model:
   :func:`floor_vertical_stiffness`, the same as the hydroelastic floor's), which
   reproduces a uniform pressure and hence the same limit surface.
 - **Friction**: Drake combines per-geometry coefficients as ``2 mu1 mu2 / (mu1 + mu2)``;
-  :func:`geometry_friction` chooses per-geometry values so that the *pairs* get
-  ``friction.object_floor`` and ``friction.robot_object``.
+  :func:`geometry_friction` chooses per-geometry values so that the *pairs* get the true
+  object-floor and robot-object coefficients (``truth.object_floor`` /
+  ``truth.robot_object``, default ``friction.*``). On a patch floor the object's
+  geometry keeps that coefficient and each patch cube gets
+  :func:`~drake_push.sim.floor.patch_geometry_friction` of its patch's pair value, so the
+  object-patch pair meets :func:`~drake_push.sim.floor.patch_friction` and the
+  robot-object pair is unchanged. The ``point``-mode contact spheres touch the patch
+  boxes the same way (a sphere within ~0.3 mm, ``sqrt(2 radius depth)``, of a patch edge
+  touches both boxes, the neighbour's at its edge).
 - **Discrete contact approximation**: ``lagged`` (Drake 1.51's default) unless the caller
   asks otherwise. SAP (and ``similar``) show Drake's documented "gliding" artefact, and
   here it is gross: a sliding object gets a spurious separation velocity of about
@@ -66,6 +103,7 @@ Model:
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from dataclasses import dataclass, field
@@ -76,7 +114,9 @@ from pydrake.geometry import (
     AddCompliantHydroelasticPropertiesForHalfSpace,
     AddContactMaterial,
     AddRigidHydroelasticProperties,
+    Box,
     CollisionFilterDeclaration,
+    Convex,
     Cylinder,
     GeometryId,
     GeometrySet,
@@ -106,7 +146,8 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_push.errors import ConfigError
-from drake_push.scenario import Scenario
+from drake_push.scenario import Scenario, true_parameters
+from drake_push.sim.floor import floor_patch_grid, patch_friction, patch_geometry_friction
 from drake_push.sim.mesh import bottom_face_cells, elliptic_prism_mesh_path
 
 GRAVITY = 9.81  # [m/s^2]
@@ -149,16 +190,26 @@ class PlantHandles:
     robot_instances: list[ModelInstanceIndex]  # one per robot, "robot_0", ...
     robot_bodies: list[RigidBody]  # the cylinder body of each robot
     robot_geometries: list[GeometryId]  # the robots' collision geometries
-    floor_geometry: GeometryId
+    floor_geometry: GeometryId  # the half space, or the first patch cube of a patch floor
     # (x joint, y joint) of each robot; their translations are the robot's world x, y [m].
     robot_joints: list[tuple[PrismaticJoint, PrismaticJoint]] = field(default_factory=list)
     object_height: float = 0.0  # prism height [m]
     # The object's geometries that touch the floor: [object_geometry], or the contact
     # spheres under contact_model "point".
     object_floor_geometries: list[GeometryId] = field(default_factory=list)
+    # Every floor geometry: [floor_geometry], or one cube per patch.
+    floor_geometries: list[GeometryId] = field(default_factory=list)
+    # Patch floor only: geometry -> (i, j) patch index, and -> object-patch pair friction.
+    floor_patch_index: dict[GeometryId, tuple[int, int]] = field(default_factory=dict)
+    floor_patch_friction: dict[GeometryId, float] = field(default_factory=dict)
 
 
-def geometry_friction(mu_floor_pair: float, mu_robot_pair: float) -> tuple[float, float, float]:
+def geometry_friction(
+    mu_floor_pair: float,
+    mu_robot_pair: float,
+    *,
+    fields: tuple[str, str] = ("friction.object_floor", "friction.robot_object"),
+) -> tuple[float, float, float]:
     """Per-geometry friction coefficients ``(floor, object, robot)`` for the wanted pairs.
 
     Drake combines two geometries' coefficients as ``mu = 2 mu1 mu2 / (mu1 + mu2)``. With
@@ -168,17 +219,18 @@ def geometry_friction(mu_floor_pair: float, mu_robot_pair: float) -> tuple[float
     exists only for ``mu_robot_pair < 2 mu_floor_pair``.
 
     Raises :class:`~drake_push.errors.ConfigError` (a ``ValueError``) naming the scenario
-    field otherwise.
+    field (``fields``: the floor pair's, the robot pair's) otherwise.
     """
     mu_f, mu = float(mu_floor_pair), float(mu_robot_pair)
+    floor_field, robot_field = fields
     if not (math.isfinite(mu_f) and mu_f > 0):
-        raise ConfigError("friction.object_floor", f"must be > 0, got {mu_floor_pair}")
+        raise ConfigError(floor_field, f"must be > 0, got {mu_floor_pair}")
     if not (math.isfinite(mu) and mu >= 0):
-        raise ConfigError("friction.robot_object", f"must be >= 0, got {mu_robot_pair}")
+        raise ConfigError(robot_field, f"must be >= 0, got {mu_robot_pair}")
     if mu >= 2 * mu_f:
         raise ConfigError(
-            "friction.robot_object",
-            f"must be < 2 friction.object_floor = {2 * mu_f} for Drake's combination rule "
+            robot_field,
+            f"must be < 2 {floor_field} = {2 * mu_f} for Drake's combination rule "
             f"2 mu1 mu2 / (mu1 + mu2) to reach it with object friction {mu_f}, got {mu}",
         )
     mu_robot = mu * mu_f / (2 * mu_f - mu)
@@ -195,12 +247,14 @@ def floor_vertical_stiffness(scenario: Scenario) -> float:
     return scenario.plant.floor_hydroelastic_modulus * area / FLOOR_SLAB_THICKNESS
 
 
-def _object_inertia(mass: float, izz: float, height: float) -> SpatialInertia:
-    """Central spatial inertia of the object, about Bo, in B (see the module docstring)."""
+def _object_inertia(
+    mass: float, izz: float, height: float, com_offset=(0.0, 0.0)
+) -> SpatialInertia:
+    """Spatial inertia of the object about Bo, in B: central inertia ``diag(ixx, ixx,
+    izz)`` (see the module docstring) at the centre of mass ``[com_offset, 0]`` in B."""
     ixx = 0.5 * izz + mass * height**2 / 12.0
-    return SpatialInertia.MakeFromCentralInertia(
-        mass, np.zeros(3), RotationalInertia(ixx, ixx, izz)
-    )
+    p_BoBcm = np.array([float(com_offset[0]), float(com_offset[1]), 0.0])
+    return SpatialInertia.MakeFromCentralInertia(mass, p_BoBcm, RotationalInertia(ixx, ixx, izz))
 
 
 def add_pushing_plant(
@@ -213,11 +267,13 @@ def add_pushing_plant(
 
     The plant is discrete (``plant.time_step``) with ``plant.contact_model`` and the given
     discrete contact approximation (``lagged`` by default; ``sap``, ``similar`` possible,
-    see the module docstring). Nothing is connected: the caller feeds each robot's
+    see the module docstring). It uses the true parameters (``scenario.truth``, see the
+    module docstring). Nothing is connected: the caller feeds each robot's
     ``get_desired_state_input_port(robot_instance)`` (``[q_x, q_y, v_x, v_y]``, W, m and m/s)
     and may leave the actuation (feed-forward) ports unconnected (zero).
     """
-    obj, robots, fric, cfg = scenario.object, scenario.robots, scenario.friction, scenario.plant
+    obj, robots, cfg = scenario.object, scenario.robots, scenario.plant
+    true, truth = true_parameters(scenario), scenario.truth
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(
             time_step=cfg.time_step,
@@ -227,28 +283,44 @@ def add_pushing_plant(
         builder,
     )
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -GRAVITY])
-    mu_floor, mu_object, mu_robot = geometry_friction(fric.object_floor, fric.robot_object)
+    mu_floor, mu_object, mu_robot = geometry_friction(
+        true.object_floor,
+        true.robot_object,
+        fields=(
+            "friction.object_floor" if truth.object_floor is None else "truth.object_floor",
+            "friction.robot_object" if truth.robot_object is None else "truth.robot_object",
+        ),
+    )
     world = plant.world_body()
 
-    # Floor: HalfSpace's outward normal is its frame's +z, boundary through its origin.
-    floor_props = ProximityProperties()
-    AddCompliantHydroelasticPropertiesForHalfSpace(
-        FLOOR_SLAB_THICKNESS, cfg.floor_hydroelastic_modulus, floor_props
-    )
-    AddContactMaterial(
-        dissipation=cfg.floor_dissipation,
-        point_stiffness=POINT_STIFFNESS_FLOOR,
-        friction=CoulombFriction(mu_floor, mu_floor),
-        properties=floor_props,
-    )
-    floor_geometry = plant.RegisterCollisionGeometry(
-        world, RigidTransform(), HalfSpace(), "floor", floor_props
-    )
+    patch_index, patch_mu = {}, {}
+    if truth.floor_patches.size > 0:
+        patch_index, patch_mu = _add_patch_floor(plant, scenario, true.object_floor, mu_object)
+        floor_geometries = list(patch_index)
+    else:
+        # Floor: HalfSpace's outward normal is its frame's +z, boundary through its origin.
+        floor_props = ProximityProperties()
+        AddCompliantHydroelasticPropertiesForHalfSpace(
+            FLOOR_SLAB_THICKNESS, cfg.floor_hydroelastic_modulus, floor_props
+        )
+        AddContactMaterial(
+            dissipation=cfg.floor_dissipation,
+            point_stiffness=POINT_STIFFNESS_FLOOR,
+            friction=CoulombFriction(mu_floor, mu_floor),
+            properties=floor_props,
+        )
+        floor_geometries = [
+            plant.RegisterCollisionGeometry(
+                world, RigidTransform(), HalfSpace(), "floor", floor_props
+            )
+        ]
 
     # Object.
     object_instance = plant.AddModelInstance("object")
     object_body = plant.AddRigidBody(
-        "object", object_instance, _object_inertia(obj.mass, obj.inertia, obj.height)
+        "object",
+        object_instance,
+        _object_inertia(true.mass, true.inertia, obj.height, true.com_offset),
     )
     mesh_path = elliptic_prism_mesh_path(
         obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
@@ -327,10 +399,11 @@ def add_pushing_plant(
 
     # Robots never touch the floor; filtering the pair also keeps it out of the narrow phase.
     filters = CollisionFilterDeclaration()
+    floor_set = GeometrySet(floor_geometries)
     if robot_geometries:
-        filters.ExcludeBetween(GeometrySet(floor_geometry), GeometrySet(robot_geometries))
+        filters.ExcludeBetween(floor_set, GeometrySet(robot_geometries))
     if cfg.contact_model == "point":  # only the contact spheres touch the floor
-        filters.ExcludeBetween(GeometrySet(floor_geometry), GeometrySet(object_geometry))
+        filters.ExcludeBetween(floor_set, GeometrySet(object_geometry))
         if robot_geometries:
             filters.ExcludeBetween(
                 GeometrySet(object_floor_geometries), GeometrySet(robot_geometries)
@@ -347,11 +420,53 @@ def add_pushing_plant(
         robot_instances=robot_instances,
         robot_bodies=robot_bodies,
         robot_geometries=robot_geometries,
-        floor_geometry=floor_geometry,
+        floor_geometry=floor_geometries[0],
         robot_joints=robot_joints,
         object_height=obj.height,
         object_floor_geometries=object_floor_geometries,
+        floor_geometries=floor_geometries,
+        floor_patch_index=patch_index,
+        floor_patch_friction=patch_mu,
     )
+
+
+def _add_patch_floor(
+    plant: MultibodyPlant, scenario: Scenario, mu_f_true: float, mu_object: float
+) -> tuple[dict[GeometryId, tuple[int, int]], dict[GeometryId, float]]:
+    """One compliant hydroelastic cube per patch of
+    :func:`~drake_push.sim.floor.floor_patch_grid`, top face at z = 0, with the
+    half space's pressure gradient (see the module docstring) and the friction that
+    makes the object-patch pair meet :func:`~drake_push.sim.floor.patch_friction`.
+    Returns ``geometry -> (i, j)`` and ``geometry -> pair coefficient``."""
+    patches, cfg = scenario.truth.floor_patches, scenario.plant
+    i_range, j_range = floor_patch_grid(scenario)
+    size = patches.size
+    modulus = cfg.floor_hydroelastic_modulus / FLOOR_SLAB_THICKNESS * (0.5 * size)
+    if cfg.contact_model == "point":  # exact sphere-box point contact
+        cube = Box(size, size, size)
+    else:  # the same pressure field as a Box, from 12 tetrahedra instead of 44
+        corners = 0.5 * size * np.array(list(itertools.product((-1.0, 1.0), repeat=3))).T
+        cube = Convex(corners, "floor_patch")
+    world = plant.world_body()
+    index, pair_mu = {}, {}
+    for i in i_range:
+        for j in j_range:
+            mu_pair = patch_friction(mu_f_true, patches, i, j)
+            mu_patch = patch_geometry_friction(mu_pair, mu_object)
+            props = ProximityProperties()
+            AddCompliantHydroelasticProperties(size, modulus, props)
+            AddContactMaterial(
+                dissipation=cfg.floor_dissipation,
+                point_stiffness=POINT_STIFFNESS_FLOOR,
+                friction=CoulombFriction(mu_patch, mu_patch),
+                properties=props,
+            )
+            X_WP = RigidTransform([(i + 0.5) * size, (j + 0.5) * size, -0.5 * size])
+            geometry = plant.RegisterCollisionGeometry(
+                world, X_WP, cube, f"floor_patch_{i}_{j}", props
+            )
+            index[geometry], pair_mu[geometry] = (i, j), mu_pair
+    return index, pair_mu
 
 
 def _add_contact_spheres(

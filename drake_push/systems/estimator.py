@@ -1,4 +1,7 @@
-"""Object pose measurement and velocity estimation (SPEC section 6, paper Sec. V-B)."""
+"""Object pose measurement and velocity estimation (SPEC section 6, paper Sec. V-B).
+
+Sensing faults (lower rate, delay) are injected between the two by
+:class:`~drake_push.systems.sensor_faults.PoseSensorFaults`."""
 
 from __future__ import annotations
 
@@ -76,14 +79,26 @@ class ObjectStateEstimator(LeafSystem):
     Per axis (x, y, theta, independently) the state is ``[position, velocity]`` with
     ``position' = velocity``, ``velocity'`` white noise of spectral density
     ``accel_noise^2`` and the measurement ``position + N(0, measurement_noise^2)``,
-    sampled every ``period`` seconds. The filter uses the steady-state gains of that
-    model (the Riccati recursion iterated to convergence at construction), so a tick is a
-    few multiplications: for a time-invariant model the time-varying filter converges
-    to these gains within a fraction of a second anyway. The theta innovation is wrapped
-    to (-pi, pi]. A measurement containing NaN or inf is rejected (the filter only
-    predicts) and counted in ``rejected_measurements``: it never reaches the controller.
-    The filter starts at :meth:`set_initial_estimate`, or else at its first valid
-    measurement with zero velocity. Outputs are in W.
+    sampled every ``measurement_every`` ticks of ``period`` seconds (default: every
+    tick). The filter ticks every ``period`` (it predicts on every tick) and uses the
+    steady-state gains of that model (the Riccati recursion over one measurement interval
+    ``measurement_every x period`` iterated to convergence at construction), so a tick
+    is a few multiplications: for a time-invariant model the time-varying filter
+    converges to these gains within a fraction of a second anyway. The theta innovation
+    is wrapped to (-pi, pi]. A measurement containing NaN or inf is rejected (the filter
+    only predicts): it never reaches the controller. The filter starts at
+    :meth:`set_initial_estimate`, or else at its first valid measurement with zero
+    velocity. Outputs are in W.
+
+    ``rejected_measurements`` counts the real dropouts only: the ticks ``k = round(t /
+    period)`` on which a measurement was due but was NaN or inf. A measurement is due on
+    tick ``k`` when ``k >= measurement_delay`` and ``(k - measurement_delay) %
+    measurement_every == 0``, the schedule of
+    :class:`~drake_push.systems.sensor_faults.PoseSensorFaults`: the NaN ticks between
+    the sensor's samples and the first ``measurement_delay`` ticks (nothing has arrived
+    yet) are not counted. With the defaults (every tick, no delay) every rejected
+    measurement counts. The delay is used for this bookkeeping only: the filter treats a
+    delayed measurement as current (it does not compensate the delay).
     """
 
     def __init__(
@@ -92,9 +107,17 @@ class ObjectStateEstimator(LeafSystem):
         *,
         measurement_noise: tuple[float, float] = (1e-3, 1e-3),
         accel_noise: tuple[float, float] = (0.05, 0.3),
+        measurement_every: int = 1,
+        measurement_delay: int = 0,
     ):
         super().__init__()
-        self._period = h = period
+        if not (isinstance(measurement_every, int) and measurement_every >= 1):
+            raise ValueError(f"measurement_every must be an integer >= 1, got {measurement_every}")
+        if not (isinstance(measurement_delay, int) and measurement_delay >= 0):
+            raise ValueError(f"measurement_delay must be an integer >= 0, got {measurement_delay}")
+        self._period = period
+        self._every, self._delay = measurement_every, measurement_delay
+        h = measurement_every * period  # the measurement interval
         std_pos, std_rot = (max(s, 1e-4) for s in measurement_noise)
         R = np.array([std_pos, std_pos, std_rot]) ** 2
         qa = np.array([accel_noise[0], accel_noise[0], accel_noise[1]]) ** 2
@@ -108,7 +131,7 @@ class ObjectStateEstimator(LeafSystem):
             if np.allclose(P_new, P, rtol=1e-12, atol=0):
                 break
             P = P_new
-        self.gains = K  # (3, 2): [position gain, velocity gain] per axis
+        self.gains = K  # (3, 2): [position gain, velocity gain] per axis, per measurement
         self._measured_input = self.DeclareVectorInputPort("measured_pose", 3)
         # state: pose (3), velocity (3), initialised flag, rejected count
         self._state = self.DeclareDiscreteState(8)
@@ -144,6 +167,13 @@ class ObjectStateEstimator(LeafSystem):
         x[6] = 1.0
         context.get_mutable_discrete_state(self._state).SetFromVector(x)
 
+    def _due(self, context) -> bool:
+        """Whether a measurement was due on this tick (see the class docstring)."""
+        if self._every == 1 and self._delay == 0:
+            return True
+        k = round(context.get_time() / self._period) - self._delay
+        return k >= 0 and k % self._every == 0
+
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value().copy()
         z = self._measured_input.Eval(context)
@@ -151,7 +181,7 @@ class ObjectStateEstimator(LeafSystem):
         if x[6] == 0.0:  # not initialised yet
             if valid:
                 x[:3], x[3:6], x[6] = z, 0.0, 1.0
-            else:
+            elif self._due(context):
                 x[7] += 1
             discrete_state.set_value(self._state, x)
             return
@@ -161,7 +191,7 @@ class ObjectStateEstimator(LeafSystem):
             innovation[2] = (innovation[2] + np.pi) % (2 * np.pi) - np.pi
             x[:3] += self.gains[:, 0] * innovation
             x[3:6] += self.gains[:, 1] * innovation
-        else:
+        elif self._due(context):
             x[7] += 1
         x[2] = (x[2] + np.pi) % (2 * np.pi) - np.pi
         discrete_state.set_value(self._state, x)
