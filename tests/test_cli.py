@@ -48,7 +48,7 @@ def test_optimize_json(small_yaml, capsys):
         ("object.inertia", 0.0, [], "object.inertia"),
         ("robots.radius", 0.0, [], "robots.radius"),
         ("friction.robot_object", -0.2, [], "friction.robot_object"),
-        ("robots.count", 16, [], "robots.count"),
+        ("robots.count", 30, [], "robots.count"),
         ("task.points", [], [], "task.points"),
         ("task.points", [[0.0, 0.0], [float("nan"), 1.0]], [], "task.points[1]"),
         ("typo_key", 1, [], "typo_key"),

@@ -119,7 +119,11 @@ def test_one_millisecond_reference_gives_the_same_path():
 
 def test_simulate_cli_writes_metrics_and_plots(tmp_path, capsys):
     text = (DIAGRAMS_DIR / "paper_bspline_3.yaml").read_text()
-    text = text.replace("duration: 40.0", "duration: 4.0").replace("knots: 100", "knots: 20")
+    # a 4 s task slow enough for the robots: the first 0.2 m of the path, along +y
+    start = text.index("  points:")
+    end = text.index("  orientation:", start)
+    text = text[:start] + "  points: [[0, 0], [0, 0.07], [0, 0.14], [0, 0.2]]\n" + text[end:]
+    text = text.replace("duration: 40.0", "duration: 4.0") + "optimizer: {knots: 20}\n"
     path = tmp_path / "short.yaml"
     path.write_text(text)
     out = tmp_path / "out"

@@ -141,7 +141,8 @@ def test_geometry_friction_rejects_unreachable_pairs():
 
 
 def _scenario(**plant):
-    return replace(load_scenario("paper_bspline_3"), plant=plant)
+    # the half-size object these measured figures were taken on (issue 11 re-sized paper_*)
+    return replace(load_scenario("small_bspline_3"), plant=plant)
 
 
 class _Rig:
