@@ -184,7 +184,7 @@ def test_perturbations_set_the_truth_relative_to_the_nominal():
         assert s.object == base.object and s.friction == base.friction  # nominal untouched
         masses.append(s.truth.mass / base.object.mass - 1)
         offsets.append(np.hypot(*s.truth.com_offset))
-        assert s.truth.floor_patches.size == 0.25 and s.truth.floor_patches.spread == 0.15
+        assert s.truth.floor_patches.size == 0.5 and s.truth.floor_patches.spread == 0.15
         assert s.controller.pose_delay == 0.02
         assert d["truth.mass"] == s.truth.mass
     assert -0.2 <= min(masses) < -0.1 and 0.1 < max(masses) <= 0.2
