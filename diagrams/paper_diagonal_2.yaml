@@ -32,6 +32,3 @@ task:
   orientation: 0.0    # rad
 baseline_theta: [5.497787143782138, 3.9269908169872414]  # [7/4, 5/4] pi
 paper_theta: [5.1868, 3.7398]
-plant:
-  time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
-  mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings

@@ -1,5 +1,5 @@
-# Half-size reading of paper_bspline_2 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with
-# the per-scenario settings tuned for it in earlier sessions. Paper Fig. 7: the same b-spline task as paper_bspline_3, pushed by 2 robots.
+# Half-size reading of paper_bspline_2 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with no
+# per-scenario overrides. Paper Fig. 7: the same b-spline task as paper_bspline_3, pushed by 2 robots.
 # The paper gives no 2-robot baseline; ours is [7/4, 5/4] pi, symmetric below the object.
 name: small_bspline_2
 description: "half-size object: b-spline (Fig. 7), 2 robots, same path as paper_bspline_3"
@@ -31,15 +31,3 @@ task:
   orientation: 0.0    # rad
 baseline_theta: [5.497787143782138, 3.9269908169872414]  # [7/4, 5/4] pi
 paper_theta: [5.497, 3.734]
-plant:
-  time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
-  mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-optimizer:
-  # With the default q_orientation = 1 the optimiser picks contacts ([5.50, 3.25] rad)
-  # whose plan turns the object by -1.2 rad; the closed loop cannot execute that (measured
-  # RMS position error 35 cm). Weighting orientation makes it choose [4.75, 3.15] rad.
-  q_orientation: 100.0   # 1/rad^2
-controller:
-  # ... and tracking the plan's (nearly constant) orientation: RMS 0.40 cm, both robots
-  # in contact 99 % of the task (holding 0 rad instead: 7.4 cm).
-  orientation_reference: plan

@@ -1,5 +1,5 @@
-# Half-size reading of paper_bspline_3 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with
-# the per-scenario settings tuned for it in earlier sessions. Paper Fig. 6 and 8: b-spline task, 3 robots, optimal vs baseline contacts.
+# Half-size reading of paper_bspline_3 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with no
+# per-scenario overrides. Paper Fig. 6 and 8: b-spline task, 3 robots, optimal vs baseline contacts.
 #
 # Reconstruction (the paper publishes only the picture): a clamped uniform cubic
 # B-spline that leaves the origin along +y, bends through a quarter turn and ends
@@ -36,6 +36,3 @@ task:
   orientation: 0.0    # rad
 baseline_theta: [5.497787143782138, 4.71238898038469, 3.9269908169872414]  # [7/4, 3/2, 5/4] pi
 paper_theta: [5.112, 4.623, 3.569]
-plant:
-  time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
-  mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings

@@ -1,5 +1,5 @@
-# Half-size reading of paper_diagonal_2 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with
-# the per-scenario settings tuned for it in earlier sessions. Paper Fig. 10 (simulation) and Fig. 11 (real robots): a path with a diagonal portion,
+# Half-size reading of paper_diagonal_2 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with no
+# per-scenario overrides. Paper Fig. 10 (simulation) and Fig. 11 (real robots): a path with a diagonal portion,
 # 2 robots.
 #
 # Reconstruction: straight segments at constant speed through the waypoints
@@ -31,12 +31,3 @@ task:
   orientation: 0.0    # rad
 baseline_theta: [5.497787143782138, 3.9269908169872414]  # [7/4, 5/4] pi
 paper_theta: [5.1868, 3.7398]
-plant:
-  time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
-  mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-controller:
-  # Track the orientation the optimiser predicts for these contacts (it turns the object
-  # by up to -0.6 rad) instead of holding 0 rad. Measured on this machine (full 36 s run):
-  # RMS position error 2.9 cm, against 11.3 cm holding 0. Heavier orientation weights in
-  # the optimiser (q_orientation 10 or 30) made it worse here (26-39 cm).
-  orientation_reference: plan

@@ -1,5 +1,5 @@
-# Half-size reading of paper_polynomial_3 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with
-# the per-scenario settings tuned for it in earlier sessions. Paper Fig. 9: polynomial task, 3 robots.
+# Half-size reading of paper_polynomial_3 (semi-axes 0.25 x 0.10 m, the SPEC's first reading), with no
+# per-scenario overrides. Paper Fig. 9: polynomial task, 3 robots.
 #
 # Reconstruction: one cubic segment in normalised time s = t/T,
 #   x(s) = 0.8 s^3,   y(s) = 1.2 s - 0.3 s^3,
@@ -28,11 +28,3 @@ task:
   orientation: 0.0    # rad
 baseline_theta: [5.497787143782138, 4.71238898038469, 3.9269908169872414]  # [7/4, 3/2, 5/4] pi
 paper_theta: [5.1121, 4.6237, 3.5693]
-plant:
-  time_step: 0.0078125  # s, 1/128 s = one plant step per control tick (1 ms: same path, see tests)
-  mesh_rings: 2       # bottom-face rings; the floor friction is within 0.2 % at 1-8 rings
-optimizer:
-  # A heavier orientation weight makes the optimiser pick contacts that can hold the
-  # orientation the closed loop holds. Measured on this machine (full 35 s run):
-  # RMS position error 0.75 cm, against 2.35 cm with the default q_orientation = 1.
-  q_orientation: 100.0   # 1/rad^2

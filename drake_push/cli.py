@@ -107,16 +107,25 @@ def _cmd_simulate(args) -> int:
     from pathlib import Path
 
     from drake_push.diagram import check_theta
+    from drake_push.planning.contact_optimizer import ContactOptimizer
     from drake_push.simulate import simulate
 
     scenario = _load(args)
     theta = check_theta(scenario, resolve_contacts(scenario, args.contacts))
+    plan_rms = ContactOptimizer(scenario).evaluate(theta).rms_position_error()
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}_{args.contacts}"
-    result = simulate(scenario, theta, progress=not args.quiet, out_dir=out)
+    result = simulate(
+        scenario,
+        theta,
+        progress=not args.quiet,
+        out_dir=out,
+        plan_rms_position_error=plan_rms,
+    )
     m = result.metrics
     print(
         f"{scenario.name} Theta {np.round(theta, 4).tolist()}: RMS position error "
-        f"{m['rms_position_error_m'] * 100:.2f} cm, max {m['max_position_error_m'] * 100:.2f} cm, "
+        f"{m['rms_position_error_m'] * 100:.2f} cm (the plan predicts {plan_rms * 100:.2f} cm), "
+        f"max {m['max_position_error_m'] * 100:.2f} cm, "
         f"out of contact {np.round(m['out_of_contact_fraction'], 3).tolist()}, "
         f"real-time factor {m['real_time_factor']:.1f}"
     )

@@ -39,14 +39,15 @@ from pydrake.systems.primitives import (
 from drake_push.errors import ConfigError
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
-from drake_push.model.limit_surface import LimitSurface
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
+from drake_push.planning.problem import nominal_limit_surface
 from drake_push.scenario import Scenario
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.systems.allocator import ContactForceAllocator
 from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
+from drake_push.systems.gains import derive_gains
 from drake_push.systems.robot_controller import PhaseSupervisor, RobotController
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
 from drake_push.systems.trajectory_source import TaskTrajectorySource
@@ -136,13 +137,9 @@ def build_diagram(
     shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
     contacts = shape.contact(theta, scenario.robots.radius)
     G = grasp_matrix(contacts)
+    gains = derive_gains(scenario, contacts)
     Fhat = friction_cone_matrix(scenario.friction.robot_object, n)
-    limit_surface = LimitSurface(
-        scenario.object.mass,
-        scenario.object.inertia,
-        scenario.friction.object_floor,
-        scenario.friction.v_eps,
-    )
+    limit_surface = nominal_limit_surface(scenario)
 
     builder = DiagramBuilder()
     handles = add_pushing_plant(builder, scenario)
@@ -213,8 +210,8 @@ def build_diagram(
         "wrench_controller",
         WrenchController(
             limit_surface,
-            kp=[c.kp_position, c.kp_position, c.kp_orientation],
-            kd=[c.kd_position, c.kd_position, c.kd_orientation],
+            kp=gains.kp,
+            kd=gains.kd,
         ),
     )
     builder.Connect(source.get_desired_pose_output_port(), wrench.get_desired_pose_input_port())
@@ -236,7 +233,7 @@ def build_diagram(
             period=period,
             rho=c.allocator_regularisation,
             solver=c.allocator_solver,
-            min_normal_force=c.min_contact_force,
+            min_normal_force=gains.min_normal_force,
         ),
     )
     builder.Connect(
@@ -249,10 +246,13 @@ def build_diagram(
             contacts,
             period=period,
             kp=c.kp_robot,
-            kv=c.kv_robot,
+            kv=gains.kv,
             max_speed=scenario.robots.max_speed,
             standoff=c.approach_standoff,
             kp_gap=c.kp_gap,
+            follow=c.follow_object,
+            separation=c.robot_separation,
+            radius=scenario.robots.radius,
         ),
     )
     builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())
@@ -261,6 +261,9 @@ def build_diagram(
     )
     builder.Connect(
         source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port()
+    )
+    builder.Connect(
+        estimator.get_estimated_velocity_output_port(), robots.get_estimated_velocity_input_port()
     )
     builder.Connect(
         allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()

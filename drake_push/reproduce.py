@@ -23,6 +23,7 @@ import numpy as np
 from drake_push.animation import animate_run
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.contact_optimizer import (
+    ContactOptimizer,
     baseline_theta,
     compare_with_paper,
     optimize_contacts,
@@ -100,6 +101,8 @@ def run_all(out: Path, *, animate: bool = True) -> dict:
         sim.run()
         run.result = sim.result()
         run.metrics = run.result.metrics
+        plan = ContactOptimizer(run.scenario).evaluate(run.theta)  # what the model predicts
+        run.metrics["plan_rms_position_error_m"] = plan.rms_position_error()
         folder = out / run.key
         shape = Ellipse(run.scenario.object.semi_axis_a, run.scenario.object.semi_axis_b)
         write_outputs(run.result, folder, shape)
@@ -307,15 +310,16 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "",
         "## Closed-loop runs",
         "",
-        "| run | figure | Theta [rad] | RMS pos. [cm] | max pos. [cm] | final [cm] | RMS orient. "
-        "[rad] | mean force per robot [N] | RMS residual | out of contact | min clearance "
-        "[mm] | alloc. failures | real-time factor |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| run | figure | Theta [rad] | plan RMS [cm] | RMS pos. [cm] | max pos. [cm] | final "
+        "[cm] | RMS orient. [rad] | mean force per robot [N] | RMS residual | out of contact | "
+        "min clearance [mm] | alloc. failures | real-time factor |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         m = r.metrics
         lines.append(
             f"| {r.key} | {r.figure} | {_fmt(m['theta'])} | "
+            f"{m['plan_rms_position_error_m'] * 100:.2f} | "
             f"{m['rms_position_error_m'] * 100:.2f} | "
             f"{m['max_position_error_m'] * 100:.2f} | {m['final_position_error_m'] * 100:.2f} | "
             f"{m['rms_orientation_error_rad']:.3f} | {_fmt(m['contact_force_mean_N'])} | "

@@ -53,6 +53,7 @@ class FrictionConfig:
     object_floor: float = 0.6  # mu_f, object-floor [-]
     robot_object: float = 0.2  # mu, robot-object [-]
     v_eps: float = 1e-3  # limit-surface speed regulariser (SPEC section 3) [m/s]
+    gamma: str = "paper"  # limit surface's gamma: paper (sqrt(J/m)) | footprint (SPEC 3)
 
 
 @dataclass
@@ -84,7 +85,7 @@ class OptimizerConfig:
 
     knots: int = 100  # number of time steps N [-]
     q_position: float = 1.0e4  # tracking weight on x and y [1/m^2]
-    q_orientation: float = 1.0  # tracking weight on theta [1/rad^2]
+    q_orientation: float = 0.0  # weight on theta [1/rad^2]; 0 = q_position a^2 (scale-free)
     r_effort: float = 1.0  # weight on the cone coefficients Lambda [1/N^2]
     v_ref: float = 0.0  # limit-surface linearisation speed; 0 = the task's mean speed [m/s]
     solver: str = "snopt"  # snopt | ipopt
@@ -104,16 +105,20 @@ class ControllerConfig:
 
     period: float = 0.0078125  # control period, 1/128 s, exact in binary [s]
     log_period: float = 0.03125  # sampling period of the logged time series, 1/32 s [s]
-    kp_position: float = 40.0  # K_P on x, y [N/m]
-    kp_orientation: float = 2.0  # K_P on theta [N m/rad]
-    kd_position: float = 20.0  # K_D on v_x, v_y [N s/m]
-    kd_orientation: float = 0.5  # K_D on omega [N m s/rad]
+    # Gains of eq. 10 in scale-free terms (drake_push/systems/gains.py): K_P = D Omega,
+    # K_D = zeta D, with D the damping the velocity-servoed robot team exerts on the object.
+    position_bandwidth: float = 1.0  # omega_p: rate at which a position error decays [1/s]
+    orientation_bandwidth: float = 1.0  # omega_theta: the same for the orientation [1/s]
+    velocity_feedback: float = 0.0  # zeta: extra damping from the estimated velocity [-]
     allocator_solver: str = "clarabel"  # clarabel | osqp
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
-    min_contact_force: float = 0.1  # normal-force preload each robot keeps; 0 = paper [N]
+    preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
+    min_preload: float = 0.1  # ... and at least this, 5x the 0.02 N "in contact" threshold [N]
     kp_robot: float = 2.0  # K_PR [1/s]
-    kv_robot: float = 0.02  # K_VR [m/(N s)]; 1 / plant.robot_damping: achieved = commanded
+    kv_robot: float = 0.0  # K_VR [m/(N s)]; 0 = 1 / plant.robot_damping (achieved = commanded)
     kp_gap: float = 10.0  # one-sided gain closing an open robot-object gap [1/s]
+    follow_object: bool = True  # robots follow the estimated surface along their normal
+    robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
     pose_noise_position: float = 0.0  # std of measured position noise [m]
@@ -121,7 +126,7 @@ class ControllerConfig:
     pose_delay: float = 0.0  # the pose measurement arrives this late (whole ticks) [s]
     pose_rate: float = 0.0  # pose measurements per second; 0 = one per control tick [Hz]
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
-    orientation_reference: str = "task"  # task (held, as the paper) | plan (optimiser theta_o(k))
+    orientation_reference: str = "plan"  # plan (optimiser's theta_o(k)) | task (held, as the paper)
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
 
 
@@ -129,11 +134,14 @@ class ControllerConfig:
 class PlantConfig:
     """The simulation plant (SPEC section 6)."""
 
-    time_step: float = 0.001  # MultibodyPlant discrete step [s]
+    # The defaults are the validated fast settings: one plant step per control tick (a 1 ms
+    # step gives the same path within 5 mm, tests/test_diagram.py) and a 2-ring bottom face
+    # (the floor friction is within 0.2 % at 1-8 rings, tests/test_plant.py).
+    time_step: float = 0.0078125  # MultibodyPlant discrete step, 1/128 s [s]
     contact_model: str = "hydroelastic_with_fallback"  # or hydroelastic | point
     floor_hydroelastic_modulus: float = 1.0e6  # compliant floor modulus [Pa]
     floor_dissipation: float = 5.0  # Hunt-Crossley dissipation [s/m]
-    mesh_rings: int = 8  # concentric rings of the object's bottom-face mesh [-]
+    mesh_rings: int = 2  # concentric rings of the object's bottom-face mesh [-]
     robot_damping: float = 50.0  # velocity-servo gain kd of the robot actuators [N s/m]
     robot_effort_limit: float = 20.0  # robot actuator force limit [N]
     robot_mass: float = 0.2  # [kg]
@@ -346,6 +354,7 @@ def validate(s: Scenario) -> None:
     _non_negative("friction.object_floor", f.object_floor, "")
     _non_negative("friction.robot_object", f.robot_object, "")
     _non_negative("friction.v_eps", f.v_eps, "m/s")
+    _choice("friction.gamma", f.gamma, ("paper", "footprint"))
     if f.object_floor == 0:
         raise ConfigError(
             "friction.object_floor", "must be > 0 (the quasi-static model needs floor friction)"
@@ -378,7 +387,7 @@ def validate(s: Scenario) -> None:
     if not (isinstance(opt.knots, int) and opt.knots >= 2):
         raise ConfigError("optimizer.knots", f"must be an integer >= 2, got {opt.knots}")
     _positive("optimizer.q_position", opt.q_position, "1/m^2")
-    _positive("optimizer.q_orientation", opt.q_orientation, "1/rad^2")
+    _non_negative("optimizer.q_orientation", opt.q_orientation, "1/rad^2")
     _positive("optimizer.r_effort", opt.r_effort, "1/N^2")
     _non_negative("optimizer.v_ref", opt.v_ref, "m/s")
     _choice("optimizer.solver", opt.solver, SOLVERS)
@@ -399,10 +408,11 @@ def validate(s: Scenario) -> None:
     _positive("controller.period", c.period, "s")
     _positive("controller.log_period", c.log_period, "s")
     for name in (
-        "kp_position",
-        "kp_orientation",
-        "kd_position",
-        "kd_orientation",
+        "position_bandwidth",
+        "orientation_bandwidth",
+        "velocity_feedback",
+        "preload",
+        "min_preload",
         "kp_robot",
         "kv_robot",
         "estimator_acceleration_noise",
@@ -410,8 +420,8 @@ def validate(s: Scenario) -> None:
         "pose_noise_position",
         "pose_noise_orientation",
         "approach_standoff",
-        "min_contact_force",
         "kp_gap",
+        "robot_separation",
     ):
         _non_negative(f"controller.{name}", getattr(c, name), "")
     _positive("controller.approach_tolerance", c.approach_tolerance, "m")

@@ -235,13 +235,21 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
 
 
 def simulate(
-    scenario: Scenario, theta, *, progress: bool = False, out_dir=None, seed: int = 0
+    scenario: Scenario,
+    theta,
+    *,
+    progress: bool = False,
+    out_dir=None,
+    seed: int = 0,
+    plan_rms_position_error: float | None = None,
 ) -> SimulationResult:
     """Simulates the closed loop at ``theta`` and, with ``out_dir``, writes
-    ``metrics.json``, ``log.npz`` and the plots there."""
+    ``metrics.json``, ``log.npz`` and the plots there. ``plan_rms_position_error`` (the
+    optimiser's own prediction at ``theta``, [m]) is reported beside the achieved error."""
     sim = PushingSimulation(scenario, theta, progress=progress, seed=seed)
     sim.run()
     result = sim.result()
+    result.metrics["plan_rms_position_error_m"] = plan_rms_position_error
     if out_dir is not None:
         shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
         result.files = write_outputs(result, Path(out_dir), shape)

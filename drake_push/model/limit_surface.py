@@ -34,6 +34,7 @@ class LimitSurface:
     inertia: float  # about the vertical axis through the CoM [kg m^2]
     mu_floor: float  # object-floor friction coefficient [-]
     v_eps: float = 1e-3  # speed regulariser [m/s]
+    gamma_override: float | None = None  # gamma [m] instead of sqrt(J / m), e.g. the footprint's
 
     def __post_init__(self):
         for name, value in (("mass", self.mass), ("inertia", self.inertia)):
@@ -43,10 +44,17 @@ class LimitSurface:
             raise ValueError(f"limit surface mu_floor must be >= 0, got {self.mu_floor}")
         if not (np.isfinite(self.v_eps) and self.v_eps >= 0):
             raise ValueError(f"limit surface v_eps must be >= 0 m/s, got {self.v_eps}")
+        if self.gamma_override is not None and not (
+            np.isfinite(self.gamma_override) and self.gamma_override > 0
+        ):
+            raise ValueError(f"limit surface gamma must be > 0 m, got {self.gamma_override}")
 
     @property
     def gamma(self) -> float:
-        """Radius of gyration ``sqrt(J_o / m)`` [m]."""
+        """``gamma`` [m]: the radius of gyration ``sqrt(J_o / m)`` (the paper's), unless
+        ``gamma_override`` gives another (e.g. :func:`footprint_radius`)."""
+        if self.gamma_override is not None:
+            return float(self.gamma_override)
         return float(np.sqrt(self.inertia / self.mass))
 
     @property
@@ -67,3 +75,16 @@ class LimitSurface:
         if not (np.isfinite(v_ref) and v_ref > 0):
             raise ValueError(f"reference speed v_ref must be > 0 m/s, got {v_ref}")
         return (v_ref / self.max_friction_force) * np.diag([1.0, 1.0, 1.0 / self.gamma**2])
+
+
+def footprint_radius(a: float, b: float, samples: int = 4096) -> float:
+    """Mean distance from the centre of a uniformly pressed elliptic footprint with
+    semi-axes ``a``, ``b`` [m]: ``c = (1 / (3 pi a b)) int_0^{2 pi} rho(phi)^3 dphi``.
+
+    A footprint spinning about its centre meets the friction torque ``mu_f m g c``, so
+    ``c`` is the plant's ``gamma`` of eq. 11 for pure spin (SPEC section 3): 0.122 m for
+    semi-axes 0.25 x 0.10 m, 0.244 m for 0.5 x 0.2 m.
+    """
+    phi = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+    rho = a * b / np.sqrt((b * np.cos(phi)) ** 2 + (a * np.sin(phi)) ** 2)
+    return float(np.mean(rho**3) * 2 * np.pi / (3 * np.pi * a * b))

@@ -95,9 +95,16 @@ class ContactPlacementResult:
     starts: int = 1
     all_costs: list[float] = field(default_factory=list)  # one per start (multi-start)
 
+    def rms_position_error(self) -> float:
+        """RMS of the plan's own predicted position error over the knots 1..N [m]: the
+        plan is *trackable* (SPEC section 9) when this is at most 1 cm."""
+        e = np.linalg.norm(self.poses[1:, :2] - self.desired_poses[1:, :2], axis=1)
+        return float(np.sqrt(np.mean(e**2)))
+
     def to_dict(self) -> dict:
         return {
             "theta": self.theta.tolist(),
+            "plan_rms_position_error_m": self.rms_position_error(),
             "cost": self.cost,
             "cost_tracking": self.cost_tracking,
             "cost_effort": self.cost_effort,

@@ -29,7 +29,7 @@ from scipy.optimize import nnls
 from drake_push.model.dynamics import rollout, rotation, step, world_to_body
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_block_derivatives, grasp_blocks
-from drake_push.model.limit_surface import LimitSurface
+from drake_push.model.limit_surface import LimitSurface, footprint_radius
 from drake_push.model.shapes import Ellipse, Shape
 from drake_push.scenario import Scenario
 from drake_push.tasks import Task, make_task
@@ -37,6 +37,28 @@ from drake_push.tasks import Task, make_task
 
 def _reverse_cumsum(a: np.ndarray) -> np.ndarray:
     return np.cumsum(a[::-1], axis=0)[::-1]
+
+
+def orientation_weight(scenario: Scenario) -> float:
+    """The tracking weight on theta [1/rad^2]: ``optimizer.q_orientation``, or with 0
+    (the default) ``q_position a^2``: an orientation error then costs what the
+    displacement ``a theta`` of the object's far end would (``a`` the major semi-axis).
+    With the paper's weight 1 the optimiser accepts turning the object by up to 1 rad to
+    save effort, which the closed loop cannot execute (README, "closed loop")."""
+    opt = scenario.optimizer
+    if opt.q_orientation > 0:
+        return opt.q_orientation
+    a = max(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    return opt.q_position * a**2
+
+
+def nominal_limit_surface(scenario: Scenario) -> LimitSurface:
+    """The limit surface of the nominal model (the optimiser's and the wrench law's):
+    ``gamma`` is the paper's ``sqrt(J / m)`` or, with ``friction.gamma: footprint``, the
+    footprint's mean radius (SPEC section 3)."""
+    o, f = scenario.object, scenario.friction
+    gamma = footprint_radius(o.semi_axis_a, o.semi_axis_b) if f.gamma == "footprint" else None
+    return LimitSurface(o.mass, o.inertia, f.object_floor, f.v_eps, gamma_override=gamma)
 
 
 @dataclass
@@ -59,12 +81,7 @@ class PushingProblem:
         task = task or make_task(scenario.task)
         o, opt = scenario.object, scenario.optimizer
         n = scenario.robots.count
-        ls = LimitSurface(
-            mass=o.mass,
-            inertia=o.inertia,
-            mu_floor=scenario.friction.object_floor,
-            v_eps=scenario.friction.v_eps,
-        )
+        ls = nominal_limit_surface(scenario)
         v_ref = opt.v_ref if opt.v_ref > 0 else task.mean_speed()
         N = opt.knots
         times = np.linspace(0.0, task.duration, N + 1)
@@ -78,7 +95,7 @@ class PushingProblem:
             Fhat=friction_cone_matrix(scenario.friction.robot_object, n),
             X_d=X_d,
             dt=task.duration / N,
-            q=np.array([opt.q_position, opt.q_position, opt.q_orientation]),
+            q=np.array([opt.q_position, opt.q_position, orientation_weight(scenario)]),
             r=np.full(2 * n, opt.r_effort),
         )
 

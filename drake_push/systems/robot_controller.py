@@ -9,6 +9,7 @@ from drake_push.model.dynamics import rotation
 from drake_push.model.shapes import ContactGeometry
 
 PHASE_APPROACH, PHASE_PUSH = 0.0, 1.0
+SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
 
 
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
@@ -26,6 +27,7 @@ class RobotController(LeafSystem):
         - robot_positions
         - estimated_pose
         - desired_velocity
+        - estimated_velocity
         - contact_forces
         - phase
         output_ports:
@@ -49,6 +51,19 @@ class RobotController(LeafSystem):
     normal, ``g_i > 0``) also gets ``-K_gap g_i n_i``: one-sided, so it closes gaps
     quickly without adding squeeze. (Feeding forward the *estimated* object velocity
     instead closes a positive loop robot -> object -> estimate -> robot.)
+
+    Contact that holds (``follow``): along its inward normal ``z_i`` a robot never moves
+    slower than the object's surface actually recedes there, ``v_ci <- v_ci + max(0,
+    (v^est_ci - v_ci) . z_i) z_i`` with ``v^est_ci`` the contact point's velocity from the
+    *estimated* twist. It is one-sided: a robot the object outruns (which at its small
+    allocated force would otherwise drop off) follows it, while a pushing robot keeps
+    the desired-velocity feed-forward and with it the servo damping. Measured on the
+    random_tasks campaign, this and a preload of at least 0.1 N (the allocator's) turn
+    most "lost contact" failures into successes (README, "closed loop").
+
+    Robots never touch (``separation`` > 0): two robots whose centres are closer than
+    ``2 r + separation`` get velocities ``10 (2 r + separation - d) / s`` apart along the
+    line between them.
 
     Approach (``phase`` = 0): ``u_i = K_PR (target_i - p_i)`` with the target on the
     outward normal ray through the contact point, ``target_i = p*_i + s_i n_i``, where
@@ -74,7 +89,13 @@ class RobotController(LeafSystem):
         max_speed: float,
         standoff: float,
         kp_gap: float = 0.0,
+        follow: bool = True,
+        separation: float = 0.0,
+        radius: float = 0.05,
     ):
+        """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR [m/(N s)],
+        ``max_speed`` [m/s], ``standoff`` [m], ``kp_gap`` [1/s], ``separation`` [m] and
+        ``radius`` (the robots') [m]; see the class docstring."""
         super().__init__()
         self._p_BR = np.asarray(contacts.p_BR)
         self._R_BC = np.asarray(contacts.R_BC)
@@ -82,10 +103,12 @@ class RobotController(LeafSystem):
         self._n = len(self._p_BR)
         self._kp, self._kv, self._vmax, self._standoff = kp, kv, max_speed, standoff
         self._kp_gap = kp_gap
+        self._follow, self._separation, self._radius = follow, separation, radius
         n = self._n
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
         self._velocity = self.DeclareVectorInputPort("desired_velocity", 3)
+        self._est_velocity = self.DeclareVectorInputPort("estimated_velocity", 3)
         self._forces = self.DeclareVectorInputPort("contact_forces", 2 * n)
         self._phase = self.DeclareVectorInputPort("phase", 1)
         self._state = self.DeclareDiscreteState(2 * n)
@@ -114,6 +137,9 @@ class RobotController(LeafSystem):
     def get_desired_velocity_input_port(self):
         return self._velocity
 
+    def get_estimated_velocity_input_port(self):
+        return self._est_velocity
+
     def get_contact_forces_input_port(self):
         return self._forces
 
@@ -126,7 +152,7 @@ class RobotController(LeafSystem):
     def get_robot_desired_state_output_port(self, i: int):
         return self._desired_state_outputs[i]
 
-    def commands(self, positions, pose, velocity, forces, phase) -> np.ndarray:
+    def commands(self, positions, pose, velocity, forces, phase, est_velocity=None) -> np.ndarray:
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s]."""
         p = np.asarray(positions, dtype=float).reshape(self._n, 2)
         R_o = rotation(pose[2])
@@ -142,9 +168,27 @@ class RobotController(LeafSystem):
             u = u - self._kp_gap * gap[:, None] * n_W
             r_W = self._p_BR @ R_o.T
             v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+            if self._follow and est_velocity is not None:
+                # one-sided: never slower along the inward normal than the object's surface
+                # actually recedes, so a lightly loaded robot is not outrun
+                v_e = est_velocity[:2] + est_velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], 1)
+                z_W = -n_W
+                lag = np.maximum(np.sum((v_e - v_c) * z_W, axis=1), 0.0) * (off_ray < 0.01)
+                v_c = v_c + lag[:, None] * z_W
             f_B = np.einsum("njk,nk->nj", self._R_BC, np.reshape(forces, (self._n, 2)))
             f_W = f_B @ R_o.T
             u = u + v_c + self._kv * f_W
+        if self._separation > 0:
+            # robots never touch: push apart any pair closer than 2 r + separation
+            for i in range(self._n):
+                for j in range(i + 1, self._n):
+                    d = p[i] - p[j]
+                    dist = float(np.hypot(*d))
+                    overlap = 2 * self._radius + self._separation - dist
+                    if overlap > 0 and dist > 1e-9:
+                        push = SEPARATION_GAIN * overlap * d / dist
+                        u[i] += push
+                        u[j] -= push
         speed = np.linalg.norm(u, axis=1, keepdims=True)
         return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
 
@@ -155,6 +199,7 @@ class RobotController(LeafSystem):
             self._velocity.Eval(context),
             self._forces.Eval(context),
             self._phase.Eval(context)[0],
+            self._est_velocity.Eval(context),
         )
         discrete_state.set_value(self._state, u.ravel())
 

@@ -13,12 +13,21 @@ def desired_body_wrench(
     x_d, v_d, x_o, v_o, kp: np.ndarray, kd: np.ndarray, limit_surface: LimitSurface
 ) -> np.ndarray:
     """Paper eq. 10 with SPEC's frames: ``F_W = K_P (x_d - x_o) + K_D (v_d - v_o)`` in W
-    (angle error wrapped), then ``F_od = Rbar_o^T F_W + f_mu(Rbar_o^T v_d)`` in B."""
+    (angle error wrapped), then ``F_od = Rbar_o^T F_W + f_mu(Rbar_o^T v_d)`` in B.
+
+    ``kp`` and ``kd`` are either the diagonals of K_P, K_D in W (3-vectors) or full 3 x 3
+    gain matrices in B (:mod:`drake_push.systems.gains`), which act on the errors
+    rotated into B: ``F_od = K_P Rbar_o^T e + K_D Rbar_o^T (v_d - v_o) + f_mu``."""
     error = np.asarray(x_d, dtype=float) - x_o
     error[2] = wrap_angle(error[2])
-    F_W = kp * error + kd * (np.asarray(v_d, dtype=float) - v_o)
+    rate_error = np.asarray(v_d, dtype=float) - v_o
     theta_o = x_o[2]
-    return world_to_body(theta_o, F_W) + limit_surface.wrench(world_to_body(theta_o, v_d))
+    kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
+    if kp.ndim == 2:
+        F_B = kp @ world_to_body(theta_o, error) + kd @ world_to_body(theta_o, rate_error)
+    else:
+        F_B = world_to_body(theta_o, kp * error + kd * rate_error)
+    return F_B + limit_surface.wrench(world_to_body(theta_o, v_d))
 
 
 class WrenchController(LeafSystem):
@@ -37,7 +46,8 @@ class WrenchController(LeafSystem):
 
     Inputs are in the world frame W ([m, m, rad] and [m/s, m/s, rad/s]); the output
     ``F_od = [f_x, f_y, tau_z]`` is in the object frame B [N, N, N m]. ``kp`` and ``kd``
-    are the diagonals of K_P [N/m, N/m, N m/rad] and K_D [N s/m, N s/m, N m s/rad].
+    are the diagonals of K_P [N/m, N/m, N m/rad] and K_D [N s/m, N s/m, N m s/rad] in W,
+    or 3 x 3 matrices in B (see :func:`desired_body_wrench`).
     """
 
     def __init__(self, limit_surface: LimitSurface, *, kp, kd):

@@ -1,0 +1,136 @@
+"""The scale-free controller (issue 8): team damping, derived gains, the orientation weight,
+the footprint gamma, and the robot law's contact-holding and separation terms."""
+
+import numpy as np
+import pytest
+
+from drake_push.model.dynamics import rotation
+from drake_push.model.limit_surface import GRAVITY, LimitSurface, footprint_radius
+from drake_push.model.shapes import Ellipse
+from drake_push.planning.problem import nominal_limit_surface, orientation_weight
+from drake_push.scenario import load_scenario, replace
+from drake_push.systems.gains import derive_gains, team_damping, velocity_gain
+from drake_push.systems.robot_controller import PHASE_PUSH, RobotController, contact_targets
+from drake_push.systems.wrench_controller import desired_body_wrench
+
+
+def test_team_damping_of_one_contact_is_the_closed_form():
+    x, y, kv = 0.3, -0.1, 0.02
+    expected = np.array([[1, 0, -y], [0, 1, x], [-y, x, x**2 + y**2]]) / kv
+    np.testing.assert_allclose(team_damping([[x, y]], kv), expected)
+
+
+def test_wrench_correction_through_velocity_servos_moves_the_object_at_v_d_plus_omega_e(rng):
+    """The derivation of K_P = D Omega: robots in sticking contact with u_i = J_i V_d +
+    K_VR f_i and servo force k_d (u_i - J_i V), with forces f that realise the wrench
+    D Omega e + w, leave the object (quasi-static: robot forces balance w) at
+    V = V_d + Omega e."""
+    kd = 50.0
+    kv = 1 / kd
+    p = rng.uniform(-0.3, 0.3, (3, 2))
+    J = [np.array([[1.0, 0.0, -py], [0.0, 1.0, px]]) for px, py in p]
+    D = team_damping(p, kv)
+    omega = np.diag([0.8, 0.8, 1.3])
+    V_d, e, w = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    Jt = np.hstack([Ji.T for Ji in J])  # 3 x 6: contact forces -> body wrench
+    f = np.linalg.pinv(Jt) @ (D @ omega @ e + w)
+    u = [Ji @ V_d + kv * f[2 * i : 2 * i + 2] for i, Ji in enumerate(J)]
+    # sum_i J_i^T k_d (u_i - J_i V) = w, solved for V
+    M = sum(Ji.T @ Ji for Ji in J)
+    rhs = sum(Ji.T @ ui for Ji, ui in zip(J, u, strict=True)) - w / kd
+    V = np.linalg.solve(M, rhs)
+    np.testing.assert_allclose(V, V_d + omega @ e, atol=1e-10)
+
+
+def test_derived_gains_scale_with_the_team_and_the_friction_load():
+    s = load_scenario("paper_bspline_3")
+    contacts = Ellipse(0.5, 0.2).contact(np.array([5.05, 4.556, 3.169]), 0.05)
+    g = derive_gains(s, contacts)
+    assert velocity_gain(s) == pytest.approx(1 / s.plant.robot_damping)
+    np.testing.assert_allclose(g.kp, g.damping @ np.diag([1.0, 1.0, 1.0]))
+    np.testing.assert_allclose(g.kd, 0.0)
+    np.testing.assert_allclose(g.kp[0, 0], 3 / g.kv)  # n / K_VR on translation
+    load = s.friction.object_floor * s.object.mass * GRAVITY
+    assert g.min_normal_force == pytest.approx(max(0.1 * load / 3, 0.1))
+    heavy = replace(s, object={"mass": 3.0})
+    gh = derive_gains(heavy, contacts)
+    np.testing.assert_allclose(gh.kp, g.kp)  # the team's damping does not depend on mass
+    assert gh.min_normal_force == pytest.approx(0.1 * load * 10 / 3)  # the preload does
+    contacts2 = Ellipse(1.0, 0.4).contact(np.array([5.05, 4.556, 3.169]), 0.1)
+    g2 = derive_gains(replace(s, robots={"radius": 0.1}), contacts2)
+    assert g2.kp[2, 2] == pytest.approx(4 * g.kp[2, 2], rel=1e-9)  # D_theta ~ size^2
+    faster = derive_gains(replace(s, controller={"position_bandwidth": 2.0}), contacts)
+    np.testing.assert_allclose(faster.kp[:, :2], 2 * g.kp[:, :2])
+
+
+def test_orientation_weight_is_the_far_end_displacement_by_default():
+    s = load_scenario("paper_bspline_3")
+    assert orientation_weight(s) == pytest.approx(s.optimizer.q_position * 0.5**2)
+    assert orientation_weight(replace(s, optimizer={"q_orientation": 7.0})) == 7.0
+
+
+def test_footprint_radius_against_closed_forms_and_sampling(rng):
+    assert footprint_radius(0.3, 0.3) == pytest.approx(0.2, rel=1e-9)  # circle: 2 R / 3
+    a, b = 0.5, 0.2
+    # independent: mean distance of points sampled uniformly in the ellipse
+    pts = rng.uniform(-1, 1, (400000, 2))
+    pts = pts[np.sum(pts**2, axis=1) <= 1] * [a, b]
+    assert footprint_radius(a, b) == pytest.approx(np.mean(np.hypot(*pts.T)), rel=2e-3)
+    s = replace(load_scenario("paper_bspline_3"), friction={"gamma": "footprint"})
+    assert nominal_limit_surface(s).gamma == pytest.approx(footprint_radius(a, b))
+    assert nominal_limit_surface(load_scenario("paper_bspline_3")).gamma == pytest.approx(
+        np.sqrt(0.0072 / 0.3)
+    )
+    with pytest.raises(ValueError, match="gamma"):
+        LimitSurface(0.3, 0.0072, 0.6, gamma_override=-1.0)
+
+
+def test_body_frame_gain_matrix_equals_the_world_diagonal_when_isotropic():
+    ls = LimitSurface(0.3, 0.0072, 0.6)
+    args = ([0.1, 0.2, 0.3], [0.01, 0.02, 0.0], [0.05, 0.1, 0.7], [0.0, 0.01, 0.02])
+    kp, kd = np.array([40.0, 40.0, 2.0]), np.array([20.0, 20.0, 0.5])
+    world = desired_body_wrench(*args, kp, kd, ls)
+    body = desired_body_wrench(*args, np.diag(kp), np.diag(kd), ls)
+    np.testing.assert_allclose(body, world, atol=1e-12)
+
+
+def _controller(ellipse, **kwargs):
+    theta = np.array([5.27, 4.36, 3.18])
+    contacts = ellipse.contact(theta, 0.05)
+    args = {"period": 1 / 128, "kp": 2.0, "kv": 0.02, "max_speed": 0.13, "standoff": 0.15}
+    return contacts, RobotController(contacts, **(args | kwargs))
+
+
+def test_a_robot_follows_the_surface_receding_faster_than_planned(ellipse):
+    contacts, rc = _controller(ellipse, follow=True)
+    pose = np.array([0.2, 0.1, 0.3])
+    positions = contact_targets(pose, contacts.p_BR).ravel()
+    v_d, forces = np.array([0.0, 0.02, 0.0]), np.tile([0.0, 0.1], 3)
+    u_plan = rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=v_d)
+    faster = v_d + np.array([0.02, 0.0, 0.0])  # the object runs ahead along +x
+    u = rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=faster)
+    z_W = -contacts.n @ rotation(pose[2]).T  # inward normals (W)
+    recede = np.maximum(np.sum(0.02 * np.array([1.0, 0.0]) * z_W, axis=1), 0.0)
+    np.testing.assert_allclose(u - u_plan, recede[:, None] * z_W, atol=1e-12)
+    assert np.any(recede > 0) and np.any(recede == 0)  # one-sided: only receding contacts
+    # ... and a slower object changes nothing (the pushers keep the planned feed-forward)
+    slower = v_d - np.array([0.02, 0.0, 0.0])
+    np.testing.assert_allclose(
+        rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=slower) - u_plan,
+        np.maximum(np.sum(-0.02 * np.array([1.0, 0.0]) * z_W, axis=1), 0.0)[:, None] * z_W,
+        atol=1e-12,
+    )
+
+
+def test_robots_closer_than_the_separation_are_pushed_apart(ellipse):
+    # (a top speed that never saturates, so that the two commands differ by the term alone)
+    contacts, rc = _controller(ellipse, separation=0.003, radius=0.05, max_speed=10.0)
+    _, free = _controller(ellipse, separation=0.0, radius=0.05, max_speed=10.0)
+    pose = np.zeros(3)
+    positions = contact_targets(pose, contacts.p_BR)
+    positions[1] = positions[0] + [0.101, 0.0]  # 1 mm apart, inside 2 r + 3 mm
+    args = (positions.ravel(), pose, np.zeros(3), np.zeros(6), PHASE_PUSH)
+    du = rc.commands(*args) - free.commands(*args)
+    np.testing.assert_allclose(du[0], [-10 * 0.002, 0.0], atol=1e-12)
+    np.testing.assert_allclose(du[1], [10 * 0.002, 0.0], atol=1e-12)
+    np.testing.assert_allclose(du[2], 0.0, atol=1e-12)
