@@ -110,6 +110,7 @@ class ControllerConfig:
     position_bandwidth: float = 1.0  # omega_p: rate at which a position error decays [1/s]
     orientation_bandwidth: float = 1.0  # omega_theta: the same for the orientation [1/s]
     velocity_feedback: float = 0.0  # zeta: extra damping from the estimated velocity [-]
+    correction_limit: float = 0.0  # feedback wrench <= this x mu_f m g (x gamma); 0 = none [-]
     allocator_solver: str = "clarabel"  # clarabel | osqp
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
     preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
@@ -411,6 +412,7 @@ def validate(s: Scenario) -> None:
         "position_bandwidth",
         "orientation_bandwidth",
         "velocity_feedback",
+        "correction_limit",
         "preload",
         "min_preload",
         "kp_robot",
@@ -447,6 +449,14 @@ def validate(s: Scenario) -> None:
             f"must be in [0, {1.0 / c.period:g}] Hz (one per control tick at most), "
             f"got {c.pose_rate}",
         )
+
+
+def contact_preload(s: Scenario) -> float:
+    """Each robot's minimum normal force [N] (the allocator's and the plan's bound):
+    ``max(controller.preload mu_f m g / n, controller.min_preload)``, nominal values."""
+    c = s.controller
+    load = s.friction.object_floor * s.object.mass * 9.81
+    return max(c.preload * load / s.robots.count, c.min_preload)
 
 
 @dataclass(frozen=True)

@@ -170,11 +170,12 @@ def solve_forces(
     bound of the optimum (the outer solver's line search rejects such trial points).
     """
     M = problem.mobility_map(theta)
-    lam = problem.initial_lambda(theta) if lam0 is None else np.maximum(lam0, 0.0)
+    lb = problem.lambda_min
+    lam = problem.initial_lambda(theta) if lam0 is None else np.maximum(lam0, lb)
     N, m = lam.shape
     sqrt_q = np.sqrt(np.tile(problem.q, N))
     r = np.tile(problem.r, N)
-    active = (lam.ravel() <= 0) if active0 is None else active0
+    active = (lam.ravel() <= lb) if active0 is None else active0
     cost = problem.cost(theta, lam)
     kkt = np.inf
     for iteration in range(1, max_iterations + 1):
@@ -183,10 +184,15 @@ def solve_forces(
         A = Sensitivity(problem, M, lam)
         x = lam.ravel()
         g = A.rmatvec(sqrt_q * e) + r * x
-        kkt = float(np.max(np.abs(np.where((x > 0) | (g < 0), g, 0.0))))
+        kkt = float(np.max(np.abs(np.where((x > lb) | (g < 0), g, 0.0))))
         if kkt <= tolerance * max(1.0, float(np.max(np.abs(r * x)))):
-            return ForceSolution(lam, cost, iteration - 1, kkt, True, x <= 0)
-        x_new, active = _bound_qp(A, r, g - r * x - A.rmatvec(A.matvec(x)), active)
+            return ForceSolution(lam, cost, iteration - 1, kkt, True, x <= lb)
+        # the bound QP in y = x - lb >= 0: the linear term gains (diag(r) + A'A) lb
+        c = g - r * x - A.rmatvec(A.matvec(x))
+        if lb > 0:
+            c = c + lb * (r + A.rmatvec(A.matvec(np.ones_like(x))))
+        y, active = _bound_qp(A, r, c, active)
+        x_new = y + lb
         d = x_new - x
         slope = float(g @ d)
         alpha = 1.0
@@ -203,6 +209,6 @@ def solve_forces(
             # steps no longer change J in its 14th digit.
             if trial_cost < cost:
                 lam, cost = trial, trial_cost
-            return ForceSolution(lam, cost, iteration, kkt, kkt < 1e-4, lam.ravel() <= 0)
+            return ForceSolution(lam, cost, iteration, kkt, kkt < 1e-4, lam.ravel() <= lb)
         lam, cost = trial, trial_cost
-    return ForceSolution(lam, cost, max_iterations, kkt, False, lam.ravel() <= 0)
+    return ForceSolution(lam, cost, max_iterations, kkt, False, lam.ravel() <= lb)

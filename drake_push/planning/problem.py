@@ -31,7 +31,7 @@ from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_block_derivatives, grasp_blocks
 from drake_push.model.limit_surface import LimitSurface, footprint_radius
 from drake_push.model.shapes import Ellipse, Shape
-from drake_push.scenario import Scenario
+from drake_push.scenario import Scenario, contact_preload
 from drake_push.tasks import Task, make_task
 
 
@@ -50,6 +50,15 @@ def orientation_weight(scenario: Scenario) -> float:
         return opt.q_orientation
     a = max(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
     return opt.q_position * a**2
+
+
+def preload_lambda(scenario: Scenario) -> float:
+    """The bound ``Lambda >= lambda_min`` of the plan: both cone edges of a robot at
+    ``lambda_min`` give it the closed loop's normal-force preload
+    (:func:`~drake_push.scenario.contact_preload`), so the plan is made of forces the
+    loop will really apply (eq. 9 with the paper's bound 0 when the preload is 0)."""
+    alpha = np.arctan(scenario.friction.robot_object)
+    return contact_preload(scenario) / (2.0 * np.cos(alpha))
 
 
 def nominal_limit_surface(scenario: Scenario) -> LimitSurface:
@@ -75,6 +84,7 @@ class PushingProblem:
     dt: float  # [s]
     q: np.ndarray  # (3,) diagonal of Q
     r: np.ndarray  # (2n,) diagonal of R
+    lambda_min: float = 0.0  # lower bound of every Lambda entry (the loop's preload) [N]
 
     @staticmethod
     def from_scenario(scenario: Scenario, task: Task | None = None) -> PushingProblem:
@@ -97,6 +107,7 @@ class PushingProblem:
             dt=task.duration / N,
             q=np.array([opt.q_position, opt.q_position, orientation_weight(scenario)]),
             r=np.full(2 * n, opt.r_effort),
+            lambda_min=preload_lambda(scenario),
         )
 
     @property
@@ -175,6 +186,6 @@ class PushingProblem:
         x = self.X_d[0].copy()
         for k in range(self.num_knots):
             rhs[:3] = H_inv @ world_to_body(x[2], (self.X_d[k + 1] - x) / self.dt)
-            lam[k] = nnls(A, rhs)[0]
+            lam[k] = np.maximum(nnls(A, rhs)[0], self.lambda_min)
             x = step(x, M @ lam[k], self.dt)
         return lam

@@ -34,9 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_push.model.limit_surface import GRAVITY
 from drake_push.model.shapes import ContactGeometry
-from drake_push.scenario import Scenario
+from drake_push.scenario import Scenario, contact_preload
 
 
 def velocity_gain(scenario: Scenario) -> float:
@@ -68,15 +67,14 @@ class ControllerGains:
 
 def derive_gains(scenario: Scenario, contacts: ContactGeometry) -> ControllerGains:
     """The controller gains for ``scenario`` with its robots at ``contacts``."""
-    c, o = scenario.controller, scenario.object
+    c = scenario.controller
     kv = velocity_gain(scenario)
     D = team_damping(contacts.p_BC, kv)
     omega = np.diag([c.position_bandwidth, c.position_bandwidth, c.orientation_bandwidth])
-    load = scenario.friction.object_floor * o.mass * GRAVITY
     return ControllerGains(
         kp=D @ omega,
         kd=c.velocity_feedback * D,
         kv=kv,
-        min_normal_force=max(c.preload * load / scenario.robots.count, c.min_preload),
+        min_normal_force=contact_preload(scenario),
         damping=D,
     )

@@ -47,10 +47,14 @@ class RobotController(LeafSystem):
     position lag ``|v_o| / K_PR`` behind the object to keep up, i.e. it loses contact.
     With it, a robot in contact moving with the object presses with about
     ``k_d K_VR |f_ci|``: ``K_VR = 1 / k_d`` makes the achieved contact force equal the
-    commanded one. A robot that has fallen behind its place (an open gap along its
-    normal, ``g_i > 0``) also gets ``-K_gap g_i n_i``: one-sided, so it closes gaps
-    quickly without adding squeeze. (Feeding forward the *estimated* object velocity
-    instead closes a positive loop robot -> object -> estimate -> robot.)
+    commanded one. In contact (within 1 cm of its normal ray) the position term's
+    outward part is dropped: it would otherwise back the robot out wherever the real
+    surface lies inside the nominal one (the mesh's facets: 1 mm near the ends of the
+    0.5 x 0.2 m ellipse, enough to cancel a 0.1 N preload). A robot that has fallen behind
+    its place (an open gap along its normal, ``g_i > 0``) also gets ``-K_gap g_i n_i``:
+    one-sided, so it closes gaps quickly without adding squeeze. (Feeding forward the
+    *estimated* object velocity instead closes a positive loop robot -> object ->
+    estimate -> robot.)
 
     Contact that holds (``follow``): along its inward normal ``z_i`` a robot never moves
     slower than the object's surface actually recedes there, ``v_ci <- v_ci + max(0,
@@ -163,6 +167,12 @@ class RobotController(LeafSystem):
         s = np.clip(2.0 * (off_ray - 0.005), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
         if phase >= PHASE_PUSH:
+            # in contact the preload and the force term set the normal motion: the position
+            # term never backs a robot out of the object (where the real surface lies inside
+            # the nominal one, e.g. the mesh's facets, it would cancel the preload)
+            near = off_ray < 0.01
+            outward = np.maximum(np.sum(u * n_W, axis=1), 0.0) * near
+            u = u - outward[:, None] * n_W
             # close an open gap along the normal quickly (one-sided: no extra squeeze)
             gap = np.maximum(np.sum(offset * n_W, axis=1), 0.0) * (off_ray < 0.01)
             u = u - self._kp_gap * gap[:, None] * n_W
