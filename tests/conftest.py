@@ -21,5 +21,7 @@ def rng():
 
 @pytest.fixture
 def small_scenario():
-    """paper_bspline_3 on a coarse grid (fast to optimise)."""
-    return replace(load_scenario("paper_bspline_3"), optimizer={"knots": 20})
+    """paper_bspline_3 on a coarse grid (fast to optimise), with the paper's orientation
+    weight 1 (with the default q_position a^2, SNOPT from the baseline was measured to end
+    in a local optimum 8 % above the plain transcription's at N = 20)."""
+    return replace(load_scenario("paper_bspline_3"), optimizer={"knots": 20, "q_orientation": 1.0})

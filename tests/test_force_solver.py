@@ -9,7 +9,9 @@ from drake_push.scenario import load_scenario, replace
 
 @pytest.fixture
 def tiny():
-    s = replace(load_scenario("paper_bspline_3"), optimizer={"knots": 10})
+    # the paper's orientation weight 1 (the default q_position a^2 makes these far-off
+    # test configurations' inner problems slow to converge)
+    s = replace(load_scenario("paper_bspline_3"), optimizer={"knots": 10, "q_orientation": 1.0})
     return PushingProblem.from_scenario(s)
 
 
@@ -51,15 +53,15 @@ def test_inner_solution_matches_lbfgsb(tiny, theta):
 
     ref = minimize(
         fun,
-        np.zeros(60),
+        np.full(60, tiny.lambda_min),
         jac=True,
         method="L-BFGS-B",
-        bounds=[(0, None)] * 60,
+        bounds=[(tiny.lambda_min, None)] * 60,  # eq. 9 with the loop's preload
         options={"maxiter": 20000, "ftol": 1e-15, "gtol": 1e-12},
     )
     assert sol.cost <= ref.fun + 1e-7 * abs(ref.fun)
     np.testing.assert_allclose(sol.cost, ref.fun, rtol=1e-6)
-    assert np.all(sol.lam >= 0)
+    assert tiny.lambda_min > 0 and np.all(sol.lam >= tiny.lambda_min)
 
 
 def test_value_function_gradient_is_the_partial_gradient(tiny):

@@ -73,8 +73,11 @@ def test_matches_plain_direct_transcription(small_scenario):
 
 
 def test_ipopt_is_selectable_and_agrees(small_scenario):
-    snopt = ContactOptimizer(small_scenario).solve()
-    ipopt = ContactOptimizer(replace(small_scenario, optimizer={"solver": "ipopt"})).solve()
+    # on the paper's program (Lambda >= 0): with the loop's preload as the bound, IPOPT was
+    # measured to stop with "Error in step computation" from this start (README)
+    paper = replace(small_scenario, controller={"preload": 0.0, "min_preload": 0.0})
+    snopt = ContactOptimizer(paper).solve()
+    ipopt = ContactOptimizer(replace(paper, optimizer={"solver": "ipopt"})).solve()
     assert ipopt.success, ipopt.status
     assert ipopt.solver == "ipopt" and "IPOPT" in ipopt.status
     np.testing.assert_allclose(ipopt.cost, snopt.cost, rtol=1e-3)

@@ -66,7 +66,7 @@ def solve_transcription(
     theta = prog.NewContinuousVariables(n, "theta")
     lam = prog.NewContinuousVariables(N, 2 * n, "lambda")
     X = prog.NewContinuousVariables(N + 1, 3, "x")
-    prog.AddBoundingBoxConstraint(0.0, np.inf, lam.ravel())
+    prog.AddBoundingBoxConstraint(p.lambda_min, np.inf, lam.ravel())  # eq. 9 (with the preload)
     prog.AddBoundingBoxConstraint(p.X_d[0], p.X_d[0], X[0])
     for k in range(N):
         prog.AddQuadraticErrorCost(np.diag(p.q), p.X_d[k + 1], X[k + 1])
