@@ -4,7 +4,7 @@
 # Reconstruction: one cubic segment in normalised time s = t/T,
 #   x(s) = 0.8 s^3,   y(s) = 1.2 s - 0.3 s^3,
 # which leaves the origin along +y (dx/ds = 0) and arrives at (0.8, 0.9) m heading
-# mostly +x (dx/ds = 2.4, dy/ds = 0.3). 35 s, path length 1.33 m, mean speed 0.038 m/s.
+# mostly +x (dx/ds = 2.4, dy/ds = 0.3). 35 s, path length 1.38 m, mean speed 0.040 m/s.
 name: small_polynomial_3
 description: "half-size object: polynomial (Fig. 9), 3 robots"
 object:

@@ -158,13 +158,19 @@ def _cmd_table(args) -> int:
     """Optimises every shipped scenario that has a ``paper_theta`` (both readings of the
     paper's object, SPEC 2) and prints Theta* beside the paper's."""
     from drake_push.planning.contact_optimizer import compare_with_paper, optimize_contacts
-    from drake_push.scenario import load_scenario, scenario_names
+    from drake_push.scenario import load_scenario, replace, scenario_names
 
     rows = []
     for name in scenario_names():
         scenario = load_scenario(name)
         if not scenario.paper_theta:
             continue
+        if args.paper_program:  # eq. 6-9 as the paper states them
+            scenario = replace(
+                scenario,
+                optimizer={"q_orientation": 1.0},
+                controller={"preload": 0.0, "min_preload": 0.0},
+            )
         result = optimize_contacts(scenario)
         comparison = compare_with_paper(scenario, result)
         rows.append(
@@ -297,6 +303,11 @@ def build_parser() -> argparse.ArgumentParser:
         "table", help="Theta* of every scenario with a paper_theta beside the paper's"
     )
     table.add_argument("--json", action="store_true")
+    table.add_argument(
+        "--paper-program",
+        action="store_true",
+        help="the paper's eq. 6-9: orientation weight 1, Lambda >= 0 (no preload)",
+    )
     table.set_defaults(func=_cmd_table)
     return parser
 

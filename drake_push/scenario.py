@@ -115,7 +115,7 @@ class ControllerConfig:
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
     preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
     min_preload: float = 0.1  # ... and at least this, 5x the 0.02 N "in contact" threshold [N]
-    kp_robot: float = 2.0  # K_PR [1/s]
+    kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
     kv_robot: float = 0.0  # K_VR [m/(N s)]; 0 = 1 / plant.robot_damping (achieved = commanded)
     kp_gap: float = 10.0  # one-sided gain closing an open robot-object gap [1/s]
     follow_object: bool = True  # robots follow the estimated surface along their normal

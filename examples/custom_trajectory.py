@@ -22,9 +22,6 @@ task:
   duration: 30.0
   order: 4
   points: [[0, 0], [0, 0.3], [0.3, 0.5], [0.3, 0.8], [0, 1.0], [0, 1.2]]
-plant:
-  time_step: 0.0078125
-  mesh_rings: 2
 """
 )
 if args.short:
@@ -39,5 +36,7 @@ else:
 m = sim.result().metrics
 print(
     f"RMS position error {m['rms_position_error_m'] * 100:.2f} cm, "
+    f"max {m['max_position_error_m'] * 100:.2f} cm, "
+    f"out of contact {[round(x, 3) for x in m['out_of_contact_fraction']]}, "
     f"real-time factor {m['real_time_factor']:.1f}"
 )

@@ -18,7 +18,7 @@ parser.add_argument("--short", action="store_true", help="2 s only (test suite)"
 args = parser.parse_args()
 
 scenario = load_scenario("paper_bspline_3")
-theta = np.array([5.27, 4.36, 3.185])  # from `drake-push optimize paper_bspline_3`
+theta = np.array([5.238, 4.175, 3.141])  # from `drake-push optimize paper_bspline_3`
 built = build_diagram(scenario, theta)
 simulator = Simulator(built.diagram)
 context = simulator.get_mutable_context()

@@ -19,10 +19,11 @@ robots. So the gains of eq. 10 are
 with ``omega_p = controller.position_bandwidth``, ``omega_theta =
 controller.orientation_bandwidth`` and ``zeta = controller.velocity_feedback`` (extra
 damping from the estimated velocity; 0 leaves the damping to the servos). Absolute
-gains tuned on one object were measured to lose the heavier, larger ones: the paper's
-0.5 x 0.2 m object with the old K_P,theta = 2 N m/rad has an orientation bandwidth of
-0.2 1/s against 0.7 1/s on the half-size one (``D_theta`` grows with the square of the
-size).
+gains tuned on one object lose the larger ones: at paper_bspline_3's optimal contacts
+the earlier K_P,theta = 2 N m/rad gave the 0.5 x 0.2 m object an orientation bandwidth
+of 0.12 1/s against 0.47 1/s on the half-size one (``D_theta`` = 16.7 against 4.3 N m
+s/rad: it grows with the square of the size), and K_P = 40 N/m a position bandwidth of
+0.27 1/s on both.
 
 The contact preload (the allocator's lower bound on each normal force) is a share of
 the friction load: ``f_min = controller.preload x mu_f m g / n``: a robot in contact
