@@ -1,4 +1,4 @@
-"""Command-line interface: ``drake-push optimize | simulate | table``.
+"""Command-line interface: ``drake-push optimize | simulate | campaign | reproduce | table``.
 
 Exit codes: 0 success, 1 solver failure (message carries the solver status), 2 bad
 input (message names the field). Errors are printed without a traceback.

@@ -212,7 +212,6 @@ def build_diagram(
             limit_surface,
             kp=gains.kp,
             kd=gains.kd,
-            correction_limit=c.correction_limit,
         ),
     )
     builder.Connect(source.get_desired_pose_output_port(), wrench.get_desired_pose_input_port())

@@ -5,10 +5,12 @@ field named) when
 
 - the task is faster than the robots: a robot in contact moves with its contact point,
   whose speed is at most ``|v_d| + |omega_d| rho_max`` (``rho_max`` the largest distance
-  of a robot centre from the CoM, ``a + r``); if that peak exceeds ``robots.max_speed``
-  no controller can keep up (a 3 m path in 2 s was accepted before and ended 160 cm off);
+  of a robot centre from the CoM, ``a + r``; ``omega_d`` the task's, not a plan's turn
+  rate); if that peak exceeds ``robots.max_speed`` no controller can keep up (a 3 m path
+  in 2 s was accepted before and ended 160 cm off);
 - the robots cannot fit around the object (checked by the optimiser's own fit test,
   :meth:`~drake_push.planning.contact_optimizer.ContactOptimizer`);
+- a patch floor's grid is too fine (:func:`drake_push.sim.floor.floor_patch_grid`);
 - ``optimizer.knots`` is so large that the inner solver's dense Gauss-Newton matrices,
   ``8 (N 2n)^2`` bytes and an ``(N, N, 3)`` table, would not fit in
   :data:`MAX_OPTIMIZER_BYTES` of memory (100000 knots ended in a MemoryError).
@@ -67,3 +69,7 @@ def check_feasible(scenario: Scenario, task: Task | None = None) -> None:
             f"{task.duration * peak / top:.1f} s",
         )
     ContactOptimizer(scenario)  # raises when the robots do not fit around the object
+    if scenario.truth.floor_patches.size > 0:
+        from drake_push.sim.floor import floor_patch_grid
+
+        floor_patch_grid(scenario)  # raises when the patch grid is too fine

@@ -110,7 +110,6 @@ class ControllerConfig:
     position_bandwidth: float = 1.0  # omega_p: rate at which a position error decays [1/s]
     orientation_bandwidth: float = 1.0  # omega_theta: the same for the orientation [1/s]
     velocity_feedback: float = 0.0  # zeta: extra damping from the estimated velocity [-]
-    correction_limit: float = 0.0  # feedback wrench <= this x mu_f m g (x gamma); 0 = none [-]
     allocator_solver: str = "clarabel"  # clarabel | osqp
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
     preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
@@ -412,7 +411,6 @@ def validate(s: Scenario) -> None:
         "position_bandwidth",
         "orientation_bandwidth",
         "velocity_feedback",
-        "correction_limit",
         "preload",
         "min_preload",
         "kp_robot",
@@ -442,6 +440,8 @@ def validate(s: Scenario) -> None:
     _positive("plant.robot_mass", p.robot_mass, "kg")
     _validate_truth(s)
     _non_negative("controller.pose_delay", c.pose_delay, "s")
+    if c.pose_delay > 10.0:
+        raise ConfigError("controller.pose_delay", f"must be in [0, 10] s, got {c.pose_delay}")
     _non_negative("controller.pose_rate", c.pose_rate, "Hz")
     if c.pose_rate > 1.0 / c.period + 1e-9:
         raise ConfigError(
@@ -511,10 +511,9 @@ def _validate_truth(s: Scenario) -> None:
             "truth.floor_patches.size", f"must be 0 (uniform) or >= 0.02 m, got {p.size}"
         )
     true = true_parameters(s)
-    if true.robot_object >= 2 * true.object_floor * (1 - p.spread):
+    if true.robot_object >= 2 * true.object_floor:  # the object's geometry carries mu_f
         raise ConfigError(
             "truth.robot_object",
-            f"must be < 2 x the lowest true floor coefficient "
-            f"({2 * true.object_floor * (1 - p.spread):.3f}) for Drake's friction combination "
-            f"rule, got {true.robot_object}",
+            f"must be < 2 x truth.object_floor ({2 * true.object_floor:.3f}) for Drake's "
+            f"friction combination rule, got {true.robot_object}",
         )

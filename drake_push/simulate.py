@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -125,30 +124,30 @@ class PushingSimulation:
         """Runs the approach, then the whole task (plus ``settle_time``)."""
         T = self.built.task.duration
         chunk = 0.5
-        while True:
-            start = self.task_start_time()
-            if not np.isfinite(start) and self.time > max_approach_time:
-                raise SimulationError(
-                    f"the robots did not reach their contact points within {max_approach_time} s"
-                )
-            end = start + T + settle_time if np.isfinite(start) else np.inf
-            if self.time >= end - 1e-9:
-                break
-            self.advance_to(min(self.time + chunk, end))
-            if self.progress:
-                self._print_progress(start, T)
+        bar = None
         if self.progress:
-            print(file=sys.stderr)
+            from tqdm import tqdm
 
-    def _print_progress(self, start: float, T: float) -> None:
-        if np.isfinite(start):
-            frac = min(max((self.time - start) / T, 0.0), 1.0)
-            label = f"task {self.time - start:5.1f}/{T:.0f} s"
-        else:
-            frac, label = 0.0, f"approach {self.time:4.1f} s"
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        rtf = self.time / max(self.wall_time, 1e-9)
-        print(f"\r[{bar}] {label}  (x{rtf:.1f} real time)", end="", file=sys.stderr)
+            bar = tqdm(total=round(T, 1), unit="task s", desc="approach", leave=True)
+        try:
+            while True:
+                start = self.task_start_time()
+                if not np.isfinite(start) and self.time > max_approach_time:
+                    raise SimulationError(
+                        f"the robots did not reach their contact points within "
+                        f"{max_approach_time} s"
+                    )
+                end = start + T + settle_time if np.isfinite(start) else np.inf
+                if self.time >= end - 1e-9:
+                    break
+                self.advance_to(min(self.time + chunk, end))
+                if bar is not None and np.isfinite(start):
+                    bar.set_description("task")
+                    bar.n = round(min(max(self.time - start, 0.0), T), 1)
+                    bar.set_postfix_str(f"x{self.time / max(self.wall_time, 1e-9):.1f} real time")
+        finally:
+            if bar is not None:
+                bar.close()
 
     def logs(self) -> dict[str, np.ndarray]:
         out = {}

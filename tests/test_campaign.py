@@ -1,7 +1,6 @@
 """Campaigns: schema errors, trial generation, the Ray engine's guarantees, refusals."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,7 +16,7 @@ from drake_push.campaign.trial import FAULT_ENV, judge, run_trial
 from drake_push.cli import main
 from drake_push.errors import ConfigError
 from drake_push.feasibility import check_feasible, peak_contact_speed
-from drake_push.scenario import load_scenario, replace
+from drake_push.scenario import FloorPatchesConfig, load_scenario, replace
 from drake_push.tasks import make_task
 
 BASE = """
@@ -352,5 +351,44 @@ def test_resume_refuses_another_campaigns_output(campaign_file, tmp_path):
     assert info.value.field == "--resume"
 
 
-def test_fault_env_is_not_set_by_default():
-    assert FAULT_ENV not in os.environ
+def test_resume_refuses_when_the_base_scenario_changed(tmp_path):
+    base = tmp_path / "tiny_base.yaml"
+    base.write_text(BASE)
+    path = tmp_path / "tiny.yaml"
+    path.write_text(_campaign_text(base))
+    out = tmp_path / "out"
+    run_campaign(load_campaign(str(path)), out, trials=1, quiet=True, engine="inprocess")
+    base.write_text(BASE.replace("mass: 0.3", "mass: 0.35"))  # same campaign file
+    with pytest.raises(ConfigError) as info:
+        run_campaign(load_campaign(str(path)), out, resume=True, quiet=True, engine="inprocess")
+    assert info.value.field == "--resume" and "base scenario" in str(info.value)
+
+
+def test_a_trial_that_fails_while_being_drawn_is_recorded(monkeypatch, tmp_path):
+    import drake_push.campaign.trial as trial
+
+    def broken(*args):
+        raise RuntimeError("drawing failed")
+
+    monkeypatch.setattr(trial, "make_trial", broken)
+    base = tmp_path / "tiny_base.yaml"
+    base.write_text(BASE)
+    c = load_campaign(data=_campaign_text(base))
+    record = run_trial(c, load_scenario(str(base)), 0)
+    assert record["failure"] == "error" and "drawing failed" in record["error"]["message"]
+    assert "Traceback" in record["error"]["traceback"]
+    assert set(record) >= {"trial", "seed", "metrics", "success", "wall_time_s"}
+
+
+def test_a_too_fine_patch_floor_is_refused_before_running():
+    patches = FloorPatchesConfig(size=0.02, spread=0.1)
+    s = replace(load_scenario("paper_bspline_3"), truth={"floor_patches": patches})
+    with pytest.raises(ConfigError) as info:
+        check_feasible(s)
+    assert info.value.field == "truth.floor_patches.size"
+
+
+def test_a_campaign_file_that_is_not_a_mapping_names_the_campaign():
+    with pytest.raises(ConfigError) as info:
+        load_campaign(data="[1, 2]")
+    assert info.value.field == "campaign"

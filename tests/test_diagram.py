@@ -15,13 +15,16 @@ pytestmark = pytest.mark.slow
 
 # RMS position error over the first 10 s of the task with the one default controller,
 # measured on this project's 2-core machine (1/128 s plant step, hydroelastic):
-# paper_bspline_3 0.97 mm, real_ellipse_diagonal_2 0.66 mm, small_bspline_3 0.96 mm. The
-# others do not track yet (paper_diagonal_2 25 mm, paper_polynomial_3 37 mm,
-# paper_bspline_2 75 mm over 10 s: the object turns away, README "closed loop").
+# paper_bspline_3 0.97 mm, paper_polynomial_3 0.93 mm, paper_diagonal_2 5.9 mm,
+# real_ellipse_diagonal_2 0.57 mm, small_bspline_3 0.95 mm; paper_bspline_2 24 mm (its
+# contacts give little torque and the object turns: README, "closed loop").
 BOUNDS_10S = {
     "paper_bspline_3": 0.005,
+    "paper_polynomial_3": 0.005,
+    "paper_diagonal_2": 0.012,
     "real_ellipse_diagonal_2": 0.005,
     "small_bspline_3": 0.005,
+    "paper_bspline_2": 0.04,
 }
 
 

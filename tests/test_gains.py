@@ -47,9 +47,22 @@ def test_derived_gains_scale_with_the_team_and_the_friction_load():
     contacts = Ellipse(0.5, 0.2).contact(np.array([5.05, 4.556, 3.169]), 0.05)
     g = derive_gains(s, contacts)
     assert velocity_gain(s) == pytest.approx(1 / s.plant.robot_damping)
-    np.testing.assert_allclose(g.kp, g.damping @ np.diag([1.0, 1.0, 1.0]))
-    np.testing.assert_allclose(g.kd, 0.0)
-    np.testing.assert_allclose(g.kp[0, 0], 3 / g.kv)  # n / K_VR on translation
+    np.testing.assert_allclose(g.kp[0, 0], 3 / g.kv)  # omega_p n / K_VR on translation
+    np.testing.assert_allclose(g.kp[2, 2], np.sum(contacts.p_BC**2) / g.kv)  # sum |p|^2 / K_VR
+    tuned = derive_gains(
+        replace(
+            s,
+            controller={
+                "position_bandwidth": 0.8,
+                "orientation_bandwidth": 1.3,
+                "velocity_feedback": 0.2,
+            },
+        ),
+        contacts,
+    )
+    np.testing.assert_allclose(tuned.kp[:, 2], 1.3 * g.kp[:, 2])  # the theta column
+    np.testing.assert_allclose(tuned.kp[:, :2], 0.8 * g.kp[:, :2])
+    np.testing.assert_allclose(tuned.kd, 0.2 * g.damping)
     load = s.friction.object_floor * s.object.mass * GRAVITY
     assert g.min_normal_force == pytest.approx(max(0.1 * load / 3, 0.1))
     heavy = replace(s, object={"mass": 3.0})
@@ -113,7 +126,7 @@ def test_a_robot_follows_the_surface_receding_faster_than_planned(ellipse):
     recede = np.maximum(np.sum(0.02 * np.array([1.0, 0.0]) * z_W, axis=1), 0.0)
     np.testing.assert_allclose(u - u_plan, recede[:, None] * z_W, atol=1e-12)
     assert np.any(recede > 0) and np.any(recede == 0)  # one-sided: only receding contacts
-    # ... and a slower object changes nothing (the pushers keep the planned feed-forward)
+    # ... and a slower object moves only the robots from whose side it now recedes
     slower = v_d - np.array([0.02, 0.0, 0.0])
     np.testing.assert_allclose(
         rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=slower) - u_plan,

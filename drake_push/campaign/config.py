@@ -140,6 +140,8 @@ def load_campaign(name_or_path: str | None = None, *, data: str | None = None) -
         raw = yaml.safe_load(data)
     except yaml.YAMLError as error:
         raise ConfigError("campaign", f"is not valid YAML: {error}") from None
+    if raw is not None and not isinstance(raw, dict):
+        raise ConfigError("campaign", f"must be a mapping of campaign keys, got {raw!r}")
     _check_yaml_types(raw if raw is not None else {}, CampaignConfig, "")
     try:
         campaign = yaml_load_typed(schema=CampaignConfig, data=data)

@@ -30,7 +30,7 @@ from drake_push.scenario import Scenario, replace, validate
 from drake_push.tasks import bspline_task
 
 CONTROL_POINT_SPACING = 0.15  # spacing of the B-spline control points along a path [m]
-MAX_DRAWS = 50  # paths redrawn until their curvature is within 1 / (0.8 min_turn_radius)
+MAX_DRAWS = 50  # paths redrawn (at most this often) until their radius >= 0.8 min_turn_radius
 
 
 def trial_rng(campaign: CampaignConfig, index: int) -> np.random.Generator:
@@ -112,6 +112,12 @@ def random_path(g: GeneratorConfig, rng) -> tuple[np.ndarray, dict]:
         radius = min_turn_radius(control)
         if radius >= 0.8 * g.min_turn_radius:
             break
+    else:
+        raise ConfigError(
+            "generator.min_turn_radius",
+            f"no {kind} path of {g.path_length.low}-{g.path_length.high} m met a radius of "
+            f"{0.8 * g.min_turn_radius:.3f} m in {MAX_DRAWS} draws",
+        )
     turn = float(sum(length * k for length, k in pieces))
     drawn = {
         "path_kind": kind,
@@ -214,6 +220,3 @@ def make_trial(campaign: CampaignConfig, base: Scenario, index: int) -> tuple[Sc
     scenario = set_field(scenario, "truth.floor_patches.seed", seed)
     validate(scenario)
     return replace(scenario), drawn
-
-
-__all__ = ["ConfigError", "make_trial", "random_path", "set_field", "trial_rng"]

@@ -11,7 +11,8 @@ record cross process boundaries.
 Faults: a worker that dies has its trial retried by Ray (``max_retries``); a trial that
 raises is recorded with its error by ``run_trial`` itself; a trial whose retries are all
 used up is recorded as an ``error``. ``resume`` skips the trials already in
-``trials.jsonl`` (a torn last line, from an interrupted write, is dropped and that trial
+``trials.jsonl`` (after checking that ``campaign.yaml``, the campaign and its resolved
+base scenario, is unchanged) (a torn last line, from an interrupted write, is dropped and that trial
 run again), so an interrupted campaign loses no trial and runs none twice.
 """
 
@@ -22,9 +23,9 @@ from pathlib import Path
 
 from drake_push.campaign.config import CampaignConfig, dump_campaign
 from drake_push.campaign.report import write_report
-from drake_push.campaign.trial import FAULT_ENV, run_trial
+from drake_push.campaign.trial import FAULT_ENV, empty_record, run_trial
 from drake_push.errors import ConfigError
-from drake_push.scenario import load_scenario
+from drake_push.scenario import dump_scenario, load_scenario
 
 TRIALS_FILE = "trials.jsonl"
 CAMPAIGN_FILE = "campaign.yaml"
@@ -42,9 +43,9 @@ def read_records(out: Path, *, repair: bool = False) -> dict[int, dict]:
     for number, line in enumerate(lines):
         try:
             record = json.loads(line)
-            if not line.endswith(b"\n"):
-                raise ValueError("unterminated line")
-        except ValueError:
+            if not line.endswith(b"\n") or not isinstance(record.get("trial"), int):
+                raise ValueError("unterminated line or no trial index")
+        except (ValueError, AttributeError):
             if number == len(lines) - 1:
                 break  # an interrupted write: that trial runs again
             raise ConfigError(
@@ -65,8 +66,19 @@ def _append(out: Path, record: dict) -> None:
         os.fsync(f.fileno())
 
 
+def identity(campaign: CampaignConfig) -> str:
+    """What a campaign's records depend on: the campaign (without ``trials``, which may
+    grow on resume) and the resolved base scenario it draws from."""
+    base = dump_scenario(load_scenario(campaign.base_scenario))
+    return (
+        dump_campaign_without_trials(campaign)
+        + "\n# base scenario, resolved:\n"
+        + "".join(f"# {line}\n" for line in base.splitlines())
+    )
+
+
 def _check_resume(out: Path, campaign: CampaignConfig, resume: bool) -> dict[int, dict]:
-    text = dump_campaign_without_trials(campaign)
+    text = identity(campaign)
     saved = out / CAMPAIGN_FILE
     if not resume:
         if (out / TRIALS_FILE).is_file() and (out / TRIALS_FILE).stat().st_size > 0:
@@ -76,11 +88,13 @@ def _check_resume(out: Path, campaign: CampaignConfig, resume: bool) -> dict[int
                 "or choose another --out",
             )
         return {}
+    if (out / TRIALS_FILE).is_file() and not saved.is_file():
+        raise ConfigError("--resume", f"{out} has trials but no {CAMPAIGN_FILE}: cannot check them")
     if saved.is_file() and saved.read_text() != text:
         raise ConfigError(
             "--resume",
-            f"{out} holds trials of a different campaign (its {CAMPAIGN_FILE} differs); "
-            "choose another --out",
+            f"{out} holds trials of a different campaign or base scenario (its "
+            f"{CAMPAIGN_FILE} differs); choose another --out",
         )
     return read_records(out, repair=True)
 
@@ -105,10 +119,21 @@ def _start_ray(workers: int | None, address: str | None):
         "runtime_env": {"env_vars": env},
     }
     if address:
-        ray.init(address=address, **kwargs)
+        try:
+            ray.init(address=address, **kwargs)
+        except (ConnectionError, ValueError, RuntimeError) as error:
+            raise ConfigError(
+                "--address", f"cannot join the Ray cluster at {address}: {error}"
+            ) from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
         return ray, workers or cpus, f"ray cluster {address} ({cpus} CPUs)"
     workers = workers or os.cpu_count() or 1
+    if os.environ.get("RAY_ADDRESS"):
+        raise ConfigError(
+            "--address",
+            "RAY_ADDRESS is set in the environment: pass it as --address (or unset it) "
+            "to choose between a cluster and a local instance",
+        )
     ray.init(num_cpus=workers, **kwargs)
     return ray, workers, f"ray local ({workers} CPUs)"
 
@@ -150,9 +175,11 @@ def run_campaign(
         raise ConfigError("--workers", f"must be >= 1, got {workers}")
     if engine not in ("ray", "inprocess"):
         raise ConfigError("--engine", f"must be ray or inprocess, got '{engine}'")
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", f"{out} is a file, not a directory")
     out.mkdir(parents=True, exist_ok=True)
     done = _check_resume(out, campaign, resume)
-    (out / CAMPAIGN_FILE).write_text(dump_campaign_without_trials(campaign))
+    (out / CAMPAIGN_FILE).write_text(identity(campaign))
     base = load_scenario(campaign.base_scenario)
     pending = [i for i in range(total) if i not in done]
     finished = {i: r for i, r in done.items() if i < total}
@@ -209,13 +236,9 @@ def _run_on_ray(ray, campaign, base, pending, workers, finish) -> None:
             try:
                 record = ray.get(ref)
             except RayError as error:  # retries used up: the worker kept dying
-                record = {
-                    "trial": i,
-                    "seed": [campaign.seed, i],
-                    "success": False,
-                    "failure": "error",
-                    "violations": [],
-                    "error": {"message": f"{type(error).__name__}: {error}", "traceback": None},
-                    "wall_time_s": None,
-                }
+                record = empty_record(campaign, i)
+                record.update(
+                    failure="error",
+                    error={"message": f"{type(error).__name__}: {error}", "traceback": None},
+                )
             finish(record)

@@ -4,8 +4,8 @@ the returned record.
 
 Failure modes, the first that applies (``violations`` lists every criterion missed):
 
-- ``refused``: the drawn scenario is invalid or impossible (:mod:`drake_push.feasibility`);
-  it is not run;
+- ``refused``: the drawn scenario is invalid or impossible (:mod:`drake_push.feasibility`,
+  or the plant builder, e.g. a patch grid too fine); it is not run (or stops there);
 - ``error``: the trial raised (message and traceback recorded), the planner failed
   (its status recorded), or the fault injection below fired;
 - ``plan_untrackable``: the run failed and the optimiser's own rollout already
@@ -13,8 +13,11 @@ Failure modes, the first that applies (``violations`` lists every criterion miss
 - ``allocator``: an allocation QP failed at least once;
 - ``overlap``: two robots touched (minimum robot-robot clearance <= 0);
 - ``lost_contact``: a robot was in contact less than ``success.min_contact_fraction``
-  of the task (or the robots never reached their contacts);
+  of the task (or the robots never reached their contacts, for a trackable plan);
 - ``diverged``: RMS or maximum position error over its bound.
+
+The simulation's own random source (the pose noise) is seeded with the trial index ``i``
+alone, so two campaigns that differ only in ``seed`` share their noise realisations.
 
 Fault injection for tests: ``DRAKE_PUSH_CAMPAIGN_FAULT=raise:I`` makes trial I raise,
 ``kill:I:DIR`` makes the process running trial I exit at once, the first time only
@@ -65,12 +68,6 @@ def _inject_fault(index: int) -> None:
             os._exit(17)
 
 
-def plan_rms_position_error(plan) -> float:
-    """RMS of the optimiser's predicted position error over the knots 1..N [m]."""
-    e = np.linalg.norm(plan.poses[1:, :2] - plan.desired_poses[1:, :2], axis=1)
-    return float(np.sqrt(np.mean(e**2)))
-
-
 def _paths(result) -> dict:
     """The task-window paths, sampled every :data:`PATH_SAMPLE_PERIOD` s, for pictures."""
     logs = result.logs
@@ -116,14 +113,9 @@ def judge(
     return False, violations[0], violations
 
 
-def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
-    """Trial ``index`` of ``campaign`` (base scenario ``base``), as a JSON-able record."""
-    from drake_push.feasibility import check_feasible
-    from drake_push.planning.contact_optimizer import optimize_contacts
-    from drake_push.simulate import PushingSimulation
-
-    start = time.perf_counter()
-    record = {
+def empty_record(campaign: CampaignConfig, index: int) -> dict:
+    """The record of trial ``index`` before anything is known (every key present)."""
+    return {
         "trial": index,
         "seed": [campaign.seed, index],
         "scenario": None,
@@ -138,6 +130,20 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         "error": None,
         "wall_time_s": None,
     }
+
+
+def _error(error: Exception) -> dict:
+    return {"message": f"{type(error).__name__}: {error}", "traceback": traceback.format_exc()}
+
+
+def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
+    """Trial ``index`` of ``campaign`` (base scenario ``base``), as a JSON-able record."""
+    from drake_push.feasibility import check_feasible
+    from drake_push.planning.contact_optimizer import optimize_contacts
+    from drake_push.simulate import PushingSimulation
+
+    start = time.perf_counter()
+    record = empty_record(campaign, index)
     try:
         scenario, record["drawn"] = make_trial(campaign, base, index)
         record["scenario"] = yaml.safe_load(dump_scenario(scenario))
@@ -146,11 +152,15 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         record.update(failure="refused", error={"message": str(error), "field": error.field})
         record["wall_time_s"] = time.perf_counter() - start
         return record
+    except Exception as error:  # drawing the trial itself failed
+        record.update(failure="error", error=_error(error))
+        record["wall_time_s"] = time.perf_counter() - start
+        return record
     try:
         _inject_fault(index)
         plan = optimize_contacts(scenario, with_baseline=False, workers=1)
         record["theta"] = plan.theta.tolist()
-        plan_rms = plan_rms_position_error(plan)
+        plan_rms = plan.rms_position_error()
         record["plan_rms_position_error_m"] = plan_rms
         record["trackable"] = plan_rms <= campaign.success.trackable_plan_rms
         record["plan_status"] = plan.status
@@ -158,8 +168,9 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         try:
             sim.run(settle_time=campaign.settle_time)
         except SimulationError as error:  # the robots never reached their contacts
+            mode = "lost_contact" if record["trackable"] else "plan_untrackable"
             record.update(
-                failure="lost_contact",
+                failure=mode,
                 violations=["lost_contact"],
                 error={"message": str(error), "traceback": None},
             )
@@ -170,16 +181,12 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         record["success"], record["failure"], record["violations"] = judge(
             result.metrics, plan_rms, campaign
         )
+    except ConfigError as error:  # found out late (e.g. by the plant builder): not run
+        record.update(failure="refused", error={"message": str(error), "field": error.field})
     except SolverError as error:
         record.update(failure="error", error={"message": str(error), "traceback": None})
     except Exception as error:
-        record.update(
-            failure="error",
-            error={
-                "message": f"{type(error).__name__}: {error}",
-                "traceback": traceback.format_exc(),
-            },
-        )
+        record.update(failure="error", error=_error(error))
     finally:
         record["wall_time_s"] = time.perf_counter() - start
     return record

@@ -352,7 +352,8 @@ class ContactOptimizer:
             violation = max(violation, float(np.max(np.maximum(lb - value, value - ub), initial=0)))
         status = self._status(self.config.solver, result)
         success = bool(result.is_success()) and solution.converged
-        if self._stalled(result) and solution.converged and violation <= cfg_tol(self.config):
+        tolerance = _stall_violation_tolerance(self.config)
+        if self._stalled(result) and solution.converged and violation <= tolerance:
             # Stalled again after the restart (seen on paper_polynomial_3: the point is the
             # optimum that 8 random starts find, to 1e-11 of J). A feasible point that SNOPT
             # cannot improve twice is accepted, and the status says so.
@@ -409,9 +410,9 @@ class ContactOptimizer:
         return start - np.concatenate([[0.0], np.cumsum(gaps[:-1])])
 
 
-def cfg_tol(config: OptimizerConfig) -> float:
-    """Constraint violation accepted at a stalled SNOPT point (its feasibility tolerance
-    on the clearance, scaled to metres, and the angular gaps)."""
+def _stall_violation_tolerance(config: OptimizerConfig) -> float:
+    """Largest constraint violation (clearance [m], angular gaps [rad]) accepted at a
+    twice-stalled SNOPT point: ten times the optimiser's tolerance, at least 1e-6."""
     return max(10 * config.tolerance, 1e-6)
 
 

@@ -19,7 +19,7 @@ class AllocationQP:
         rho: the regularisation weight.
         solver: ``"clarabel"`` or ``"osqp"``.
         lower_bound: ``Lambda >= lower_bound`` (0 in the paper; a small positive value
-            keeps every robot pressing lightly, see ``controller.min_contact_force``).
+            keeps every robot pressing lightly, see ``controller.preload``).
     """
 
     def __init__(

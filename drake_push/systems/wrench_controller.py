@@ -17,7 +17,6 @@ def desired_body_wrench(
     kp: np.ndarray,
     kd: np.ndarray,
     limit_surface: LimitSurface,
-    correction_limit: float = 0.0,
 ) -> np.ndarray:
     """Paper eq. 10 with SPEC's frames: ``F_W = K_P (x_d - x_o) + K_D (v_d - v_o)`` in W
     (angle error wrapped), then ``F_od = Rbar_o^T F_W + f_mu(Rbar_o^T v_d)`` in B.
@@ -34,16 +33,6 @@ def desired_body_wrench(
         F_B = kp @ world_to_body(theta_o, error) + kd @ world_to_body(theta_o, rate_error)
     else:
         F_B = world_to_body(theta_o, kp * error + kd * rate_error)
-    if correction_limit > 0:
-        # the feedback part stays within a share of the friction load (force) and of the
-        # friction torque (mu_f m g gamma): beyond, the contacts cannot follow and the
-        # allocation would trade the push for an impossible torque
-        load = limit_surface.max_friction_force
-        force = np.hypot(F_B[0], F_B[1])
-        if force > correction_limit * load:
-            F_B[:2] *= correction_limit * load / force
-        torque_max = correction_limit * load * limit_surface.gamma
-        F_B[2] = np.clip(F_B[2], -torque_max, torque_max)
     return F_B + limit_surface.wrench(world_to_body(theta_o, v_d))
 
 
@@ -67,10 +56,9 @@ class WrenchController(LeafSystem):
     or 3 x 3 matrices in B (see :func:`desired_body_wrench`).
     """
 
-    def __init__(self, limit_surface: LimitSurface, *, kp, kd, correction_limit: float = 0.0):
+    def __init__(self, limit_surface: LimitSurface, *, kp, kd):
         super().__init__()
         self._ls = limit_surface
-        self._limit = correction_limit
         self._kp = np.asarray(kp, dtype=float)
         self._kd = np.asarray(kd, dtype=float)
         self._x_d = self.DeclareVectorInputPort("desired_pose", 3)
@@ -104,6 +92,5 @@ class WrenchController(LeafSystem):
                 self._kp,
                 self._kd,
                 self._ls,
-                self._limit,
             )
         )
