@@ -1,6 +1,10 @@
 """Compare contact configurations on one task: optimal, the paper's baseline, your own.
 
 python examples/compare_contacts.py [--short]
+
+Full run measured on this project's 2-core machine (33 s): optimal [5.238, 4.175, 3.141]
+RMS 0.22 cm; baseline 7.98 cm; [5.2, 4.3, 3.4] 12.59 cm; [4.75, 4.65, 3.0] refused
+(the robots would overlap by 79 mm).
 """
 
 import argparse

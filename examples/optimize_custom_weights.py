@@ -1,6 +1,10 @@
 """Run the contact optimiser with your own weights and compare with the defaults.
 
 python examples/optimize_custom_weights.py [--short]
+
+Full run measured on this project's 2-core machine (11 s): default Theta* [5.238, 4.175,
+3.141] (cost 65.3), effort-heavy [5.215, 4.207, 3.142] (617.6), the paper's orientation
+weight 1 [5.056, 4.563, 3.170] (58.7), each below its baseline's cost.
 """
 
 import argparse
