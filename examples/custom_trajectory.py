@@ -9,6 +9,8 @@ RMS position error 0.08 cm, max 0.59 cm, every robot in contact >= 99.4 % of the
 
 import argparse
 
+import numpy as np
+
 from drake_push.planning.contact_optimizer import optimize_contacts
 from drake_push.scenario import load_scenario, replace
 from drake_push.simulate import PushingSimulation
@@ -33,8 +35,10 @@ if args.short:
 theta = optimize_contacts(scenario, with_baseline=False).theta
 print("Theta* =", theta.round(3))
 sim = PushingSimulation(scenario, theta)
-if args.short:
-    sim.advance_to(4.0)
+if args.short:  # the approach, then 2 s of the task
+    while not np.isfinite(sim.task_start_time()):
+        sim.advance_to(sim.time + 0.5)
+    sim.advance_to(sim.task_start_time() + 2.0)
 else:
     sim.run()
 m = sim.result().metrics
