@@ -3,7 +3,7 @@
 #
 # Reconstruction (the paper publishes only the picture): a clamped uniform cubic
 # B-spline that leaves the origin along +y, bends through a quarter turn and ends
-# heading +x. 7 control points, 40 s, path length 1.64 m, mean speed 0.041 m/s (the
+# heading +x. 7 control points, 40 s, path length 1.82 m, mean speed 0.045 m/s (the
 # e-puck's top speed is 0.13 m/s, so the robots keep a 3x speed reserve for feedback).
 # Desired orientation held at 0 rad, as in the paper.
 name: small_bspline_3
