@@ -42,14 +42,15 @@ Model:
   ``object.mass``, ``object.inertia``), the centre of mass at ``truth.com_offset`` in B
   at mid-height; the hydroelastic floor then carries the non-uniform pressure that
   balances it. Roll/pitch inertia is a modelling choice: the paper's
-  ``J_o = 0.0072 kg m^2`` is that of a 0.5 m x 0.2 m *rectangle*, larger than an elliptic
-  cylinder's ``m (a^2 + b^2) / 4`` (0.0054 kg m^2), so the lamina's ``Ixx + Iyy = Izz``
-  relation cannot be kept with a real footprint. We use ``Ixx = Iyy = Izz / 2 + m h^2 / 12``,
-  which satisfies the triangle inequality and is the elliptic-cylinder formula with the
-  planar part scaled to match ``Izz``. Collision geometry: the OBJ of
-  :mod:`drake_push.sim.mesh` as a *rigid* hydroelastic ``Mesh`` whose bottom face is
-  ``plant.mesh_rings`` rings deep, so the floor contact is a distributed pressure patch and
-  the friction follows a real limit surface (validated in ``tests/test_plant.py``).
+  ``J_o = 0.0072 kg m^2`` is not that of a uniform elliptic cylinder of its footprint
+  (``m (a^2 + b^2) / 4`` = 0.022 kg m^2 for semi-axes 0.5 x 0.2 m, 0.0054 for 0.25 x 0.10),
+  so the lamina's ``Ixx + Iyy = Izz`` relation cannot be kept with a real footprint. We
+  use ``Ixx = Iyy = Izz / 2 + m h^2 / 12``, which satisfies the triangle inequality and is
+  the elliptic-cylinder formula with the planar part scaled to match ``Izz``. Collision
+  geometry: the OBJ of :mod:`drake_push.sim.mesh` as a *rigid* hydroelastic ``Mesh``
+  whose bottom face is ``plant.mesh_rings`` rings deep, so the floor contact is a
+  distributed pressure patch and the friction follows a real limit surface (validated in
+  ``tests/test_plant.py``).
 - **Robots**: model instances ``robot_0 .. robot_{n-1}``, each a light carriage on a
   world-fixed ``PrismaticJoint`` along W-x followed by the robot body on a
   ``PrismaticJoint`` along W-y. The robot body carries a ``Cylinder`` of radius
