@@ -84,8 +84,7 @@ def test_knocked_off_robot_returns_and_the_task_goes_on():
     force = np.linalg.norm(logs["achieved_forces"][late].reshape(-1, 3, 2)[:, 0], axis=1)
     assert np.mean(force > 0.02) > 0.9  # back in contact
     m = sim.result().metrics
-    # measured 31 mm over 12 s (the returning robot hits at top speed and shoves the object)
-    assert m["rms_position_error_m"] < 0.04
+    assert m["rms_position_error_m"] < 0.01  # measured 3.4 mm (6 cm knock at 4 s)
 
 
 def test_nan_pose_measurements_are_rejected_not_propagated():
