@@ -199,21 +199,27 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in DIAGRAMS_DIR.glob("*.yaml"))
 
 
-def resolve_scenario_path(name_or_path: str) -> Path:
-    """A scenario name in ``diagrams/`` or a path to a YAML file."""
+def resolve_yaml_path(kind: str, directory: Path, name_or_path: str) -> Path:
+    """A ``kind`` (scenario, campaign) named by its file stem in ``directory``, or a path
+    to a YAML file; raises :class:`ConfigError` naming ``kind`` otherwise."""
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml"):
         if not path.is_file():
-            raise ConfigError("scenario", f"file '{path}' does not exist")
+            raise ConfigError(kind, f"file '{path}' does not exist")
         return path
-    candidate = DIAGRAMS_DIR / f"{name_or_path}.yaml"
+    candidate = directory / f"{name_or_path}.yaml"
     if not candidate.is_file():
+        known = ", ".join(sorted(p.stem for p in directory.glob("*.yaml")))
         raise ConfigError(
-            "scenario",
-            f"unknown scenario '{name_or_path}'; known: {', '.join(scenario_names())} "
-            "(or give a path to a .yaml file)",
+            kind,
+            f"unknown {kind} '{name_or_path}'; known: {known} (or give a path to a .yaml file)",
         )
     return candidate
+
+
+def resolve_scenario_path(name_or_path: str) -> Path:
+    """A scenario name in ``diagrams/`` or a path to a YAML file."""
+    return resolve_yaml_path("scenario", DIAGRAMS_DIR, name_or_path)
 
 
 def _check_yaml_types(node, schema, path: str) -> None:
@@ -257,21 +263,30 @@ def _check_yaml_types(node, schema, path: str) -> None:
             raise ConfigError(path, f"must be a string, got {node!r}")
 
 
+def load_typed(schema, data: str, kind: str):
+    """``data`` (YAML text) loaded into the dataclass ``schema`` with ``yaml_load_typed``;
+    bad YAML, unknown keys and wrong types raise :class:`ConfigError` naming the key (or
+    ``kind`` for the whole document)."""
+    try:
+        raw = yaml.safe_load(data)
+    except yaml.YAMLError as error:
+        raise ConfigError(kind, f"is not valid YAML: {error}") from None
+    if raw is not None and not isinstance(raw, dict):
+        raise ConfigError(kind, f"must be a mapping of {kind} keys, got {raw!r}")
+    _check_yaml_types(raw if raw is not None else {}, schema, "")
+    try:
+        return yaml_load_typed(schema=schema, data=data)
+    except Exception as error:  # anything the walk above did not catch
+        raise ConfigError(kind, str(error).strip().splitlines()[0]) from None
+
+
 def load_scenario(name_or_path: str | None = None, *, data: str | None = None) -> Scenario:
     """Loads and validates a scenario from a name, a path, or a YAML string ``data``."""
     path = None
     if data is None:
         path = resolve_scenario_path(name_or_path)
         data = path.read_text()
-    try:
-        raw = yaml.safe_load(data)
-    except yaml.YAMLError as error:
-        raise ConfigError("scenario", f"is not valid YAML: {error}") from None
-    _check_yaml_types(raw if raw is not None else {}, Scenario, "")
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=data)
-    except Exception as error:  # anything the walk above did not catch
-        raise ConfigError("scenario", str(error).strip().splitlines()[0]) from None
+    scenario = load_typed(Scenario, data, "scenario")
     if path is not None and not scenario.name:
         scenario.name = path.stem
     validate(scenario)

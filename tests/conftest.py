@@ -25,3 +25,40 @@ def small_scenario():
     weight 1 (with the default q_position a^2, SNOPT from the baseline was measured to end
     in a local optimum 8 % above the plain transcription's at N = 20)."""
     return replace(load_scenario("paper_bspline_3"), optimizer={"knots": 20, "q_orientation": 1.0})
+
+
+class PlantRig:
+    """The plant alone in a diagram, with a simulator (tests/test_plant.py, test_truth.py)."""
+
+    def __init__(self, scenario, approximation="lagged"):
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_push.sim.plant import add_pushing_plant
+
+        self.scenario = scenario
+        builder = DiagramBuilder()
+        self.h = add_pushing_plant(builder, scenario, discrete_contact_approximation=approximation)
+        self.plant = self.h.plant
+        self.diagram = builder.Build()
+        self.sim = Simulator(self.diagram)
+        self.ctx = self.sim.get_mutable_context()
+        self.pc = self.plant.GetMyMutableContextFromRoot(self.ctx)
+        self.dt = scenario.plant.time_step
+
+    def settle(self, pose):
+        """Sets the object flat at its hydroelastic equilibrium depth ``m g / (E A / slab)``
+        (the true mass: the nominal one unless the scenario's truth says otherwise)."""
+        from pydrake.math import RigidTransform, RotationMatrix
+
+        from drake_push.scenario import true_parameters
+        from drake_push.sim.plant import GRAVITY, floor_vertical_stiffness
+
+        depth = true_parameters(self.scenario).mass * GRAVITY
+        depth /= floor_vertical_stiffness(self.scenario)
+        z = self.scenario.object.height / 2 - depth
+        X = RigidTransform(RotationMatrix.MakeZRotation(pose[2]), [*pose[:2], z])
+        self.plant.SetFreeBodyPose(self.pc, self.h.object_body, X)
+
+    def step(self, n=1):
+        self.sim.AdvanceTo(self.ctx.get_time() + n * self.dt)

@@ -13,10 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
 
 from drake_push.errors import ConfigError
 from drake_push.scenario import load_scenario, replace
@@ -28,13 +26,13 @@ from drake_push.sim.mesh import (
 )
 from drake_push.sim.plant import (
     GRAVITY,
-    add_pushing_plant,
-    floor_vertical_stiffness,
     geometry_friction,
     object_pose_xyt,
     robot_positions,
     set_initial_state,
 )
+
+from .conftest import PlantRig
 
 A, B, H = 0.25, 0.10, 0.05  # paper object, SPEC section 2 [m]
 
@@ -145,33 +143,16 @@ def _scenario(**plant):
     return replace(load_scenario("small_bspline_3"), plant=plant)
 
 
-class _Rig:
+class _Rig(PlantRig):
     """The plant alone in a diagram, with a simulator."""
 
     FAR = np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])  # robots well clear [m]
 
-    def __init__(self, scenario, approximation="lagged"):
-        self.scenario = scenario
-        builder = DiagramBuilder()
-        self.h = add_pushing_plant(builder, scenario, discrete_contact_approximation=approximation)
-        self.plant = self.h.plant
-        self.diagram = builder.Build()
-        self.sim = Simulator(self.diagram)
-        self.ctx = self.sim.get_mutable_context()
-        self.pc = self.plant.GetMyMutableContextFromRoot(self.ctx)
-        self.dt = scenario.plant.time_step
-
     def place(self, pose, robots=None, settled=False):
         set_initial_state(self.plant, self.pc, self.h, pose, self.FAR if robots is None else robots)
         if settled:  # start at the hydroelastic equilibrium depth m g / (E A / slab)
-            o = self.scenario.object
-            depth = o.mass * GRAVITY / floor_vertical_stiffness(self.scenario)
-            X = RigidTransform(RotationMatrix.MakeZRotation(pose[2]), [*pose[:2], H / 2 - depth])
-            self.plant.SetFreeBodyPose(self.pc, self.h.object_body, X)
+            self.settle(pose)
         self.sim.Initialize()
-
-    def step(self, n=1):
-        self.sim.AdvanceTo(self.ctx.get_time() + n * self.dt)
 
     def object_wrench(self):
         """[tau_W; f_W] of the last step's contact forces on the object."""

@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -30,7 +29,6 @@ from drake_push.sim.floor import (
 )
 from drake_push.sim.plant import (
     GRAVITY,
-    add_pushing_plant,
     floor_vertical_stiffness,
     geometry_friction,
     set_initial_state,
@@ -38,6 +36,8 @@ from drake_push.sim.plant import (
 from drake_push.simulate import PushingSimulation
 from drake_push.systems.estimator import ObjectStateEstimator
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
+
+from .conftest import PlantRig
 
 A, B, H, M, MU_F = 0.25, 0.10, 0.05, 0.3, 0.6  # the SPEC object [m, m, m, kg, -]
 R = 0.05  # robot radius [m]
@@ -72,35 +72,18 @@ def _patches(**kwargs) -> FloorPatchesConfig:
     return FloorPatchesConfig(**kwargs)
 
 
-class _Rig:
+class _Rig(PlantRig):
     """The plant alone in a diagram, with a simulator (cf. tests/test_plant.py)."""
-
-    def __init__(self, scenario):
-        self.scenario = scenario
-        builder = DiagramBuilder()
-        self.h = add_pushing_plant(builder, scenario)
-        self.plant = self.h.plant
-        self.diagram = builder.Build()
-        self.sim = Simulator(self.diagram)
-        self.ctx = self.sim.get_mutable_context()
-        self.pc = self.plant.GetMyMutableContextFromRoot(self.ctx)
-        self.dt = scenario.plant.time_step
 
     def place(self, pose, robots):
         """Object at rest at its equilibrium depth ``m_true g / (E A / slab)``, flat."""
         set_initial_state(self.plant, self.pc, self.h, pose, robots)
-        depth = true_parameters(self.scenario).mass * GRAVITY
-        depth /= floor_vertical_stiffness(self.scenario)
-        X = RigidTransform(RotationMatrix.MakeZRotation(pose[2]), [*pose[:2], H / 2 - depth])
-        self.plant.SetFreeBodyPose(self.pc, self.h.object_body, X)
+        self.settle(pose)
         self.sim.Initialize()
 
     def command(self, velocities):
         for instance, v in zip(self.h.robot_instances, velocities, strict=True):
             self.plant.get_desired_state_input_port(instance).FixValue(self.pc, [0.0, 0.0, *v])
-
-    def step(self, n=1):
-        self.sim.AdvanceTo(self.ctx.get_time() + n * self.dt)
 
     def floor_force(self) -> np.ndarray:
         """The floor's contact force on the object, W [N] (hydroelastic and point)."""

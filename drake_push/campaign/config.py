@@ -14,11 +14,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed
 
 from drake_push.errors import ConfigError
-from drake_push.scenario import DIAGRAMS_DIR, _check_yaml_types
+from drake_push.scenario import DIAGRAMS_DIR, load_typed, resolve_yaml_path
 
 CAMPAIGNS_DIR = DIAGRAMS_DIR / "campaigns"
 DISTRIBUTIONS = ("uniform", "normal", "disc", "constant")
@@ -115,19 +114,8 @@ def campaign_names() -> list[str]:
 
 
 def resolve_campaign_path(name_or_path: str) -> Path:
-    path = Path(name_or_path)
-    if path.suffix in (".yaml", ".yml"):
-        if not path.is_file():
-            raise ConfigError("campaign", f"file '{path}' does not exist")
-        return path
-    candidate = CAMPAIGNS_DIR / f"{name_or_path}.yaml"
-    if not candidate.is_file():
-        raise ConfigError(
-            "campaign",
-            f"unknown campaign '{name_or_path}'; known: {', '.join(campaign_names())} "
-            "(or give a path to a .yaml file)",
-        )
-    return candidate
+    """A campaign name in ``diagrams/campaigns/`` or a path to a YAML file."""
+    return resolve_yaml_path("campaign", CAMPAIGNS_DIR, name_or_path)
 
 
 def load_campaign(name_or_path: str | None = None, *, data: str | None = None) -> CampaignConfig:
@@ -136,17 +124,7 @@ def load_campaign(name_or_path: str | None = None, *, data: str | None = None) -
     if data is None:
         path = resolve_campaign_path(name_or_path)
         data = path.read_text()
-    try:
-        raw = yaml.safe_load(data)
-    except yaml.YAMLError as error:
-        raise ConfigError("campaign", f"is not valid YAML: {error}") from None
-    if raw is not None and not isinstance(raw, dict):
-        raise ConfigError("campaign", f"must be a mapping of campaign keys, got {raw!r}")
-    _check_yaml_types(raw if raw is not None else {}, CampaignConfig, "")
-    try:
-        campaign = yaml_load_typed(schema=CampaignConfig, data=data)
-    except Exception as error:
-        raise ConfigError("campaign", str(error).strip().splitlines()[0]) from None
+    campaign = load_typed(CampaignConfig, data, "campaign")
     if path is not None and not campaign.name:
         campaign.name = path.stem
     validate_campaign(campaign, base_dir=path.parent if path is not None else None)

@@ -190,15 +190,12 @@ class RobotController(LeafSystem):
             u = u + v_c + self._kv * f_W
         if self._separation > 0:
             # robots never touch: push apart any pair closer than 2 r + separation
-            for i in range(self._n):
-                for j in range(i + 1, self._n):
-                    d = p[i] - p[j]
-                    dist = float(np.hypot(*d))
-                    overlap = 2 * self._radius + self._separation - dist
-                    if overlap > 0 and dist > 1e-9:
-                        push = SEPARATION_GAIN * overlap * d / dist
-                        u[i] += push
-                        u[j] -= push
+            d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
+            dist = np.linalg.norm(d, axis=2)
+            overlap = np.maximum(2 * self._radius + self._separation - dist, 0.0)
+            np.fill_diagonal(overlap, 0.0)
+            rate = np.divide(overlap, dist, out=np.zeros_like(dist), where=dist > 1e-9)
+            u = u + SEPARATION_GAIN * np.einsum("ij,ijk->ik", rate, d)
         speed = np.linalg.norm(u, axis=1, keepdims=True)
         return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
 
