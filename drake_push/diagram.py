@@ -191,6 +191,8 @@ def build_diagram(
         select[2 * i, 4 * i] = select[2 * i + 1, 4 * i + 1] = 1.0
     positions = add("robot_positions", MatrixGain(select))
     builder.Connect(mux.get_output_port(), positions.get_input_port())
+    velocities = add("robot_velocities", MatrixGain(np.roll(select, 2, axis=1)))
+    builder.Connect(mux.get_output_port(), velocities.get_input_port())
 
     supervisor = add(
         "phase_supervisor",
@@ -249,21 +251,19 @@ def build_diagram(
             kv=gains.kv,
             max_speed=scenario.robots.max_speed,
             standoff=c.approach_standoff,
-            kp_gap=c.kp_gap,
-            follow=c.follow_object,
+            keep_rate=c.contact_keeping,
+            keep_force=gains.min_normal_force,
             separation=c.robot_separation,
             radius=scenario.robots.radius,
         ),
     )
     builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())
+    builder.Connect(velocities.get_output_port(), robots.get_robot_velocities_input_port())
     builder.Connect(
         estimator.get_estimated_pose_output_port(), robots.get_estimated_pose_input_port()
     )
     builder.Connect(
         source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port()
-    )
-    builder.Connect(
-        estimator.get_estimated_velocity_output_port(), robots.get_estimated_velocity_input_port()
     )
     builder.Connect(
         allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()

@@ -116,8 +116,7 @@ class ControllerConfig:
     min_preload: float = 0.1  # ... and at least this, 5x the 0.02 N "in contact" threshold [N]
     kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
     kv_robot: float = 0.0  # K_VR [m/(N s)]; 0 = 1 / plant.robot_damping (achieved = commanded)
-    kp_gap: float = 10.0  # one-sided gain closing an open robot-object gap [1/s]
-    follow_object: bool = True  # robots follow the estimated surface along their normal
+    contact_keeping: float = 50.0  # rate of the robots' contact keeper [1/s]; 0 = off
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
@@ -435,7 +434,7 @@ def validate(s: Scenario) -> None:
         "pose_noise_position",
         "pose_noise_orientation",
         "approach_standoff",
-        "kp_gap",
+        "contact_keeping",
         "robot_separation",
     ):
         _non_negative(f"controller.{name}", getattr(c, name), "")

@@ -4,13 +4,19 @@ the footprint gamma, and the robot law's contact-holding and separation terms.""
 import numpy as np
 import pytest
 
-from drake_push.model.dynamics import rotation
 from drake_push.model.limit_surface import GRAVITY, LimitSurface, footprint_radius
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.problem import nominal_limit_surface, orientation_weight
 from drake_push.scenario import load_scenario, replace
 from drake_push.systems.gains import derive_gains, team_damping, velocity_gain
-from drake_push.systems.robot_controller import PHASE_PUSH, RobotController, contact_targets
+from drake_push.systems.robot_controller import (
+    KEEP_MAX_SPEED,
+    PHASE_PUSH,
+    RobotController,
+    actuator_forces,
+    contact_targets,
+    keep_update,
+)
 from drake_push.systems.wrench_controller import desired_body_wrench
 
 
@@ -114,27 +120,6 @@ def _controller(ellipse, **kwargs):
     return contacts, RobotController(contacts, **(args | kwargs))
 
 
-def test_a_robot_follows_the_surface_receding_faster_than_planned(ellipse):
-    contacts, rc = _controller(ellipse, follow=True)
-    pose = np.array([0.2, 0.1, 0.3])
-    positions = contact_targets(pose, contacts.p_BR).ravel()
-    v_d, forces = np.array([0.0, 0.02, 0.0]), np.tile([0.0, 0.1], 3)
-    u_plan = rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=v_d)
-    faster = v_d + np.array([0.02, 0.0, 0.0])  # the object runs ahead along +x
-    u = rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=faster)
-    z_W = -contacts.n @ rotation(pose[2]).T  # inward normals (W)
-    recede = np.maximum(np.sum(0.02 * np.array([1.0, 0.0]) * z_W, axis=1), 0.0)
-    np.testing.assert_allclose(u - u_plan, recede[:, None] * z_W, atol=1e-12)
-    assert np.any(recede > 0) and np.any(recede == 0)  # one-sided: only receding contacts
-    # ... and a slower object moves only the robots from whose side it now recedes
-    slower = v_d - np.array([0.02, 0.0, 0.0])
-    np.testing.assert_allclose(
-        rc.commands(positions, pose, v_d, forces, PHASE_PUSH, est_velocity=slower) - u_plan,
-        np.maximum(np.sum(-0.02 * np.array([1.0, 0.0]) * z_W, axis=1), 0.0)[:, None] * z_W,
-        atol=1e-12,
-    )
-
-
 def test_robots_closer_than_the_separation_are_pushed_apart(ellipse):
     # (a top speed that never saturates, so that the two commands differ by the term alone)
     contacts, rc = _controller(ellipse, separation=0.003, radius=0.05, max_speed=10.0)
@@ -147,3 +132,62 @@ def test_robots_closer_than_the_separation_are_pushed_apart(ellipse):
     np.testing.assert_allclose(du[0], [-10 * 0.002, 0.0], atol=1e-12)
     np.testing.assert_allclose(du[1], [10 * 0.002, 0.0], atol=1e-12)
     np.testing.assert_allclose(du[2], 0.0, atol=1e-12)
+
+
+def test_actuator_force_is_the_velocity_servo_law(rng):
+    u, v = rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
+    np.testing.assert_allclose(actuator_forces(u.ravel(), v.ravel(), 50.0), 50.0 * (u - v))
+
+
+def test_contact_keeper_integrates_the_force_deficit_one_sided():
+    kw = {"rate": 50.0, "damping": 50.0, "dt": 1 / 128}
+    active = np.array([True, True, True, False])
+    target = np.full(4, 0.1)
+    w = keep_update(np.zeros(4), np.array([0.0, 0.05, 0.3, 0.0]), target, active=active, **kw)
+    # deficit 0.1 N and 0.05 N integrate at rate / k_d; a robot pressing harder stays at 0,
+    # an inactive one (off its ray, or approaching) is reset
+    np.testing.assert_allclose(w, [0.1 / 128, 0.05 / 128, 0.0, 0.0], rtol=1e-12)
+    w = np.full(4, 0.01)
+    w = keep_update(w, np.array([0.6, 0.0, 0.0, 0.0]), target, active=active, **kw)
+    np.testing.assert_allclose(w[0], 0.01 - 0.5 / 128)  # winds down when pressing too hard
+    for _ in range(2000):
+        w = keep_update(w, np.zeros(4), target, active=active, **kw)
+    np.testing.assert_allclose(w[:3], KEEP_MAX_SPEED)  # bounded: no wind-up
+
+
+def test_contact_keeper_restores_the_preload_on_an_object_outrunning_its_plan(ellipse):
+    # Robots in sticking contact move with the object. The object runs off its plan by
+    # (1, -1) cm/s: away from robot 2 (normal ~ +x), into robots 0 and 1 (normals ~ +y).
+    # Asked 0.3 N each, without the keeper robot 2 presses k_d (0.01, -0.01) . z_2 ~ 0.37 N
+    # less, i.e. not at all; with it, the deficit to the 0.1 N preload decays as
+    # (1 - rate dt)^k.
+    kd, preload = 50.0, 0.1
+    theta = np.array([5.27, 4.36, 3.18])
+    contacts = ellipse.contact(theta, 0.05)
+    args = {"period": 1 / 128, "kp": 0.5, "kv": 1 / kd, "max_speed": 0.5, "standoff": 0.15}
+    pose, v_d = np.zeros(3), np.array([0.0, 0.02, 0.0])
+    z_W = -contacts.n  # inward normals (W = B at pose 0)
+    forces = np.tile([0.0, 0.3], 3)
+    v_object = v_d[:2] + np.array([0.01, -0.01])  # all contact points (no spin)
+    pressing = {}
+    for rate in (0.0, 50.0):
+        rc = RobotController(contacts, keep_rate=rate, keep_force=preload, **args)
+        ctx = rc.CreateDefaultContext()
+        rc.get_robot_positions_input_port().FixValue(ctx, contacts.p_BR.ravel())
+        rc.get_robot_velocities_input_port().FixValue(ctx, np.tile(v_object, 3))
+        rc.get_estimated_pose_input_port().FixValue(ctx, pose)
+        rc.get_desired_velocity_input_port().FixValue(ctx, v_d)
+        rc.get_contact_forces_input_port().FixValue(ctx, forces)
+        rc.get_phase_input_port().FixValue(ctx, [PHASE_PUSH])
+        for _ in range(40):
+            state = ctx.get_mutable_discrete_state()
+            rc.CalcForcedDiscreteVariableUpdate(ctx, state)
+        u = rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)
+        pressing[rate] = np.sum(actuator_forces(u, np.tile(v_object, 3), kd) * z_W, axis=1)
+    drop = kd * np.array([0.01, -0.01]) @ z_W[2]
+    assert pressing[0.0][2] == pytest.approx(0.3 - drop, abs=1e-9) and drop > 0.3  # off
+    # 40 ticks at rate dt = 0.39: (1 - 0.39)^39 of the deficit is left
+    assert pressing[50.0][2] == pytest.approx(preload, abs=1e-6)
+    # the robots the object runs into keep their (larger) force, untouched by the keeper
+    np.testing.assert_allclose(pressing[50.0][:2], pressing[0.0][:2], atol=1e-12)
+    assert np.all(pressing[0.0][:2] > 0.3)

@@ -197,7 +197,7 @@ def test_robot_controller_system_holds_commands_between_ticks(ellipse):
     rc.get_robot_positions_input_port().FixValue(ctx, (contacts.p_BR + 0.01 * contacts.n).ravel())
     rc.get_estimated_pose_input_port().FixValue(ctx, np.zeros(3))
     rc.get_desired_velocity_input_port().FixValue(ctx, np.zeros(3))
-    rc.get_estimated_velocity_input_port().FixValue(ctx, np.zeros(3))
+    rc.get_robot_velocities_input_port().FixValue(ctx, np.zeros(6))
     rc.get_contact_forces_input_port().FixValue(ctx, np.zeros(6))
     rc.get_phase_input_port().FixValue(ctx, [PHASE_APPROACH])
     np.testing.assert_allclose(rc.get_velocity_commands_output_port().Eval(ctx), 0)

@@ -10,6 +10,30 @@ from drake_push.model.shapes import ContactGeometry
 
 PHASE_APPROACH, PHASE_PUSH = 0.0, 1.0
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
+RAY_GATE = 0.01  # a pushing robot within this of its normal ray is at its contact [m]
+FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
+KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
+
+
+def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
+    """``f^act_i = k_d (u_i - v_i)``: the force each velocity-servoed robot's actuator
+    applies (W) [N], (n, 2), from its own command and velocity (its wheel-motor load:
+    proprioception, no pose measurement). Against a still robot body it is the force the
+    robot exerts on what it touches (plus ``m_r a_r`` while it accelerates)."""
+    return damping * (np.reshape(commands, (-1, 2)) - np.reshape(velocities, (-1, 2)))
+
+
+def keep_update(keep, pressing, target, *, rate: float, damping: float, dt: float, active):
+    """One tick of the contact keeper, a one-sided integral of the normal-force deficit:
+
+        w_i <- clip(w_i + dt rate (f_i^target - f_i^press) / k_d, 0, KEEP_MAX_SPEED)
+
+    and ``w_i = 0`` where ``active`` is false. ``pressing`` are the actuators' forces
+    along the inward normals [N], ``target`` the force to keep [N] (the preload). In
+    sticking contact ``f^press`` rises by ``k_d dw``, so the deficit decays at ``rate``
+    [1/s]; a robot pressing harder keeps ``w = 0`` (no extra squeeze)."""
+    w = np.asarray(keep, dtype=float) + dt * rate * (np.asarray(target) - pressing) / damping
+    return np.where(active, np.clip(w, 0.0, KEEP_MAX_SPEED), 0.0)
 
 
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
@@ -26,8 +50,8 @@ class RobotController(LeafSystem):
         input_ports:
         - robot_positions
         - estimated_pose
+        - robot_velocities
         - desired_velocity
-        - estimated_velocity
         - contact_forces
         - phase
         output_ports:
@@ -50,20 +74,25 @@ class RobotController(LeafSystem):
     commanded one. In contact (within 1 cm of its normal ray) the position term's
     outward part is dropped: it would otherwise back the robot out wherever the real
     surface lies inside the nominal one (the mesh's facets: 1 mm near the ends of the
-    0.5 x 0.2 m ellipse, enough to cancel a 0.1 N preload). A robot that has fallen behind
-    its place (an open gap along its normal, ``g_i > 0``) also gets ``-K_gap g_i n_i``:
-    one-sided, so it closes gaps quickly without adding squeeze. (Feeding forward the
-    *estimated* object velocity instead closes a positive loop robot -> object ->
-    estimate -> robot.)
+    0.5 x 0.2 m ellipse, enough to cancel a 0.1 N preload). (Feeding forward the *estimated* object
+    velocity instead closes a positive loop robot -> object -> estimate -> robot, and
+    rectifies the estimate's noise: README, "closed loop".)
 
-    Contact that holds (``follow``): along its inward normal ``z_i`` a robot never moves
-    slower than the object's surface actually recedes there, ``v_ci <- v_ci + max(0,
-    (v^est_ci - v_ci) . z_i) z_i`` with ``v^est_ci`` the contact point's velocity from the
-    *estimated* twist. It is one-sided: a robot the object outruns (which at its small
-    allocated force would otherwise drop off) follows it, while a pushing robot keeps
-    the desired-velocity feed-forward and with it the servo damping. Measured on the
-    random_tasks campaign, this and a preload of at least 0.1 N (the allocator's) turn
-    most "lost contact" failures into successes (README, "closed loop").
+    Contact that holds (the *contact keeper*, ``keep_rate`` > 0): each robot knows the
+    force its own actuator applies, ``f^act_i = k_d (u_i - v_i)`` from its command and
+    its velocity (proprioception: the wheel motors' load, no pose measurement). A pushing
+    robot within 1 cm of its ray whose actuator presses less than ``keep_force`` (the
+    allocator's preload) along its inward normal ``z_i`` adds an inward speed ``w_i``:
+
+        w_i <- clip(w_i + dt keep_rate (keep_force - f^act_i . z_i) / k_d, 0, 5 cm/s),
+        u_i <- u_i + w_i z_i,
+
+    a one-sided integral of the force deficit (:func:`keep_update`). A robot the object
+    outruns, or that a gap has opened in front of, speeds up until it presses with the
+    preload again; a robot that presses at least that much keeps ``w_i = 0``, so the
+    keeper adds no squeeze and leaves the servo damping of the pushing robots alone.
+    Keeping the whole allocated force instead (``keep_force`` = f_ci) was measured to
+    turn the 2-robot paper scenarios off course (README, "closed loop").
 
     Robots never touch (``separation`` > 0): two robots whose centres are closer than
     ``2 r + separation`` get velocities ``10 (2 r + separation - d) / s`` apart along the
@@ -92,30 +121,30 @@ class RobotController(LeafSystem):
         kv: float,
         max_speed: float,
         standoff: float,
-        kp_gap: float = 0.0,
-        follow: bool = True,
+        keep_rate: float = 0.0,
+        keep_force: float = 0.0,
         separation: float = 0.0,
         radius: float = 0.05,
     ):
-        """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR [m/(N s)],
-        ``max_speed`` [m/s], ``standoff`` [m], ``kp_gap`` [1/s], ``separation`` [m] and
-        ``radius`` (the robots') [m]; see the class docstring."""
+        """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
+        ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
+        ``separation`` [m] and ``radius`` (the robots') [m]; see the class docstring."""
         super().__init__()
         self._p_BR = np.asarray(contacts.p_BR)
         self._R_BC = np.asarray(contacts.R_BC)
         self._n_B = np.asarray(contacts.n)
         self._n = len(self._p_BR)
         self._kp, self._kv, self._vmax, self._standoff = kp, kv, max_speed, standoff
-        self._kp_gap = kp_gap
-        self._follow, self._separation, self._radius = follow, separation, radius
+        self._separation, self._radius = separation, radius
+        self._keep_rate, self._keep_force, self._period = keep_rate, keep_force, period
         n = self._n
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
+        self._robot_velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
         self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
         self._velocity = self.DeclareVectorInputPort("desired_velocity", 3)
-        self._est_velocity = self.DeclareVectorInputPort("estimated_velocity", 3)
         self._forces = self.DeclareVectorInputPort("contact_forces", 2 * n)
         self._phase = self.DeclareVectorInputPort("phase", 1)
-        self._state = self.DeclareDiscreteState(2 * n)
+        self._state = self.DeclareDiscreteState(3 * n)  # [u (2 n), keeper speeds w (n)]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         tickets = {self.xd_ticket()}
@@ -135,14 +164,14 @@ class RobotController(LeafSystem):
     def get_robot_positions_input_port(self):
         return self._positions
 
+    def get_robot_velocities_input_port(self):
+        return self._robot_velocities
+
     def get_estimated_pose_input_port(self):
         return self._pose
 
     def get_desired_velocity_input_port(self):
         return self._velocity
-
-    def get_estimated_velocity_input_port(self):
-        return self._est_velocity
 
     def get_contact_forces_input_port(self):
         return self._forces
@@ -156,38 +185,40 @@ class RobotController(LeafSystem):
     def get_robot_desired_state_output_port(self, i: int):
         return self._desired_state_outputs[i]
 
-    def commands(self, positions, pose, velocity, forces, phase, est_velocity=None) -> np.ndarray:
-        """The (n, 2) saturated velocity commands for the given inputs (W) [m/s]."""
+    def in_contact(self, positions, pose) -> np.ndarray:
+        """Whether each robot is within ``RAY_GATE`` of its normal ray (n,) and the inward
+        normals ``z_i`` (W), (n, 2)."""
+        p = np.asarray(positions, dtype=float).reshape(self._n, 2)
+        n_W = self._n_B @ rotation(pose[2]).T
+        offset = p - contact_targets(pose, self._p_BR)
+        off_ray = np.linalg.norm(offset - np.sum(offset * n_W, axis=1, keepdims=True) * n_W, axis=1)
+        return off_ray < RAY_GATE, -n_W
+
+    def commands(self, positions, pose, velocity, forces, phase, keep=None) -> np.ndarray:
+        """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
+        ``keep`` are the contact keeper's extra inward speeds (n,) [m/s]."""
         p = np.asarray(positions, dtype=float).reshape(self._n, 2)
         R_o = rotation(pose[2])
         target = contact_targets(pose, self._p_BR)
         n_W = self._n_B @ R_o.T
         offset = p - target
         off_ray = np.linalg.norm(offset - np.sum(offset * n_W, axis=1, keepdims=True) * n_W, axis=1)
-        s = np.clip(2.0 * (off_ray - 0.005), 0.0, self._standoff)
+        s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
         if phase >= PHASE_PUSH:
             # in contact the preload and the force term set the normal motion: the position
             # term never backs a robot out of the object (where the real surface lies inside
             # the nominal one, e.g. the mesh's facets, it would cancel the preload)
-            near = off_ray < 0.01
+            near = off_ray < RAY_GATE
             outward = np.maximum(np.sum(u * n_W, axis=1), 0.0) * near
             u = u - outward[:, None] * n_W
-            # close an open gap along the normal quickly (one-sided: no extra squeeze)
-            gap = np.maximum(np.sum(offset * n_W, axis=1), 0.0) * (off_ray < 0.01)
-            u = u - self._kp_gap * gap[:, None] * n_W
             r_W = self._p_BR @ R_o.T
             v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
-            if self._follow and est_velocity is not None:
-                # one-sided: never slower along the inward normal than the object's surface
-                # actually recedes, so a lightly loaded robot is not outrun
-                v_e = est_velocity[:2] + est_velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], 1)
-                z_W = -n_W
-                lag = np.maximum(np.sum((v_e - v_c) * z_W, axis=1), 0.0) * (off_ray < 0.01)
-                v_c = v_c + lag[:, None] * z_W
             f_B = np.einsum("njk,nk->nj", self._R_BC, np.reshape(forces, (self._n, 2)))
             f_W = f_B @ R_o.T
             u = u + v_c + self._kv * f_W
+            if keep is not None:
+                u = u - np.asarray(keep)[:, None] * n_W
         if self._separation > 0:
             # robots never touch: push apart any pair closer than 2 r + separation
             d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
@@ -200,18 +231,38 @@ class RobotController(LeafSystem):
         return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
 
     def _update(self, context, discrete_state):
+        n = self._n
+        x = context.get_discrete_state(self._state).get_value()
+        positions, pose = self._positions.Eval(context), self._pose.Eval(context)
+        forces, phase = self._forces.Eval(context), self._phase.Eval(context)[0]
+        keep = None
+        if self._keep_rate > 0:
+            near, z_W = self.in_contact(positions, pose)
+            damping = 1.0 / self._kv
+            f_act = actuator_forces(x[: 2 * n], self._robot_velocities.Eval(context), damping)
+            keep = keep_update(
+                x[2 * n :],
+                np.sum(f_act * z_W, axis=1),
+                self._keep_force,
+                rate=self._keep_rate,
+                damping=damping,
+                dt=self._period,
+                active=near & (phase >= PHASE_PUSH),
+            )
         u = self.commands(
-            self._positions.Eval(context),
-            self._pose.Eval(context),
+            positions,
+            pose,
             self._velocity.Eval(context),
-            self._forces.Eval(context),
-            self._phase.Eval(context)[0],
-            self._est_velocity.Eval(context),
+            forces,
+            phase,
+            keep,
         )
-        discrete_state.set_value(self._state, u.ravel())
+        discrete_state.set_value(
+            self._state, np.concatenate([u.ravel(), np.zeros(n) if keep is None else keep])
+        )
 
     def _calc_commands(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value())
+        output.SetFromVector(context.get_discrete_state(self._state).get_value()[: 2 * self._n])
 
     def _calc_desired_state(self, context, output, i):
         u = context.get_discrete_state(self._state).get_value()[2 * i : 2 * i + 2]
