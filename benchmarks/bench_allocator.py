@@ -1,4 +1,5 @@
-"""Allocator QP time per solve (Clarabel, OSQP) against ``scipy.optimize.nnls``.
+"""Allocator QP time per solve (Clarabel, OSQP, the exact NNLS path) against a bare
+``scipy.optimize.nnls`` call.
 
     python benchmarks/bench_allocator.py [--solves 2000]
 
@@ -32,7 +33,7 @@ def main() -> None:
     wrenches = rng.normal(size=(args.solves, 3)) * [1.0, 1.0, 0.2]
     stacked = np.vstack([A, np.sqrt(rho) * np.eye(6)])
     results = {}
-    for solver in ("clarabel", "osqp"):
+    for solver in ("clarabel", "osqp", "nnls"):
         qp = AllocationQP(A, rho, solver)
         times, worst = [], 0.0
         for F in wrenches:

@@ -28,6 +28,7 @@ from pydrake.common import RandomDistribution
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
+    Demultiplexer,
     Gain,
     LogVectorOutput,
     MatrixGain,
@@ -151,10 +152,11 @@ def build_diagram(
         systems[name] = builder.AddSystem(system)
         return systems[name]
 
-    true_pose = add(
-        "object_pose_sensor", ObjectPoseSensor(plant, handles.object_body, dropout=pose_dropout)
+    true_pose = add("object_pose_sensor", ObjectPoseSensor(dropout=pose_dropout))
+    builder.Connect(
+        plant.get_state_output_port(handles.object_instance),
+        true_pose.get_object_state_input_port(),
     )
-    builder.Connect(plant.get_body_poses_output_port(), true_pose.get_body_poses_input_port())
     measured = true_pose.get_measured_pose_output_port()
     noise_std = np.array([c.pose_noise_position, c.pose_noise_position, c.pose_noise_orientation])
     if np.any(noise_std > 0):
@@ -269,11 +271,16 @@ def build_diagram(
         allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()
     )
     builder.Connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
+    # the plant's velocity servos (k_p = 0) take [0, 0, u_x, u_y] per robot
+    to_servo = np.zeros((4 * n, 2 * n))
+    for i in range(n):
+        to_servo[4 * i + 2, 2 * i] = to_servo[4 * i + 3, 2 * i + 1] = 1.0
+    servo = add("robot_desired_states", MatrixGain(to_servo))
+    builder.Connect(robots.get_velocity_commands_output_port(), servo.get_input_port())
+    split = add("robot_desired_state_demux", Demultiplexer([4] * n))
+    builder.Connect(servo.get_output_port(), split.get_input_port())
     for i, instance in enumerate(handles.robot_instances):
-        builder.Connect(
-            robots.get_robot_desired_state_output_port(i),
-            plant.get_desired_state_input_port(instance),
-        )
+        builder.Connect(split.get_output_port(i), plant.get_desired_state_input_port(instance))
 
     meter = add(
         "contact_force_meter", ContactForceMeter(plant, handles.object_body, handles.robot_bodies)

@@ -20,7 +20,7 @@ from drake_push.errors import ConfigError
 DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
 SOLVERS = ("snopt", "ipopt")
-QP_SOLVERS = ("clarabel", "osqp")
+QP_SOLVERS = ("clarabel", "osqp", "nnls")  # the allocator's (systems/allocator.py)
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
 CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
@@ -110,7 +110,8 @@ class ControllerConfig:
     position_bandwidth: float = 1.0  # omega_p: rate at which a position error decays [1/s]
     orientation_bandwidth: float = 1.0  # omega_theta: the same for the orientation [1/s]
     velocity_feedback: float = 0.0  # zeta: extra damping from the estimated velocity [-]
-    allocator_solver: str = "clarabel"  # clarabel | osqp
+    # the allocation QP's solver: nnls (Lawson-Hanson, exact, ~6x faster) | clarabel | osqp
+    allocator_solver: str = "nnls"
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
     preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
     min_preload: float = 0.1  # ... and at least this, 5x the 0.02 N "in contact" threshold [N]

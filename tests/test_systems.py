@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RollPitchYaw
 from scipy.optimize import nnls
 
 from drake_push.model.dynamics import rotation, world_to_body
@@ -9,7 +11,7 @@ from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.limit_surface import LimitSurface
 from drake_push.systems.allocator import AllocationQP, ContactForceAllocator
-from drake_push.systems.estimator import ObjectStateEstimator
+from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.robot_controller import (
     PHASE_APPROACH,
     PHASE_PUSH,
@@ -87,7 +89,7 @@ def allocation(ellipse):
     return G, Fhat
 
 
-@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+@pytest.mark.parametrize("solver", ["clarabel", "osqp", "nnls"])
 def test_allocation_qp_matches_nnls(allocation, rng, solver):
     G, Fhat = allocation
     A = G @ Fhat
@@ -111,6 +113,28 @@ def test_allocation_qp_matches_nnls(allocation, rng, solver):
 
         assert objective(lam) <= objective(ref) + 1e-8
     assert worst < 1e-6
+
+
+def test_allocation_nnls_path_is_the_qp_optimum_with_a_preload(allocation, rng):
+    # the reformulation mu = Lambda - lb against the MathematicalProgram with the bound
+    G, Fhat = allocation
+    A, rho = G @ Fhat, 1e-6
+    fast, qp = (
+        AllocationQP(A, rho, "nnls", lower_bound=0.05),
+        AllocationQP(A, rho, "clarabel", lower_bound=0.05),
+    )
+
+    def objective(x, F):
+        return 0.5 * np.sum((F - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)
+
+    for _ in range(50):
+        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
+        lam, ok, status = fast.solve(F_od)
+        ref, ok_ref, _ = qp.solve(F_od)
+        assert ok and ok_ref and status == "nnls"
+        assert np.all(lam >= 0.05)
+        assert objective(lam, F_od) <= objective(ref, F_od) + 1e-10
+        np.testing.assert_allclose(A @ lam, A @ ref, atol=1e-6)
 
 
 def test_allocation_lower_bound_is_a_preload(allocation):
@@ -137,6 +161,23 @@ def test_allocator_system_updates_and_counts_failures(allocation):
     _discrete_step(system, ctx)
     np.testing.assert_allclose(system.get_cone_coefficients_output_port().Eval(ctx), lam)
     assert system.get_allocator_failures_output_port().Eval(ctx)[0] == 1
+
+
+def test_pose_sensor_yaw_is_roll_pitch_yaw_of_the_state_quaternion(rng):
+    sensor = ObjectPoseSensor(dropout=(1.0, 2.0))
+    ctx = sensor.CreateDefaultContext()
+    for _ in range(50):
+        rpy = RollPitchYaw(*rng.normal(size=2) * 0.05, rng.uniform(-np.pi, np.pi))
+        q = rpy.ToQuaternion()
+        p = rng.normal(size=3)
+        state = np.concatenate([[q.w(), q.x(), q.y(), q.z()], p, rng.normal(size=6)])
+        sensor.get_object_state_input_port().FixValue(ctx, state)
+        pose = sensor.get_pose_output_port().Eval(ctx)
+        expected = RollPitchYaw(Quaternion(q.wxyz())).yaw_angle()
+        np.testing.assert_allclose(pose, [p[0], p[1], expected], atol=1e-12)
+    ctx.SetTime(1.5)  # inside the dropout: the measurement is NaN, the truth is not
+    assert np.all(np.isnan(sensor.get_measured_pose_output_port().Eval(ctx)))
+    assert np.all(np.isfinite(sensor.get_pose_output_port().Eval(ctx)))
 
 
 def test_estimator_tracks_constant_velocity_and_rejects_nan():
@@ -204,7 +245,6 @@ def test_robot_controller_system_holds_commands_between_ticks(ellipse):
     _discrete_step(rc, ctx)
     u = rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)
     np.testing.assert_allclose(u, -2.0 * 0.01 * contacts.n, atol=1e-12)
-    np.testing.assert_allclose(rc.get_robot_desired_state_output_port(1).Eval(ctx), [0, 0, *u[1]])
 
 
 def test_phase_supervisor_starts_the_task_once_all_robots_are_in_place(ellipse):

@@ -5,19 +5,30 @@ from __future__ import annotations
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem
+from scipy.optimize import nnls
 
 from drake_push.errors import ConfigError
+from drake_push.scenario import QP_SOLVERS
+
+NNLS_MAX_ITERATIONS = 200  # Lawson-Hanson's active-set iterations (2n variables: ~2n) [-]
 
 
 class AllocationQP:
-    """``min 1/2 |F_od - A Lambda|^2 + 1/2 rho |Lambda|^2`` s.t. ``Lambda >= 0``, with
+    """``min 1/2 |F_od - A Lambda|^2 + 1/2 rho |Lambda|^2`` s.t. ``Lambda >= lb``, with
     ``A = G(Theta*) Fhat`` (3 x 2n), built once in a ``MathematicalProgram``; each
     :meth:`solve` only updates the linear cost term in place (``UpdateCoefficients``).
+
+    ``solver="nnls"`` solves the same program as the non-negative least-squares problem
+    it is: with ``mu = Lambda - lb``, the cost is ``1/2 |[A; sqrt(rho) I] mu - [F_od - A
+    lb; -sqrt(rho) lb]|^2``, and Lawson-Hanson's active-set method
+    (``scipy.optimize.nnls``) finds its exact optimum in a few microseconds, against
+    the interior-point solvers' tens (``benchmarks/bench_allocator.py``; tests compare
+    the three).
 
     Args:
         A: the 3 x 2n matrix ``G Fhat``.
         rho: the regularisation weight.
-        solver: ``"clarabel"`` or ``"osqp"``.
+        solver: ``"clarabel"``, ``"osqp"`` or ``"nnls"``.
         lower_bound: ``Lambda >= lower_bound`` (0 in the paper; a small positive value
             keeps every robot pressing lightly, see ``controller.preload``).
     """
@@ -47,14 +58,29 @@ class AllocationQP:
                 ("polishing", 0),
             ):
                 self.options.SetOption(self.solver.solver_id(), key, value)
+        elif solver == "nnls":
+            self.solver = None
+            self._stacked = np.vstack([self.A, np.sqrt(rho) * np.eye(m)])
+            self._offset = np.concatenate(
+                [self.A @ np.full(m, lower_bound), np.full(m, np.sqrt(rho) * lower_bound)]
+            )
         else:
             raise ConfigError(
-                "controller.allocator_solver", f"must be clarabel or osqp, got '{solver}'"
+                "controller.allocator_solver",
+                f"must be one of {', '.join(QP_SOLVERS)}, got '{solver}'",
             )
         self.solver_name = solver
 
     def solve(self, F_od: np.ndarray):
         """Returns ``(Lambda, success, status)``."""
+        if self.solver is None:
+            rhs = np.concatenate([F_od, np.zeros(self.A.shape[1])]) - self._offset
+            try:
+                mu, _ = nnls(self._stacked, rhs, maxiter=NNLS_MAX_ITERATIONS)
+            except RuntimeError as error:  # iteration limit (scipy < 1.12 raises)
+                return np.full(self.A.shape[1], self.lower_bound), False, str(error)
+            lam = mu + self.lower_bound
+            return lam, bool(np.all(np.isfinite(lam))), "nnls"
         self._cost.evaluator().UpdateCoefficients(self._Q, -self.A.T @ F_od)
         result = self.solver.Solve(self.prog, None, self.options)
         lam = np.maximum(result.GetSolution(self.lam), self.lower_bound)
@@ -103,22 +129,17 @@ class ContactForceAllocator(LeafSystem):
         m = self._Fhat.shape[1]
         self._m = m
         self._input = self.DeclareVectorInputPort("desired_body_wrench", 3)
-        # state: Lambda (m), residual (3), failures (1)
-        self._state = self.DeclareDiscreteState(m + 4)
+        self._lam_state = self.DeclareDiscreteState(m)
+        self._forces_state = self.DeclareDiscreteState(m)  # F_c = Fhat Lambda
+        self._residual_state = self.DeclareDiscreteState(3)
+        self._failures_state = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
-        tickets = {self.xd_ticket()}
-        self._forces_output = self.DeclareVectorOutputPort(
-            "contact_forces", m, self._calc_forces, prerequisites_of_calc=tickets
-        )
-        self._lam_output = self.DeclareVectorOutputPort(
-            "cone_coefficients", m, self._calc_lam, prerequisites_of_calc=tickets
-        )
-        self._residual_output = self.DeclareVectorOutputPort(
-            "wrench_residual", 3, self._calc_residual, prerequisites_of_calc=tickets
-        )
-        self._failures_output = self.DeclareVectorOutputPort(
-            "allocator_failures", 1, self._calc_failures, prerequisites_of_calc=tickets
+        self._forces_output = self.DeclareStateOutputPort("contact_forces", self._forces_state)
+        self._lam_output = self.DeclareStateOutputPort("cone_coefficients", self._lam_state)
+        self._residual_output = self.DeclareStateOutputPort("wrench_residual", self._residual_state)
+        self._failures_output = self.DeclareStateOutputPort(
+            "allocator_failures", self._failures_state
         )
 
     def get_desired_body_wrench_input_port(self):
@@ -137,29 +158,16 @@ class ContactForceAllocator(LeafSystem):
         return self._failures_output
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).get_value().copy()
         F_od = self._input.Eval(context)
-        m = self._m
-        lam, ok, _ = self.qp.solve(F_od) if np.all(np.isfinite(F_od)) else (None, False, "nan")
+        finite = bool(np.all(np.isfinite(F_od)))
+        lam, ok, _ = self.qp.solve(F_od) if finite else (None, False, "nan")
         if ok:
-            x[:m] = lam
+            discrete_state.set_value(self._lam_state, lam)
         else:
-            x[m + 3] += 1
-        if np.all(np.isfinite(F_od)):
-            x[m : m + 3] = F_od - self._G @ (self._Fhat @ x[:m])
-        discrete_state.set_value(self._state, x)
-
-    def _value(self, context):
-        return context.get_discrete_state(self._state).get_value()
-
-    def _calc_forces(self, context, output):
-        output.SetFromVector(self._Fhat @ self._value(context)[: self._m])
-
-    def _calc_lam(self, context, output):
-        output.SetFromVector(self._value(context)[: self._m])
-
-    def _calc_residual(self, context, output):
-        output.SetFromVector(self._value(context)[self._m : self._m + 3])
-
-    def _calc_failures(self, context, output):
-        output.SetFromVector(self._value(context)[self._m + 3 :])
+            lam = context.get_discrete_state(self._lam_state).get_value()
+            failures = context.get_discrete_state(self._failures_state).get_value()
+            discrete_state.set_value(self._failures_state, failures + 1)
+        forces = self._Fhat @ lam
+        discrete_state.set_value(self._forces_state, forces)
+        if finite:
+            discrete_state.set_value(self._residual_state, F_od - self._G @ forces)

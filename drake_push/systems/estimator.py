@@ -6,41 +6,41 @@ Sensing faults (lower rate, delay) are injected between the two by
 from __future__ import annotations
 
 import numpy as np
-from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 
 class ObjectPoseSensor(LeafSystem):
-    """Reads the object's planar pose ``[x, y, yaw]`` (W) from the plant's body poses.
+    """Reads the object's planar pose ``[x, y, yaw]`` (W) from its free body's state.
 
     .. pydrake_system::
 
         name: ObjectPoseSensor
         input_ports:
-        - body_poses
+        - object_state
         output_ports:
         - pose
         - measured_pose
 
-    ``pose`` is the ground truth; ``measured_pose`` equals it except during the optional
-    ``dropout`` interval ``(t_start, t_end)``, when it is NaN, as a motion-capture system
-    reports when it loses its markers.
+    ``object_state`` is the object model instance's state output of the plant, ``[q_w,
+    q_x, q_y, q_z, x, y, z, omega (3), v (3)]`` (a quaternion-floating body); the yaw is
+    ``atan2(2 (q_w q_z + q_x q_y), 1 - 2 (q_y^2 + q_z^2))``, RollPitchYaw's. (Reading the
+    plant's ``body_poses`` instead converts every body's pose to Python each tick: 40 us
+    of a ~1.3 ms tick.) ``pose`` is the ground truth; ``measured_pose`` equals it except
+    during the optional ``dropout`` interval ``(t_start, t_end)``, when it is NaN, as a
+    motion-capture system reports when it loses its markers.
     """
 
-    def __init__(self, plant, body, *, dropout: tuple[float, float] | None = None):
+    def __init__(self, *, dropout: tuple[float, float] | None = None):
         super().__init__()
-        self._body_index = int(body.index())
         self._dropout = dropout
-        self._poses_input = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate()
-        )
+        self._state_input = self.DeclareVectorInputPort("object_state", 13)
         self._pose_output = self.DeclareVectorOutputPort("pose", 3, self._calc_pose)
         self._measured_output = self.DeclareVectorOutputPort(
             "measured_pose", 3, self._calc_measured
         )
 
-    def get_body_poses_input_port(self):
-        return self._poses_input
+    def get_object_state_input_port(self):
+        return self._state_input
 
     def get_pose_output_port(self):
         return self._pose_output
@@ -56,10 +56,9 @@ class ObjectPoseSensor(LeafSystem):
             output.SetFromVector(self._pose_output.Eval(context))
 
     def _calc_pose(self, context, output: BasicVector):
-        X_WB = self._poses_input.Eval(context)[self._body_index]
-        p = X_WB.translation()
-        yaw = RollPitchYaw(X_WB.rotation()).yaw_angle()
-        output.SetFromVector([p[0], p[1], yaw])
+        w, x, y, z, px, py = self._state_input.Eval(context)[:6]
+        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        output.SetFromVector([px, py, yaw])
 
 
 class ObjectStateEstimator(LeafSystem):
@@ -133,19 +132,18 @@ class ObjectStateEstimator(LeafSystem):
             P = P_new
         self.gains = K  # (3, 2): [position gain, velocity gain] per axis, per measurement
         self._measured_input = self.DeclareVectorInputPort("measured_pose", 3)
-        # state: pose (3), velocity (3), initialised flag, rejected count
-        self._state = self.DeclareDiscreteState(8)
+        self._pose_state = self.DeclareDiscreteState(3)
+        self._velocity_state = self.DeclareDiscreteState(3)
+        self._flags_state = self.DeclareDiscreteState(1)  # 1 once initialised
+        self._rejects_state = self.DeclareDiscreteState(1)  # rejected measurements
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
-        tickets = {self.xd_ticket()}
-        self._pose_output = self.DeclareVectorOutputPort(
-            "estimated_pose", 3, self._calc_pose, prerequisites_of_calc=tickets
+        self._pose_output = self.DeclareStateOutputPort("estimated_pose", self._pose_state)
+        self._velocity_output = self.DeclareStateOutputPort(
+            "estimated_velocity", self._velocity_state
         )
-        self._velocity_output = self.DeclareVectorOutputPort(
-            "estimated_velocity", 3, self._calc_velocity, prerequisites_of_calc=tickets
-        )
-        self._rejects_output = self.DeclareVectorOutputPort(
-            "rejected_measurements", 1, self._calc_rejects, prerequisites_of_calc=tickets
+        self._rejects_output = self.DeclareStateOutputPort(
+            "rejected_measurements", self._rejects_state
         )
 
     def get_measured_pose_input_port(self):
@@ -162,10 +160,9 @@ class ObjectStateEstimator(LeafSystem):
 
     def set_initial_estimate(self, context, pose) -> None:
         """Starts the filter at a known pose with zero velocity."""
-        x = np.zeros(8)
-        x[:3] = pose
-        x[6] = 1.0
-        context.get_mutable_discrete_state(self._state).SetFromVector(x)
+        context.get_mutable_discrete_state(self._pose_state).SetFromVector(pose)
+        context.get_mutable_discrete_state(self._velocity_state).SetFromVector(np.zeros(3))
+        context.get_mutable_discrete_state(self._flags_state).SetFromVector([1.0])
 
     def _due(self, context) -> bool:
         """Whether a measurement was due on this tick (see the class docstring)."""
@@ -175,32 +172,29 @@ class ObjectStateEstimator(LeafSystem):
         return k >= 0 and k % self._every == 0
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).get_value().copy()
         z = self._measured_input.Eval(context)
         valid = bool(np.isfinite(z).all())
-        if x[6] == 0.0:  # not initialised yet
-            if valid:
-                x[:3], x[3:6], x[6] = z, 0.0, 1.0
+        if context.get_discrete_state(self._flags_state).get_value()[0] == 0.0:
+            if valid:  # not initialised yet: start at the first valid measurement
+                discrete_state.set_value(self._pose_state, z)
+                discrete_state.set_value(self._flags_state, [1.0])
             elif self._due(context):
-                x[7] += 1
-            discrete_state.set_value(self._state, x)
+                self._reject(context, discrete_state)
             return
-        x[:3] += self._period * x[3:6]  # predict
+        pose = context.get_discrete_state(self._pose_state).get_value().copy()
+        velocity = context.get_discrete_state(self._velocity_state).get_value().copy()
+        pose += self._period * velocity  # predict
         if valid:
-            innovation = z - x[:3]
+            innovation = z - pose
             innovation[2] = (innovation[2] + np.pi) % (2 * np.pi) - np.pi
-            x[:3] += self.gains[:, 0] * innovation
-            x[3:6] += self.gains[:, 1] * innovation
+            pose += self.gains[:, 0] * innovation
+            velocity += self.gains[:, 1] * innovation
         elif self._due(context):
-            x[7] += 1
-        x[2] = (x[2] + np.pi) % (2 * np.pi) - np.pi
-        discrete_state.set_value(self._state, x)
+            self._reject(context, discrete_state)
+        pose[2] = (pose[2] + np.pi) % (2 * np.pi) - np.pi
+        discrete_state.set_value(self._pose_state, pose)
+        discrete_state.set_value(self._velocity_state, velocity)
 
-    def _calc_pose(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[0:3])
-
-    def _calc_velocity(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[3:6])
-
-    def _calc_rejects(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[7:8])
+    def _reject(self, context, discrete_state):
+        count = context.get_discrete_state(self._rejects_state).get_value()
+        discrete_state.set_value(self._rejects_state, count + 1)

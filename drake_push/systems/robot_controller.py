@@ -56,9 +56,6 @@ class RobotController(LeafSystem):
         - phase
         output_ports:
         - velocity_commands
-        - robot_0_desired_state
-        - ...
-        - robot_{n-1}_desired_state
 
     Pushing (``phase`` = 1), paper eq. 15 plus the contact point's velocity:
 
@@ -108,8 +105,7 @@ class RobotController(LeafSystem):
     that was knocked off its contact back during pushing.
 
     Every ``|u_i|`` is saturated at ``max_speed``. Positions and commands are in W [m,
-    m/s]. ``robot_i_desired_state`` is ``[0, 0, u_x, u_y]`` for the plant's velocity servo
-    (``k_p = 0``, so the position entries are ignored).
+    m/s]; ``velocity_commands`` is the state the last tick stored (a state output port).
     """
 
     def __init__(
@@ -131,7 +127,7 @@ class RobotController(LeafSystem):
         ``separation`` [m] and ``radius`` (the robots') [m]; see the class docstring."""
         super().__init__()
         self._p_BR = np.asarray(contacts.p_BR)
-        self._R_BC = np.asarray(contacts.R_BC)
+        self._t_B = np.asarray(contacts.t)  # R_BC = [t z], z = -n
         self._n_B = np.asarray(contacts.n)
         self._n = len(self._p_BR)
         self._kp, self._kv, self._vmax, self._standoff = kp, kv, max_speed, standoff
@@ -144,22 +140,11 @@ class RobotController(LeafSystem):
         self._velocity = self.DeclareVectorInputPort("desired_velocity", 3)
         self._forces = self.DeclareVectorInputPort("contact_forces", 2 * n)
         self._phase = self.DeclareVectorInputPort("phase", 1)
-        self._state = self.DeclareDiscreteState(3 * n)  # [u (2 n), keeper speeds w (n)]
+        self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
+        self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
-        tickets = {self.xd_ticket()}
-        self._commands_output = self.DeclareVectorOutputPort(
-            "velocity_commands", 2 * n, self._calc_commands, prerequisites_of_calc=tickets
-        )
-        self._desired_state_outputs = [
-            self.DeclareVectorOutputPort(
-                f"robot_{i}_desired_state",
-                4,
-                lambda context, output, i=i: self._calc_desired_state(context, output, i),
-                prerequisites_of_calc=tickets,
-            )
-            for i in range(n)
-        ]
+        self._commands_output = self.DeclareStateOutputPort("velocity_commands", self._u_state)
 
     def get_robot_positions_input_port(self):
         return self._positions
@@ -182,27 +167,34 @@ class RobotController(LeafSystem):
     def get_velocity_commands_output_port(self):
         return self._commands_output
 
-    def get_robot_desired_state_output_port(self, i: int):
-        return self._desired_state_outputs[i]
+    def _geometry(self, positions, pose):
+        """``(p, r_W, p*, n_W, off_ray, R_o)``: the robots' positions (n, 2), their
+        places relative to the object ``R_o c_i`` and in W, the outward normals (W), each
+        robot's distance from its normal ray [m] (the cross product with the unit
+        normal) and the object's rotation."""
+        p = np.reshape(positions, (self._n, 2))
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        R_o = np.array([[c, -s], [s, c]])
+        r_W = self._p_BR @ R_o.T
+        target = pose[:2] + r_W
+        n_W = self._n_B @ R_o.T
+        offset = p - target
+        off_ray = np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0])
+        return p, r_W, target, n_W, off_ray, R_o
 
-    def in_contact(self, positions, pose) -> np.ndarray:
+    def in_contact(self, positions, pose) -> tuple[np.ndarray, np.ndarray]:
         """Whether each robot is within ``RAY_GATE`` of its normal ray (n,) and the inward
         normals ``z_i`` (W), (n, 2)."""
-        p = np.asarray(positions, dtype=float).reshape(self._n, 2)
-        n_W = self._n_B @ rotation(pose[2]).T
-        offset = p - contact_targets(pose, self._p_BR)
-        off_ray = np.linalg.norm(offset - np.sum(offset * n_W, axis=1, keepdims=True) * n_W, axis=1)
+        _, _, _, n_W, off_ray, _ = self._geometry(positions, pose)
         return off_ray < RAY_GATE, -n_W
 
     def commands(self, positions, pose, velocity, forces, phase, keep=None) -> np.ndarray:
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
         ``keep`` are the contact keeper's extra inward speeds (n,) [m/s]."""
-        p = np.asarray(positions, dtype=float).reshape(self._n, 2)
-        R_o = rotation(pose[2])
-        target = contact_targets(pose, self._p_BR)
-        n_W = self._n_B @ R_o.T
-        offset = p - target
-        off_ray = np.linalg.norm(offset - np.sum(offset * n_W, axis=1, keepdims=True) * n_W, axis=1)
+        return self._commands(self._geometry(positions, pose), velocity, forces, phase, keep)
+
+    def _commands(self, geometry, velocity, forces, phase, keep) -> np.ndarray:
+        p, r_W, target, n_W, off_ray, R_o = geometry
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
         if phase >= PHASE_PUSH:
@@ -210,63 +202,48 @@ class RobotController(LeafSystem):
             # term never backs a robot out of the object (where the real surface lies inside
             # the nominal one, e.g. the mesh's facets, it would cancel the preload)
             near = off_ray < RAY_GATE
-            outward = np.maximum(np.sum(u * n_W, axis=1), 0.0) * near
-            u = u - outward[:, None] * n_W
-            r_W = self._p_BR @ R_o.T
-            v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
-            f_B = np.einsum("njk,nk->nj", self._R_BC, np.reshape(forces, (self._n, 2)))
-            f_W = f_B @ R_o.T
-            u = u + v_c + self._kv * f_W
+            outward = np.maximum(u[:, 0] * n_W[:, 0] + u[:, 1] * n_W[:, 1], 0.0) * near
             if keep is not None:
-                u = u - np.asarray(keep)[:, None] * n_W
+                outward = outward + keep  # the keeper's extra inward speed
+            v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+            f = np.reshape(forces, (self._n, 2))
+            f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
+            u = u - outward[:, None] * n_W + v_c + self._kv * f_W
         if self._separation > 0:
             # robots never touch: push apart any pair closer than 2 r + separation
             d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
-            dist = np.linalg.norm(d, axis=2)
+            dist = np.sqrt(np.sum(d * d, axis=2))
             overlap = np.maximum(2 * self._radius + self._separation - dist, 0.0)
             np.fill_diagonal(overlap, 0.0)
-            rate = np.divide(overlap, dist, out=np.zeros_like(dist), where=dist > 1e-9)
-            u = u + SEPARATION_GAIN * np.einsum("ij,ijk->ik", rate, d)
-        speed = np.linalg.norm(u, axis=1, keepdims=True)
-        return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
+            if np.any(overlap > 0):
+                rate = np.divide(overlap, dist, out=np.zeros_like(dist), where=dist > 1e-9)
+                u = u + SEPARATION_GAIN * np.einsum("ij,ijk->ik", rate, d)
+        speed = np.sqrt(np.sum(u * u, axis=1))
+        return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))[:, None]
 
     def _update(self, context, discrete_state):
-        n = self._n
-        x = context.get_discrete_state(self._state).get_value()
-        positions, pose = self._positions.Eval(context), self._pose.Eval(context)
+        pose = self._pose.Eval(context)
+        geometry = self._geometry(self._positions.Eval(context), pose)
         forces, phase = self._forces.Eval(context), self._phase.Eval(context)[0]
         keep = None
         if self._keep_rate > 0:
-            near, z_W = self.in_contact(positions, pose)
+            n_W, off_ray = geometry[3], geometry[4]
             damping = 1.0 / self._kv
-            f_act = actuator_forces(x[: 2 * n], self._robot_velocities.Eval(context), damping)
+            u_now = context.get_discrete_state(self._u_state).get_value()
+            f_act = actuator_forces(u_now, self._robot_velocities.Eval(context), damping)
             keep = keep_update(
-                x[2 * n :],
-                np.sum(f_act * z_W, axis=1),
+                context.get_discrete_state(self._keep_state).get_value(),
+                -(f_act[:, 0] * n_W[:, 0] + f_act[:, 1] * n_W[:, 1]),
                 self._keep_force,
                 rate=self._keep_rate,
                 damping=damping,
                 dt=self._period,
-                active=near & (phase >= PHASE_PUSH),
+                active=(off_ray < RAY_GATE) & (phase >= PHASE_PUSH),
             )
-        u = self.commands(
-            positions,
-            pose,
-            self._velocity.Eval(context),
-            forces,
-            phase,
-            keep,
-        )
-        discrete_state.set_value(
-            self._state, np.concatenate([u.ravel(), np.zeros(n) if keep is None else keep])
-        )
-
-    def _calc_commands(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).get_value()[: 2 * self._n])
-
-    def _calc_desired_state(self, context, output, i):
-        u = context.get_discrete_state(self._state).get_value()[2 * i : 2 * i + 2]
-        output.SetFromVector([0.0, 0.0, u[0], u[1]])
+        u = self._commands(geometry, self._velocity.Eval(context), forces, phase, keep)
+        discrete_state.set_value(self._u_state, u.ravel())
+        if keep is not None:
+            discrete_state.set_value(self._keep_state, keep)
 
 
 class PhaseSupervisor(LeafSystem):
@@ -294,22 +271,12 @@ class PhaseSupervisor(LeafSystem):
         n = len(self._p_BR)
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
-        self._state = self.DeclareDiscreteState(np.array([PHASE_APPROACH, np.inf]))
+        self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
+        self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
-        tickets = {self.xd_ticket()}
-        self._phase_output = self.DeclareVectorOutputPort(
-            "phase",
-            1,
-            lambda c, o: o.SetFromVector(self._value(c)[:1]),
-            prerequisites_of_calc=tickets,
-        )
-        self._start_output = self.DeclareVectorOutputPort(
-            "task_start_time",
-            1,
-            lambda c, o: o.SetFromVector(self._value(c)[1:]),
-            prerequisites_of_calc=tickets,
-        )
+        self._phase_output = self.DeclareStateOutputPort("phase", self._phase_state)
+        self._start_output = self.DeclareStateOutputPort("task_start_time", self._start_state)
 
     def get_robot_positions_input_port(self):
         return self._positions
@@ -323,14 +290,10 @@ class PhaseSupervisor(LeafSystem):
     def get_task_start_time_output_port(self):
         return self._start_output
 
-    def _value(self, context):
-        return context.get_discrete_state(self._state).get_value()
-
     def _update(self, context, discrete_state):
-        x = self._value(context).copy()
-        if x[0] == PHASE_APPROACH:
+        if context.get_discrete_state(self._phase_state).get_value()[0] == PHASE_APPROACH:
             p = self._positions.Eval(context).reshape(-1, 2)
             error = contact_targets(self._pose.Eval(context), self._p_BR) - p
             if np.all(np.linalg.norm(error, axis=1) < self._tolerance):
-                x[:] = [PHASE_PUSH, context.get_time()]
-        discrete_state.set_value(self._state, x)
+                discrete_state.set_value(self._phase_state, [PHASE_PUSH])
+                discrete_state.set_value(self._start_state, [context.get_time()])
