@@ -2,6 +2,7 @@
 
     python benchmarks/bench_closed_loop.py [--scenario paper_bspline_3] [--seconds 10]
         [--runs 3] [--contact-model hydroelastic_with_fallback|point] [--time-step 0.005]
+        [--allocator nnls|clarabel|osqp]
 
 Simulates ``--seconds`` of the task (after the approach), single-threaded, and prints
 the median real-time factor of (a) the full closed loop and (b) the same plant and
@@ -72,6 +73,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--contact-model", default=None)
     parser.add_argument("--time-step", type=float, default=None)
+    parser.add_argument("--allocator", default=None, help="nnls | clarabel | osqp")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     plant = {}
@@ -81,6 +83,8 @@ def main() -> None:
         plant["time_step"] = args.time_step
     if plant:
         scenario = replace(scenario, plant=plant)
+    if args.allocator:
+        scenario = replace(scenario, controller={"allocator_solver": args.allocator})
     theta = resolve_contacts(scenario, "optimal")
     closed, open_ = [], []
     with threadpool_limits(1):
@@ -92,7 +96,8 @@ def main() -> None:
     print(
         f"{scenario.name}: {scenario.plant.contact_model}, time step "
         f"{scenario.plant.time_step * 1000:g} ms, mesh rings {scenario.plant.mesh_rings}, "
-        f"{args.seconds:g} s of task, {args.runs} runs"
+        f"{args.seconds:g} s of task, {args.runs} runs, allocator "
+        f"{scenario.controller.allocator_solver}"
     )
     print(f"closed loop: median real-time factor {c:.2f} (runs {[round(x, 2) for x in closed]})")
     print(f"plant only (constant commands): median real-time factor {o:.2f}")

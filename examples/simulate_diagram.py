@@ -2,9 +2,9 @@
 
 python examples/simulate_diagram.py [--short]
 
-Full run measured on this project's 2-core machine (3 s): after 12 s (approach, then
-the task) the object is at [0.0024, 0.3651, -0.0002] and the robots push with
-[0.97, 0.78, 0.10] N.
+Full run measured on this project's 2-core machine (2 s): after 12 s (approach, then
+the task) the object is at [0.0026, 0.365, -0.0003] and the robots push with
+[0.98, 0.78, 0.10] N.
 """
 
 import argparse
