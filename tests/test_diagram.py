@@ -15,8 +15,8 @@ pytestmark = pytest.mark.slow
 
 # RMS position error over the first 10 s of the task with the one default controller,
 # measured on this project's 2-core machine (1/128 s plant step, hydroelastic):
-# paper_bspline_3 0.97 mm, paper_polynomial_3 0.93 mm, paper_diagonal_2 5.9 mm,
-# real_ellipse_diagonal_2 0.57 mm, small_bspline_3 0.95 mm; paper_bspline_2 24 mm (its
+# paper_bspline_3 1.41 mm, paper_polynomial_3 1.07 mm, paper_diagonal_2 1.55 mm,
+# real_ellipse_diagonal_2 1.00 mm, small_bspline_3 1.39 mm; paper_bspline_2 21.6 mm (its
 # contacts give little torque and the object turns: README, "closed loop").
 BOUNDS_10S = {
     "paper_bspline_3": 0.005,
