@@ -127,7 +127,6 @@ class ContactForceAllocator(LeafSystem):
         lower = min_normal_force / (2.0 * float(self._Fhat[1, 0]))
         self.qp = AllocationQP(self._G @ self._Fhat, rho, solver, lower_bound=lower)
         m = self._Fhat.shape[1]
-        self._m = m
         self._input = self.DeclareVectorInputPort("desired_body_wrench", 3)
         self._lam_state = self.DeclareDiscreteState(m)
         self._forces_state = self.DeclareDiscreteState(m)  # F_c = Fhat Lambda

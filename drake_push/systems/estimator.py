@@ -134,7 +134,7 @@ class ObjectStateEstimator(LeafSystem):
         self._measured_input = self.DeclareVectorInputPort("measured_pose", 3)
         self._pose_state = self.DeclareDiscreteState(3)
         self._velocity_state = self.DeclareDiscreteState(3)
-        self._flags_state = self.DeclareDiscreteState(1)  # 1 once initialised
+        self._initialised_state = self.DeclareDiscreteState(1)  # 1 once initialised
         self._rejects_state = self.DeclareDiscreteState(1)  # rejected measurements
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
@@ -162,7 +162,7 @@ class ObjectStateEstimator(LeafSystem):
         """Starts the filter at a known pose with zero velocity."""
         context.get_mutable_discrete_state(self._pose_state).SetFromVector(pose)
         context.get_mutable_discrete_state(self._velocity_state).SetFromVector(np.zeros(3))
-        context.get_mutable_discrete_state(self._flags_state).SetFromVector([1.0])
+        context.get_mutable_discrete_state(self._initialised_state).SetFromVector([1.0])
 
     def _due(self, context) -> bool:
         """Whether a measurement was due on this tick (see the class docstring)."""
@@ -174,10 +174,10 @@ class ObjectStateEstimator(LeafSystem):
     def _update(self, context, discrete_state):
         z = self._measured_input.Eval(context)
         valid = bool(np.isfinite(z).all())
-        if context.get_discrete_state(self._flags_state).get_value()[0] == 0.0:
+        if context.get_discrete_state(self._initialised_state).get_value()[0] == 0.0:
             if valid:  # not initialised yet: start at the first valid measurement
                 discrete_state.set_value(self._pose_state, z)
-                discrete_state.set_value(self._flags_state, [1.0])
+                discrete_state.set_value(self._initialised_state, [1.0])
             elif self._due(context):
                 self._reject(context, discrete_state)
             return

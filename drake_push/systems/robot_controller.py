@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -34,6 +36,18 @@ def keep_update(keep, pressing, target, *, rate: float, damping: float, dt: floa
     [1/s]; a robot pressing harder keeps ``w = 0`` (no extra squeeze)."""
     w = np.asarray(keep, dtype=float) + dt * rate * (np.asarray(target) - pressing) / damping
     return np.where(active, np.clip(w, 0.0, KEEP_MAX_SPEED), 0.0)
+
+
+class _Geometry(NamedTuple):
+    """The robots against their places on the object (W)."""
+
+    p: np.ndarray  # robot positions (n, 2) [m]
+    R_o: np.ndarray  # the object's rotation (2, 2)
+    r_W: np.ndarray  # R_o c_i, each place relative to the object (n, 2) [m]
+    target: np.ndarray  # p*_i = p_o + R_o c_i (n, 2) [m]
+    n_W: np.ndarray  # outward normals (n, 2)
+    off_ray: np.ndarray  # distance from the normal ray (cross product with n_i) (n,) [m]
+    near: np.ndarray  # off_ray < RAY_GATE: at the contact (n,)
 
 
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
@@ -167,41 +181,30 @@ class RobotController(LeafSystem):
     def get_velocity_commands_output_port(self):
         return self._commands_output
 
-    def _geometry(self, positions, pose):
-        """``(p, r_W, p*, n_W, off_ray, R_o)``: the robots' positions (n, 2), their
-        places relative to the object ``R_o c_i`` and in W, the outward normals (W), each
-        robot's distance from its normal ray [m] (the cross product with the unit
-        normal) and the object's rotation."""
+    def _geometry(self, positions, pose) -> _Geometry:
+        """Where the robots are against their places on the object (one pass per tick)."""
         p = np.reshape(positions, (self._n, 2))
-        c, s = np.cos(pose[2]), np.sin(pose[2])
-        R_o = np.array([[c, -s], [s, c]])
+        R_o = rotation(pose[2])
         r_W = self._p_BR @ R_o.T
         target = pose[:2] + r_W
         n_W = self._n_B @ R_o.T
         offset = p - target
         off_ray = np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0])
-        return p, r_W, target, n_W, off_ray, R_o
-
-    def in_contact(self, positions, pose) -> tuple[np.ndarray, np.ndarray]:
-        """Whether each robot is within ``RAY_GATE`` of its normal ray (n,) and the inward
-        normals ``z_i`` (W), (n, 2)."""
-        _, _, _, n_W, off_ray, _ = self._geometry(positions, pose)
-        return off_ray < RAY_GATE, -n_W
+        return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE)
 
     def commands(self, positions, pose, velocity, forces, phase, keep=None) -> np.ndarray:
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
         ``keep`` are the contact keeper's extra inward speeds (n,) [m/s]."""
         return self._commands(self._geometry(positions, pose), velocity, forces, phase, keep)
 
-    def _commands(self, geometry, velocity, forces, phase, keep) -> np.ndarray:
-        p, r_W, target, n_W, off_ray, R_o = geometry
+    def _commands(self, g: _Geometry, velocity, forces, phase, keep) -> np.ndarray:
+        p, R_o, r_W, target, n_W, off_ray, near = g
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
         if phase >= PHASE_PUSH:
             # in contact the preload and the force term set the normal motion: the position
             # term never backs a robot out of the object (where the real surface lies inside
             # the nominal one, e.g. the mesh's facets, it would cancel the preload)
-            near = off_ray < RAY_GATE
             outward = np.maximum(u[:, 0] * n_W[:, 0] + u[:, 1] * n_W[:, 1], 0.0) * near
             if keep is not None:
                 outward = outward + keep  # the keeper's extra inward speed
@@ -222,12 +225,11 @@ class RobotController(LeafSystem):
         return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))[:, None]
 
     def _update(self, context, discrete_state):
-        pose = self._pose.Eval(context)
-        geometry = self._geometry(self._positions.Eval(context), pose)
+        g = self._geometry(self._positions.Eval(context), self._pose.Eval(context))
         forces, phase = self._forces.Eval(context), self._phase.Eval(context)[0]
         keep = None
         if self._keep_rate > 0:
-            n_W, off_ray = geometry[3], geometry[4]
+            n_W = g.n_W
             damping = 1.0 / self._kv
             u_now = context.get_discrete_state(self._u_state).get_value()
             f_act = actuator_forces(u_now, self._robot_velocities.Eval(context), damping)
@@ -238,9 +240,9 @@ class RobotController(LeafSystem):
                 rate=self._keep_rate,
                 damping=damping,
                 dt=self._period,
-                active=(off_ray < RAY_GATE) & (phase >= PHASE_PUSH),
+                active=g.near & (phase >= PHASE_PUSH),
             )
-        u = self._commands(geometry, self._velocity.Eval(context), forces, phase, keep)
+        u = self._commands(g, self._velocity.Eval(context), forces, phase, keep)
         discrete_state.set_value(self._u_state, u.ravel())
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
