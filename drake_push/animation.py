@@ -1,15 +1,18 @@
-"""Headless animation of a run (GIF with Pillow; MP4 where ffmpeg is installed).
+"""Headless animation of a run: a GIF (Pillow) and an MP4 (the ffmpeg binary that the
+``imageio-ffmpeg`` wheel ships, so no system ffmpeg is needed).
 
 Frames are drawn from the logged poses with the simulation's own geometry: the
 object's ellipse and the robots' discs, as a planar (top-down) view, like Drake's
-``PlanarSceneGraphVisualizer`` but without a SceneGraph query per frame.
+``PlanarSceneGraphVisualizer`` but without a SceneGraph query per frame. Differential
+robots (logs with ``robot_headings``) get a line from the centre to the bumper along
+their heading.
 """
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
+import imageio_ffmpeg
 import matplotlib
 
 matplotlib.use("Agg")
@@ -25,7 +28,7 @@ from drake_push.model.shapes import Shape
 def animate_run(
     result, shape: Shape, robot_radius: float, path: Path, *, frames: int = 100, fps: int = 10
 ) -> list[Path]:
-    """Writes ``path`` (.gif) and, when ffmpeg exists, the same as .mp4; returns them."""
+    """Writes ``path`` (.gif) and the same as .mp4; returns both paths."""
     logs = result.logs
     t = logs["time"]
     n = len(result.theta)
@@ -48,6 +51,8 @@ def animate_run(
         ax.add_patch(Circle((0, 0), robot_radius, fc="tab:blue", ec="k", alpha=0.8))
         for _ in range(n)
     ]
+    headings = logs.get("robot_headings")
+    noses = [ax.plot([], [], "w-", lw=2)[0] for _ in range(n)] if headings is not None else []
     title = ax.set_title("")
 
     def draw(k):
@@ -55,17 +60,20 @@ def animate_run(
         body.set_xy(outline @ rotation(poses[i, 2]).T + poses[i, :2])
         for j, disc in enumerate(discs):
             disc.center = robots[i, j]
+        for j, nose in enumerate(noses):
+            tip = robots[i, j] + robot_radius * np.array(
+                [np.cos(headings[i, j]), np.sin(headings[i, j])]
+            )
+            nose.set_data([robots[i, j, 0], tip[0]], [robots[i, j, 1], tip[1]])
         trace.set_data(poses[: i + 1, 0], poses[: i + 1, 1])
         title.set_text(f"{result.metrics['scenario']}  t = {t[i] - result.task_start_time:5.1f} s")
-        return [body, trace, title, *discs]
+        return [body, trace, title, *discs, *noses]
 
     anim = FuncAnimation(fig, draw, frames=len(idx), blit=False)
     path = Path(path).with_suffix(".gif")
     anim.save(path, writer=PillowWriter(fps=fps))
-    written = [path]
-    if shutil.which("ffmpeg"):
-        mp4 = path.with_suffix(".mp4")
+    mp4 = path.with_suffix(".mp4")
+    with matplotlib.rc_context({"animation.ffmpeg_path": imageio_ffmpeg.get_ffmpeg_exe()}):
         anim.save(mp4, writer=FFMpegWriter(fps=fps))
-        written.append(mp4)
     plt.close(fig)
-    return written
+    return [path, mp4]

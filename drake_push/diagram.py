@@ -38,18 +38,25 @@ from pydrake.systems.primitives import (
 )
 
 from drake_push.errors import ConfigError
+from drake_push.model.dynamics import rotation
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface
-from drake_push.scenario import Scenario
+from drake_push.scenario import Scenario, max_wheel_speed
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
+from drake_push.sim.wheels import WheelDrive
 from drake_push.systems.allocator import ContactForceAllocator
 from drake_push.systems.contact_meter import ContactForceMeter
+from drake_push.systems.differential_drive import FeedbackLinearization
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import derive_gains
-from drake_push.systems.robot_controller import PhaseSupervisor, RobotController
+from drake_push.systems.robot_controller import (
+    PhaseSupervisor,
+    RobotController,
+    desired_headings,
+)
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
 from drake_push.systems.trajectory_source import TaskTrajectorySource
 from drake_push.systems.wrench_controller import WrenchController
@@ -72,6 +79,7 @@ LOGGED = (
     "rejected_measurements",
     "max_penetration",
 )
+DIFFERENTIAL_LOGGED = ("robot_headings", "wheel_speeds")  # with robots.drive: differential
 
 
 @dataclass
@@ -185,25 +193,45 @@ def build_diagram(
     )
     builder.Connect(measured, estimator.get_measured_pose_input_port())
 
-    mux = add("robot_state_mux", Multiplexer([4] * n))
+    # each robot's plant state: [x, y, v_x, v_y], or [x, y, phi, v_x, v_y, omega] (differential)
+    differential = scenario.robots.drive == "differential"
+    s = 6 if differential else 4
+    mux = add("robot_state_mux", Multiplexer([s] * n))
     for i, instance in enumerate(handles.robot_instances):
         builder.Connect(plant.get_state_output_port(instance), mux.get_input_port(i))
-    select = np.zeros((2 * n, 4 * n))
-    for i in range(n):
-        select[2 * i, 4 * i] = select[2 * i + 1, 4 * i + 1] = 1.0
-    positions = add("robot_positions", MatrixGain(select))
-    builder.Connect(mux.get_output_port(), positions.get_input_port())
-    velocities = add("robot_velocities", MatrixGain(np.roll(select, 2, axis=1)))
-    builder.Connect(mux.get_output_port(), velocities.get_input_port())
 
+    def pick(name, offsets):  # a MatrixGain picking these entries of every robot's state
+        select = np.zeros((len(offsets) * n, s * n))
+        for i in range(n):
+            for k, offset in enumerate(offsets):
+                select[len(offsets) * i + k, s * i + offset] = 1.0
+        gain = add(name, MatrixGain(select))
+        builder.Connect(mux.get_output_port(), gain.get_input_port())
+        return gain
+
+    positions = pick("robot_positions", (0, 1))
+    velocities = pick("robot_velocities", (s // 2, s // 2 + 1))
+    headings = pick("robot_headings", (2,)) if differential else None
+
+    start_headings = None
+    if differential:  # the way each contact point moves at the task's start
+        R0 = rotation(task.pose_at(0.0)[2])
+        r0 = contacts.p_BR @ R0.T
+        v0 = task.velocity_at(0.0)
+        v_c0 = v0[:2] + v0[2] * np.stack([-r0[:, 1], r0[:, 0]], axis=1)
+        start_headings = desired_headings(v_c0, contacts.n @ R0.T)
     supervisor = add(
         "phase_supervisor",
-        PhaseSupervisor(contacts.p_BR, period=period, tolerance=c.approach_tolerance),
+        PhaseSupervisor(
+            contacts.p_BR, period=period, tolerance=c.approach_tolerance, headings=start_headings
+        ),
     )
     builder.Connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
     builder.Connect(
         estimator.get_estimated_pose_output_port(), supervisor.get_estimated_pose_input_port()
     )
+    if differential:
+        builder.Connect(headings.get_output_port(), supervisor.get_robot_headings_input_port())
 
     source = add("task_trajectory_source", TaskTrajectorySource(task))
     builder.Connect(
@@ -257,6 +285,9 @@ def build_diagram(
             keep_force=gains.min_normal_force,
             separation=c.robot_separation,
             radius=scenario.robots.radius,
+            start_velocity=task.velocity_at(0.0),
+            headings=differential,
+            place_tolerance=c.approach_tolerance,
         ),
     )
     builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())
@@ -271,14 +302,52 @@ def build_diagram(
         allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()
     )
     builder.Connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
-    # the plant's velocity servos (k_p = 0) take [0, 0, u_x, u_y] per robot
-    to_servo = np.zeros((4 * n, 2 * n))
-    for i in range(n):
-        to_servo[4 * i + 2, 2 * i] = to_servo[4 * i + 3, 2 * i + 1] = 1.0
-    servo = add("robot_desired_states", MatrixGain(to_servo))
-    builder.Connect(robots.get_velocity_commands_output_port(), servo.get_input_port())
-    split = add("robot_desired_state_demux", Demultiplexer([4] * n))
-    builder.Connect(servo.get_output_port(), split.get_input_port())
+    if differential:
+        # u_i drives the point d ahead of each axle: wheel speeds, then the wheels' servos
+        r = scenario.robots
+        linearization = add(
+            "feedback_linearization",
+            FeedbackLinearization(
+                n,
+                control_point=r.control_point,
+                wheel_radius=r.wheel_radius,
+                axle_length=r.axle_length,
+                max_wheel_speed=max_wheel_speed(scenario),
+            ),
+        )
+        builder.Connect(
+            robots.get_desired_headings_output_port(),
+            linearization.get_desired_headings_input_port(),
+        )
+        builder.Connect(
+            robots.get_velocity_commands_output_port(),
+            linearization.get_velocity_commands_input_port(),
+        )
+        builder.Connect(headings.get_output_port(), linearization.get_robot_headings_input_port())
+        servo = add(
+            "wheel_drive",
+            WheelDrive(
+                n,
+                time_step=scenario.plant.time_step,
+                wheel_radius=r.wheel_radius,
+                axle_length=r.axle_length,
+            ),
+        )
+        builder.Connect(
+            linearization.get_wheel_speeds_output_port(), servo.get_wheel_speeds_input_port()
+        )
+        builder.Connect(mux.get_output_port(), servo.get_robot_states_input_port())
+        desired = servo.get_desired_states_output_port()
+    else:
+        # the plant's velocity servos (k_p = 0) take [0, 0, u_x, u_y] per robot
+        to_servo = np.zeros((4 * n, 2 * n))
+        for i in range(n):
+            to_servo[4 * i + 2, 2 * i] = to_servo[4 * i + 3, 2 * i + 1] = 1.0
+        servo = add("robot_desired_states", MatrixGain(to_servo))
+        builder.Connect(robots.get_velocity_commands_output_port(), servo.get_input_port())
+        desired = servo.get_output_port()
+    split = add("robot_desired_state_demux", Demultiplexer([s] * n))
+    builder.Connect(desired, split.get_input_port())
     for i, instance in enumerate(handles.robot_instances):
         builder.Connect(split.get_output_port(i), plant.get_desired_state_input_port(instance))
 
@@ -304,8 +373,11 @@ def build_diagram(
         "rejected_measurements": estimator.get_rejected_measurements_output_port(),
         "max_penetration": meter.get_max_penetration_output_port(),
     }
+    if differential:
+        sources["robot_headings"] = headings.get_output_port()
+        sources["wheel_speeds"] = linearization.get_wheel_speeds_output_port()
     loggers = {}
-    for name in LOGGED:
+    for name in LOGGED + (DIFFERENTIAL_LOGGED if differential else ()):
         loggers[name] = LogVectorOutput(sources[name], builder, c.log_period)
         loggers[name].set_name(f"log_{name}")
 

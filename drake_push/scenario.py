@@ -24,6 +24,7 @@ QP_SOLVERS = ("clarabel", "osqp", "nnls")  # the allocator's (systems/allocator.
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
 CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
+DRIVES = ("holonomic", "differential")  # robots.drive
 
 
 @dataclass
@@ -39,11 +40,23 @@ class ObjectConfig:
 
 @dataclass
 class RobotsConfig:
-    """The pushing robots: discs that behave as single integrators (paper eq. 1)."""
+    """The pushing robots: discs that behave as single integrators (paper eq. 1).
+
+    ``drive: holonomic`` (the default) moves each bumper centre with the commanded
+    velocity through x-y velocity servos. ``drive: differential`` gives each robot the
+    paper's e-puck drive: a heading, two wheels ``axle_length`` apart that cannot slip
+    sideways, and input-output feedback linearisation of the point ``control_point``
+    ahead of the axle (SPEC 5, :mod:`drake_push.systems.differential_drive`).
+    """
 
     count: int = 3  # number of robots n [-]
     radius: float = 0.05  # bumper radius r [m]
     max_speed: float = 0.13  # top speed, |u_i| is saturated here [m/s]
+    drive: str = "holonomic"  # holonomic | differential
+    wheel_radius: float = 0.0205  # differential: e-puck wheel radius [m]
+    axle_length: float = 0.053  # differential: distance between the wheels [m]
+    max_wheel_speed: float = 0.0  # differential: [rad/s]; 0 = max_speed / wheel_radius
+    control_point: float = 0.01  # differential: d, the linearised point ahead of the axle [m]
 
 
 @dataclass
@@ -145,6 +158,9 @@ class PlantConfig:
     robot_damping: float = 50.0  # velocity-servo gain kd of the robot actuators [N s/m]
     robot_effort_limit: float = 20.0  # robot actuator force limit [N]
     robot_mass: float = 0.2  # [kg]
+    # differential robots: the wheels' lateral (tyre) stiffness that holds each robot on
+    # its no-slip line, a 1 N side push moves it 1 / stiffness sideways [N/m]
+    wheel_lateral_stiffness: float = 2000.0
 
 
 @dataclass
@@ -366,6 +382,17 @@ def validate(s: Scenario) -> None:
         raise ConfigError("robots.count", f"must be an integer >= 1, got {r.count}")
     _positive("robots.radius", r.radius, "m")
     _positive("robots.max_speed", r.max_speed, "m/s")
+    _choice("robots.drive", r.drive, DRIVES)
+    _positive("robots.wheel_radius", r.wheel_radius, "m")
+    _positive("robots.axle_length", r.axle_length, "m")
+    _non_negative("robots.max_wheel_speed", r.max_wheel_speed, "rad/s")
+    _positive("robots.control_point", r.control_point, "m")
+    if r.control_point > r.radius:
+        raise ConfigError(
+            "robots.control_point",
+            f"must be in (0, robots.radius = {r.radius}] m (a point on the robot), "
+            f"got {r.control_point}",
+        )
     _non_negative("friction.object_floor", f.object_floor, "")
     _non_negative("friction.robot_object", f.robot_object, "")
     _non_negative("friction.v_eps", f.v_eps, "m/s")
@@ -453,6 +480,15 @@ def validate(s: Scenario) -> None:
     _positive("plant.robot_damping", p.robot_damping, "N s/m")
     _positive("plant.robot_effort_limit", p.robot_effort_limit, "N")
     _positive("plant.robot_mass", p.robot_mass, "kg")
+    _positive("plant.wheel_lateral_stiffness", p.wheel_lateral_stiffness, "N/m")
+    if r.drive == "differential" and p.wheel_lateral_stiffness * p.time_step >= p.robot_damping:
+        raise ConfigError(
+            "plant.wheel_lateral_stiffness",
+            f"must be < plant.robot_damping / plant.time_step = "
+            f"{p.robot_damping / p.time_step:g} N/m with differential robots (the joint "
+            f"servo's damping is robot_damping - stiffness x time_step), "
+            f"got {p.wheel_lateral_stiffness}",
+        )
     _validate_truth(s)
     _non_negative("controller.pose_delay", c.pose_delay, "s")
     if c.pose_delay > 10.0:
@@ -464,6 +500,13 @@ def validate(s: Scenario) -> None:
             f"must be in [0, {1.0 / c.period:g}] Hz (one per control tick at most), "
             f"got {c.pose_rate}",
         )
+
+
+def max_wheel_speed(s: Scenario) -> float:
+    """Differential robots' top wheel speed [rad/s]: ``robots.max_wheel_speed``, or the
+    one that gives the top speed ``robots.max_speed / robots.wheel_radius`` if 0."""
+    r = s.robots
+    return r.max_wheel_speed if r.max_wheel_speed > 0 else r.max_speed / r.wheel_radius
 
 
 def contact_preload(s: Scenario) -> float:

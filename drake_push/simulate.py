@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
-from drake_push.diagram import LOGGED, PushingDiagram, build_diagram, check_theta
+from drake_push.diagram import PushingDiagram, build_diagram, check_theta
 from drake_push.errors import SimulationError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.grasp import grasp_matrix
@@ -30,6 +30,14 @@ def start_positions(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> 
     geo = shape.contact(theta, scenario.robots.radius)
     R = rotation(pose[2])
     return pose[:2] + (geo.p_BR + scenario.controller.approach_standoff * geo.n) @ R.T
+
+
+def start_headings(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Differential robots start facing their contact point along the inward normal
+    (W) [rad], (n,)."""
+    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    inward = -shape.contact(theta, scenario.robots.radius).n @ rotation(pose[2]).T
+    return np.arctan2(inward[:, 1], inward[:, 0])
 
 
 def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
@@ -97,6 +105,7 @@ class PushingSimulation:
             self.built.plant_handles,
             x0,
             start_positions(scenario, self.theta, x0),
+            start_headings(scenario, self.theta, x0),
         )
         estimator = self.built.systems["object_state_estimator"]
         estimator.set_initial_estimate(estimator.GetMyMutableContextFromRoot(self.context), x0)
@@ -151,8 +160,8 @@ class PushingSimulation:
 
     def logs(self) -> dict[str, np.ndarray]:
         out = {}
-        for name in LOGGED:
-            log = self.built.loggers[name].FindLog(self.context)
+        for name, logger in self.built.loggers.items():
+            log = logger.FindLog(self.context)
             out[name] = log.data().T.copy()
             out["time"] = log.sample_times().copy()
         return out

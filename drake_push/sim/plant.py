@@ -139,6 +139,7 @@ from pydrake.multibody.tree import (
     ModelInstanceIndex,
     PdControllerGains,
     PrismaticJoint,
+    RevoluteJoint,
     RigidBody,
     RotationalInertia,
     SpatialInertia,
@@ -194,6 +195,8 @@ class PlantHandles:
     floor_geometry: GeometryId  # the half space, or the first patch cube of a patch floor
     # (x joint, y joint) of each robot; their translations are the robot's world x, y [m].
     robot_joints: list[tuple[PrismaticJoint, PrismaticJoint]] = field(default_factory=list)
+    # differential robots: each robot's heading joint (about W-z; angle = heading [rad])
+    robot_yaw_joints: list[RevoluteJoint] = field(default_factory=list)
     object_height: float = 0.0  # prism height [m]
     # The object's geometries that touch the floor: [object_geometry], or the contact
     # spheres under contact_model "point".
@@ -361,6 +364,7 @@ def add_pushing_plant(
         FixedOffsetFrame("robot_base", world.body_frame(), RigidTransform([0, 0, 0.5 * obj.height]))
     )
     robot_instances, robot_bodies, robot_geometries, robot_joints = [], [], [], []
+    differential, robot_yaw_joints = robots.drive == "differential", []
     for i in range(robots.count):
         name = f"robot_{i}"
         instance = plant.AddModelInstance(name)
@@ -369,12 +373,33 @@ def add_pushing_plant(
         joint_x = plant.AddJoint(
             PrismaticJoint(f"{name}_x", base_frame, carriage.body_frame(), [1.0, 0.0, 0.0])
         )
-        joint_y = plant.AddJoint(
-            PrismaticJoint(f"{name}_y", carriage.body_frame(), body.body_frame(), [0.0, 1.0, 0.0])
-        )
-        for joint in (joint_x, joint_y):
-            actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
-            actuator.set_controller_gains(PdControllerGains(p=0.0, d=cfg.robot_damping))
+        if differential:
+            # x, y, then the heading: the servo layout is [x, y, yaw, v_x, v_y, omega]
+            turntable = plant.AddRigidBody(f"{name}_turntable", instance, carriage_inertia)
+            joint_y = plant.AddJoint(
+                PrismaticJoint(
+                    f"{name}_y", carriage.body_frame(), turntable.body_frame(), [0.0, 1.0, 0.0]
+                )
+            )
+            joint_yaw = plant.AddJoint(
+                RevoluteJoint(
+                    f"{name}_yaw", turntable.body_frame(), body.body_frame(), [0.0, 0.0, 1.0]
+                )
+            )
+            robot_yaw_joints.append(joint_yaw)
+            gains = differential_servo_gains(scenario)
+            for joint, (kp, kd) in zip((joint_x, joint_y, joint_yaw), gains, strict=True):
+                actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
+                actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+        else:
+            joint_y = plant.AddJoint(
+                PrismaticJoint(
+                    f"{name}_y", carriage.body_frame(), body.body_frame(), [0.0, 1.0, 0.0]
+                )
+            )
+            for joint in (joint_x, joint_y):
+                actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
+                actuator.set_controller_gains(PdControllerGains(p=0.0, d=cfg.robot_damping))
         props = ProximityProperties()
         if cfg.contact_model == "hydroelastic":
             AddCompliantHydroelasticProperties(
@@ -393,6 +418,14 @@ def add_pushing_plant(
         plant.RegisterVisualGeometry(
             body, RigidTransform(), cylinder, f"{name}_visual", np.array([0.2, 0.4, 0.9, 1.0])
         )
+        if differential:  # a nose on the bumper ring shows the heading (body +x)
+            plant.RegisterVisualGeometry(
+                body,
+                RigidTransform([0.8 * robots.radius, 0.0, 0.5 * robot_height]),
+                Box(0.4 * robots.radius, 0.2 * robots.radius, 0.1 * robot_height),
+                f"{name}_heading",
+                np.array([0.9, 0.9, 0.9, 1.0]),
+            )
         robot_instances.append(instance)
         robot_bodies.append(body)
         robot_geometries.append(geometry)
@@ -423,6 +456,7 @@ def add_pushing_plant(
         robot_geometries=robot_geometries,
         floor_geometry=floor_geometries[0],
         robot_joints=robot_joints,
+        robot_yaw_joints=robot_yaw_joints,
         object_height=obj.height,
         object_floor_geometries=object_floor_geometries,
         floor_geometries=floor_geometries,
@@ -513,13 +547,16 @@ def set_initial_state(
     handles: PlantHandles,
     object_pose_xyt,
     robot_positions,
+    robot_headings=None,
 ) -> None:
     """Places the object and robots at rest.
 
     ``object_pose_xyt = [x, y, yaw]`` of B in W (m, m, rad); the object is set flat with its
     bottom face :data:`INITIAL_PENETRATION` below the floor (Drake aborts when a rigid mesh's
     vertices lie exactly on a compliant half space's boundary). ``robot_positions`` is
-    ``(n, 2)``, the robots' world x-y [m]. All velocities are set to zero.
+    ``(n, 2)``, the robots' world x-y [m]; ``robot_headings`` (n,) [rad] the
+    differential robots' headings (default 0; ignored for holonomic robots). All
+    velocities are set to zero.
     """
     positions = np.asarray(robot_positions, dtype=float)
     if positions.shape != (len(handles.robot_joints), 2):
@@ -534,6 +571,12 @@ def set_initial_state(
     for (joint_x, joint_y), (px, py) in zip(handles.robot_joints, positions, strict=True):
         joint_x.set_translation(plant_context, px)
         joint_y.set_translation(plant_context, py)
+    if handles.robot_yaw_joints:
+        headings = np.zeros(len(handles.robot_yaw_joints))
+        if robot_headings is not None:
+            headings = np.asarray(robot_headings, dtype=float).reshape(-1)
+        for joint, heading in zip(handles.robot_yaw_joints, headings, strict=True):
+            joint.set_angle(plant_context, float(heading))
 
 
 def object_pose_xyt(plant: MultibodyPlant, plant_context, handles: PlantHandles) -> np.ndarray:
@@ -552,3 +595,22 @@ def robot_positions(plant: MultibodyPlant, plant_context, handles: PlantHandles)
             for joint_x, joint_y in handles.robot_joints
         ]
     ).reshape(-1, 2)
+
+
+def differential_servo_gains(scenario: Scenario) -> tuple[tuple[float, float], ...]:
+    """``((kp, kd) of the x joint, of the y joint, of the heading joint)`` for
+    differential robots (:class:`~drake_push.sim.wheels.WheelDrive` feeds them).
+
+    The x-y servos are springs of stiffness ``k_lat = plant.wheel_lateral_stiffness`` to
+    the desired position plus dampers ``k_d - k_lat dt`` (``k_d = plant.robot_damping``,
+    ``dt = plant.time_step``). The wheel drive sets the desired position one step of the
+    wheels' motion ahead along the heading and on the robot's no-slip line sideways, so
+    Drake's implicit servo force is ``k_d (v_d - v)`` along the heading (the wheel motors,
+    as for a holonomic robot) and ``k_lat`` (no-slip line) ``+ k_d`` (velocity) across
+    it (the tyres). The heading servo is the two wheel motors' torque: ``kp = 0``, ``kd =
+    k_d a^2 / 4`` for axle length ``a`` (each wheel a ``k_d / 2`` servo at ``a / 2``).
+    """
+    cfg, robots = scenario.plant, scenario.robots
+    k_lat, k_d = cfg.wheel_lateral_stiffness, cfg.robot_damping
+    translation = (k_lat, k_d - k_lat * cfg.time_step)
+    return translation, translation, (0.0, k_d * robots.axle_length**2 / 4.0)

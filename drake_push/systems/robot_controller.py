@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_push.model.dynamics import rotation
+from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import ContactGeometry
 
 PHASE_APPROACH, PHASE_PUSH = 0.0, 1.0
@@ -15,6 +15,8 @@ SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this
 RAY_GATE = 0.01  # a pushing robot within this of its normal ray is at its contact [m]
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
+HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
+HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -50,6 +52,14 @@ class _Geometry(NamedTuple):
     near: np.ndarray  # off_ray < RAY_GATE: at the contact (n,)
 
 
+def desired_headings(contact_velocities, n_W) -> np.ndarray:
+    """Differential robots' heading at their contacts (W) [rad], (n,): along the contact
+    point's velocity ``v_ci`` plus ``HEADING_BIAS`` along the inward normal ``-n_i``, so a
+    robot moves with its contact and faces the object where the contact is slow."""
+    lean = np.asarray(contact_velocities) - HEADING_BIAS * np.asarray(n_W)
+    return np.arctan2(lean[:, 1], lean[:, 0])
+
+
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
     """``p*_i = p_o + R_o c_i``: where each robot's centre should be (W) [m], (n, 2)."""
     return pose[:2] + p_BR @ rotation(pose[2]).T
@@ -70,6 +80,7 @@ class RobotController(LeafSystem):
         - phase
         output_ports:
         - velocity_commands
+        - desired_headings
 
     Pushing (``phase`` = 1), paper eq. 15 plus the contact point's velocity:
 
@@ -120,6 +131,14 @@ class RobotController(LeafSystem):
 
     Every ``|u_i|`` is saturated at ``max_speed``. Positions and commands are in W [m,
     m/s]; ``velocity_commands`` is the state the last tick stored (a state output port).
+
+    ``desired_headings`` [rad] are for differential robots
+    (:class:`~drake_push.systems.differential_drive.FeedbackLinearization`, which turns a
+    robot on the spot towards a finite one): during the approach, for a robot within
+    ``place_tolerance`` of its place, the heading along the velocity its contact point
+    will have at the task's start (``start_velocity``, the task's ``[v_x, v_y, omega]``
+    at 0), leaning inwards (:func:`desired_headings`): each robot starts the task turned
+    the way it will move. NaN otherwise (no turn asked).
     """
 
     def __init__(
@@ -135,10 +154,16 @@ class RobotController(LeafSystem):
         keep_force: float = 0.0,
         separation: float = 0.0,
         radius: float = 0.05,
+        start_velocity=(0.0, 0.0, 0.0),
+        headings: bool = False,
+        place_tolerance: float = 0.005,
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
-        ``separation`` [m] and ``radius`` (the robots') [m]; see the class docstring."""
+        ``separation`` [m], ``radius`` (the robots') [m] and ``start_velocity`` (the
+        task's at 0, W) [m/s, rad/s]; ``headings``: compute ``desired_headings``
+        (differential robots; NaN otherwise) for robots within ``place_tolerance`` [m]
+        of their places. See the class docstring."""
         super().__init__()
         self._p_BR = np.asarray(contacts.p_BR)
         self._t_B = np.asarray(contacts.t)  # R_BC = [t z], z = -n
@@ -147,6 +172,8 @@ class RobotController(LeafSystem):
         self._kp, self._kv, self._vmax, self._standoff = kp, kv, max_speed, standoff
         self._separation, self._radius = separation, radius
         self._keep_rate, self._keep_force, self._period = keep_rate, keep_force, period
+        self._start_velocity = np.asarray(start_velocity, dtype=float)
+        self._headings, self._place_tolerance = headings, place_tolerance
         n = self._n
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._robot_velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
@@ -156,9 +183,11 @@ class RobotController(LeafSystem):
         self._phase = self.DeclareVectorInputPort("phase", 1)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
         self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
+        self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._commands_output = self.DeclareStateOutputPort("velocity_commands", self._u_state)
+        self._headings_output = self.DeclareStateOutputPort("desired_headings", self._heading_state)
 
     def get_robot_positions_input_port(self):
         return self._positions
@@ -180,6 +209,14 @@ class RobotController(LeafSystem):
 
     def get_velocity_commands_output_port(self):
         return self._commands_output
+
+    def get_desired_headings_output_port(self):
+        return self._headings_output
+
+    @staticmethod
+    def _contact_velocities(velocity, r_W) -> np.ndarray:
+        """``v_ci = v + omega x R_o c_i`` (W) [m/s], (n, 2)."""
+        return velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
 
     def _geometry(self, positions, pose) -> _Geometry:
         """Where the robots are against their places on the object (one pass per tick)."""
@@ -208,7 +245,7 @@ class RobotController(LeafSystem):
             outward = np.maximum(u[:, 0] * n_W[:, 0] + u[:, 1] * n_W[:, 1], 0.0) * near
             if keep is not None:
                 outward = outward + keep  # the keeper's extra inward speed
-            v_c = velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+            v_c = self._contact_velocities(velocity, r_W)
             f = np.reshape(forces, (self._n, 2))
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             u = u - outward[:, None] * n_W + v_c + self._kv * f_W
@@ -242,10 +279,16 @@ class RobotController(LeafSystem):
                 dt=self._period,
                 active=g.near & (phase >= PHASE_PUSH),
             )
-        u = self._commands(g, self._velocity.Eval(context), forces, phase, keep)
+        velocity = self._velocity.Eval(context)
+        u = self._commands(g, velocity, forces, phase, keep)
         discrete_state.set_value(self._u_state, u.ravel())
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
+        if self._headings:  # approach: a robot at its place turns the way it will move
+            heading = desired_headings(self._contact_velocities(self._start_velocity, g.r_W), g.n_W)
+            placed = np.hypot(*(g.target - g.p).T) < self._place_tolerance
+            turn = placed & (phase < PHASE_PUSH)
+            discrete_state.set_value(self._heading_state, np.where(turn, heading, np.nan))
 
 
 class PhaseSupervisor(LeafSystem):
@@ -262,17 +305,33 @@ class PhaseSupervisor(LeafSystem):
         - task_start_time
 
     Checked every ``period`` seconds: once every robot is within ``tolerance`` [m] of
-    its place ``p*_i`` the phase switches from approach (0) to push (1) for good and
-    ``task_start_time`` [s] (``inf`` before) is set to that time.
+    its place ``p*_i`` (and differential robots, given ``headings``, turned to them
+    within ``heading_tolerance``, input ``robot_headings``) the phase switches from
+    approach (0) to push (1) for good and ``task_start_time`` [s] (``inf`` before) is
+    set to that time.
     """
 
-    def __init__(self, p_BR: np.ndarray, *, period: float, tolerance: float):
+    def __init__(
+        self,
+        p_BR: np.ndarray,
+        *,
+        period: float,
+        tolerance: float,
+        headings=None,
+        heading_tolerance: float = HEADING_TOLERANCE,
+    ):
+        """``headings`` (n,) [rad]: differential robots must also be turned to these
+        (W) within ``heading_tolerance`` [rad]; they then take ``robot_headings``."""
         super().__init__()
         self._p_BR = np.asarray(p_BR)
         self._tolerance = tolerance
         n = len(self._p_BR)
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
+        self._headings, self._heading_tolerance = None, heading_tolerance
+        if headings is not None:
+            self._headings = np.asarray(headings, dtype=float)
+            self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
         self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
         self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -286,6 +345,9 @@ class PhaseSupervisor(LeafSystem):
     def get_estimated_pose_input_port(self):
         return self._pose
 
+    def get_robot_headings_input_port(self):
+        return self._robot_headings
+
     def get_phase_output_port(self):
         return self._phase_output
 
@@ -296,6 +358,10 @@ class PhaseSupervisor(LeafSystem):
         if context.get_discrete_state(self._phase_state).get_value()[0] == PHASE_APPROACH:
             p = self._positions.Eval(context).reshape(-1, 2)
             error = contact_targets(self._pose.Eval(context), self._p_BR) - p
-            if np.all(np.linalg.norm(error, axis=1) < self._tolerance):
+            placed = np.all(np.linalg.norm(error, axis=1) < self._tolerance)
+            if placed and self._headings is not None:
+                phi = self._robot_headings.Eval(context)
+                placed = np.all(np.abs(wrap_angle(self._headings - phi)) < self._heading_tolerance)
+            if placed:
                 discrete_state.set_value(self._phase_state, [PHASE_PUSH])
                 discrete_state.set_value(self._start_state, [context.get_time()])

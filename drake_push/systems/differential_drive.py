@@ -1,0 +1,151 @@
+"""Input-output feedback linearisation of differential-drive robots (the paper's e-pucks).
+
+A differential-drive robot at heading ``phi`` (``h = [cos phi, sin phi]``, ``h_perp =
+[-sin phi, cos phi]``) moves its axle centre ``c`` at ``v h`` and turns at ``omega``; it
+cannot move sideways. The point ``P = c + d h``, ``d`` ahead of the axle, moves at
+
+    P' = v h + d omega h_perp,
+
+which is invertible for ``d > 0``: commanding
+
+    v = h . u = cos(phi) u_x + sin(phi) u_y,
+    omega = h_perp . u / d = (-sin(phi) u_x + cos(phi) u_y) / d
+
+makes ``P' = u`` exactly: ``P`` is the single integrator of paper eq. 1. The wheels (radius
+``r_w``, ``a`` apart) then turn at
+
+    omega_R = (v + omega a / 2) / r_w,      omega_L = (v - omega a / 2) / r_w,
+
+and saturation scales both by one factor, ``min(1, omega_max / max |omega_R|, |omega_L|)``,
+so ``v / omega`` and hence the direction of ``P'`` are kept.
+
+The contact targets account for the offset. The robot law
+(:class:`~drake_push.systems.robot_controller.RobotController`) computes ``u_i`` for
+the bumper centre, which is the axle centre ``c``, towards its place ``p*_i``. ``P``'s
+place is ``p*_i + d h`` (the robot at its place with its present heading), so ``P``'s
+position term ``K_PR ((p*_i + d h) - P) = K_PR (p*_i - c)`` is the centre's and ``u_i``
+drives ``P`` as it is. The bumper is a ring about ``c``, so the heading does not change
+where the robot touches the object; in steady motion the heading turns until ``c``
+moves with ``u_i``.
+
+Turning on the spot: where ``desired_headings`` is finite (the approach, once a robot is
+at its place: the law asks it to face the way its contact will move at the task's start,
+:func:`~drake_push.systems.robot_controller.desired_headings`), the robot only turns,
+``v = 0``, ``omega = TURN_GAIN wrap(phi* - phi)``. Feedback linearisation cannot do
+that: it steers ``P``, two outputs of a three-degree-of-freedom robot, and a robot at its
+place with the wrong heading would stay so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_push.model.dynamics import wrap_angle
+
+TURN_GAIN = 2.0  # turning on the spot towards a desired heading [1/s]
+
+
+def linearise(u, phi, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(v, omega)`` that move the point ``d`` ahead of each axle at ``u`` (n, 2) [m/s]
+    for headings ``phi`` (n,) [rad]: forward speeds [m/s] and turn rates [rad/s]."""
+    u = np.reshape(u, (-1, 2))
+    c, s = np.cos(phi), np.sin(phi)
+    return c * u[:, 0] + s * u[:, 1], (-s * u[:, 0] + c * u[:, 1]) / d
+
+
+def point_velocity(v, omega, phi, d: float) -> np.ndarray:
+    """``P' = v h + d omega h_perp`` (n, 2) [m/s]: the unicycle kinematics of the point
+    ``d`` ahead of the axle (the inverse of :func:`linearise`)."""
+    c, s = np.cos(phi), np.sin(phi)
+    return np.stack([v * c - d * omega * s, v * s + d * omega * c], axis=1)
+
+
+def wheel_speeds(v, omega, *, wheel_radius: float, axle_length: float) -> np.ndarray:
+    """``[omega_L, omega_R]`` per robot (n, 2) [rad/s] for forward speeds ``v`` [m/s] and
+    turn rates ``omega`` [rad/s]."""
+    half = 0.5 * axle_length * np.asarray(omega)
+    return np.stack([np.asarray(v) - half, np.asarray(v) + half], axis=1) / wheel_radius
+
+
+def unicycle(wheels, *, wheel_radius: float, axle_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(v, omega)`` of wheel speeds ``[omega_L, omega_R]`` (n, 2) [rad/s]."""
+    w = np.reshape(wheels, (-1, 2)) * wheel_radius
+    return 0.5 * (w[:, 0] + w[:, 1]), (w[:, 1] - w[:, 0]) / axle_length
+
+
+def saturate_wheels(wheels, max_wheel_speed: float) -> np.ndarray:
+    """Each robot's two wheel speeds (n, 2) scaled by one factor so neither exceeds
+    ``max_wheel_speed`` [rad/s]: the ratio ``v / omega``, so the direction of motion,
+    is kept."""
+    w = np.reshape(wheels, (-1, 2))
+    peak = np.max(np.abs(w), axis=1)
+    return w * np.minimum(1.0, max_wheel_speed / np.maximum(peak, 1e-12))[:, None]
+
+
+class FeedbackLinearization(LeafSystem):
+    """The single-integrator commands ``u_i`` as differential-drive wheel speeds.
+
+    .. pydrake_system::
+
+        name: FeedbackLinearization
+        input_ports:
+        - velocity_commands
+        - robot_headings
+        - desired_headings
+        output_ports:
+        - wheel_speeds
+
+    ``velocity_commands`` ``u_i`` (2n, W) [m/s] drive the points ``control_point`` ahead
+    of the axles; where ``desired_headings`` (n) [rad] is finite the robot also turns
+    towards it (module docstring); ``robot_headings`` (n) [rad]; ``wheel_speeds`` are
+    ``[omega_L, omega_R]`` per robot (2n) [rad/s], saturated at ``max_wheel_speed``
+    keeping the direction of motion. No state: the output follows the inputs.
+    """
+
+    def __init__(
+        self,
+        count: int,
+        *,
+        control_point: float,
+        wheel_radius: float,
+        axle_length: float,
+        max_wheel_speed: float,
+    ):
+        """``control_point`` d [m], ``wheel_radius`` [m], ``axle_length`` [m],
+        ``max_wheel_speed`` [rad/s]."""
+        super().__init__()
+        self._d, self._r, self._a = control_point, wheel_radius, axle_length
+        self._max = max_wheel_speed
+        self._u = self.DeclareVectorInputPort("velocity_commands", 2 * count)
+        self._phi = self.DeclareVectorInputPort("robot_headings", count)
+        self._phi_star = self.DeclareVectorInputPort("desired_headings", count)
+        self._wheels = self.DeclareVectorOutputPort("wheel_speeds", 2 * count, self._calc)
+
+    def get_velocity_commands_input_port(self):
+        return self._u
+
+    def get_robot_headings_input_port(self):
+        return self._phi
+
+    def get_desired_headings_input_port(self):
+        return self._phi_star
+
+    def get_wheel_speeds_output_port(self):
+        return self._wheels
+
+    def wheels(self, u, phi, phi_star) -> np.ndarray:
+        """The saturated wheel speeds (n, 2) [rad/s] for commands ``u`` (n, 2), headings
+        and desired headings (n,; NaN: none)."""
+        v, omega = linearise(u, phi, self._d)
+        turn = TURN_GAIN * wrap_angle(np.asarray(phi_star) - phi)
+        on_spot = np.isfinite(turn)
+        v, omega = np.where(on_spot, 0.0, v), np.where(on_spot, turn, omega)
+        w = wheel_speeds(v, omega, wheel_radius=self._r, axle_length=self._a)
+        return saturate_wheels(w, self._max)
+
+    def _calc(self, context, output):
+        wheels = self.wheels(
+            self._u.Eval(context), self._phi.Eval(context), self._phi_star.Eval(context)
+        )
+        output.SetFromVector(wheels.ravel())
