@@ -2,13 +2,14 @@
 
     python benchmarks/bench_closed_loop.py [--scenario paper_bspline_3] [--seconds 10]
         [--runs 3] [--contact-model hydroelastic_with_fallback|point] [--time-step 0.005]
-        [--allocator nnls|clarabel|osqp]
+        [--allocator nnls|clarabel|osqp] [--drive holonomic|differential]
 
 Simulates ``--seconds`` of the task (after the approach), single-threaded, and prints
 the median real-time factor of (a) the full closed loop and (b) the same plant and
 diagram with the controller's discrete updates replaced by constant commands (the
-robots driven at the speeds the controller commanded at the start of the window), and
-the ratio: the controller's overhead.
+robots driven at the speeds the controller commanded at the end of the window;
+differential robots through their wheel drive at the last wheel speeds), and the
+ratio: the controller's overhead.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from threadpoolctl import threadpool_limits
 from drake_push.cli import resolve_contacts
 from drake_push.scenario import load_scenario, replace
 from drake_push.sim.plant import add_pushing_plant, set_initial_state
+from drake_push.sim.wheels import WheelDrive
 from drake_push.simulate import PushingSimulation
 
 
@@ -37,7 +39,8 @@ def closed_loop_rtf(scenario, theta, seconds):
     t0 = time.perf_counter()
     sim.advance_to(start + seconds)
     wall = time.perf_counter() - t0
-    commands = sim.logs()["velocity_commands"][-1]
+    logs = sim.logs()
+    commands = logs["wheel_speeds" if "wheel_speeds" in logs else "velocity_commands"][-1]
     return seconds / wall, sim, commands
 
 
@@ -46,10 +49,29 @@ def plant_only_rtf(scenario, sim, commands, seconds):
     builder = DiagramBuilder()
     handles = add_pushing_plant(builder, scenario)
     plant = handles.plant
+    r = scenario.robots
     for i, instance in enumerate(handles.robot_instances):
         u = commands[2 * i : 2 * i + 2]
-        source = builder.AddSystem(ConstantVectorSource([0.0, 0.0, *u]))
-        builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
+        if r.drive == "differential":  # wheel speeds through the robot's wheel drive
+            source = builder.AddSystem(ConstantVectorSource(u))
+            drive = builder.AddSystem(
+                WheelDrive(
+                    1,
+                    time_step=scenario.plant.time_step,
+                    wheel_radius=r.wheel_radius,
+                    axle_length=r.axle_length,
+                )
+            )
+            builder.Connect(source.get_output_port(), drive.get_wheel_speeds_input_port())
+            builder.Connect(
+                plant.get_state_output_port(instance), drive.get_robot_states_input_port()
+            )
+            builder.Connect(
+                drive.get_desired_states_output_port(), plant.get_desired_state_input_port(instance)
+            )
+        else:
+            source = builder.AddSystem(ConstantVectorSource([0.0, 0.0, *u]))
+            builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -57,8 +79,10 @@ def plant_only_rtf(scenario, sim, commands, seconds):
     src = sim.built.plant
     pose = sim.built.systems["object_pose_sensor"]
     x = pose.get_pose_output_port().Eval(pose.GetMyContextFromRoot(sim.context))
-    positions = sim.logs()["robot_positions"][-1].reshape(-1, 2)
-    set_initial_state(plant, plant_context, handles, x, positions)
+    logs = sim.logs()
+    positions = logs["robot_positions"][-1].reshape(-1, 2)
+    headings = logs["robot_headings"][-1] if "robot_headings" in logs else None
+    set_initial_state(plant, plant_context, handles, x, positions, headings)
     del src
     simulator.Initialize()
     t0 = time.perf_counter()
@@ -74,6 +98,7 @@ def main() -> None:
     parser.add_argument("--contact-model", default=None)
     parser.add_argument("--time-step", type=float, default=None)
     parser.add_argument("--allocator", default=None, help="nnls | clarabel | osqp")
+    parser.add_argument("--drive", default=None, help="holonomic | differential")
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     plant = {}
@@ -85,6 +110,8 @@ def main() -> None:
         scenario = replace(scenario, plant=plant)
     if args.allocator:
         scenario = replace(scenario, controller={"allocator_solver": args.allocator})
+    if args.drive:
+        scenario = replace(scenario, robots={"drive": args.drive})
     theta = resolve_contacts(scenario, "optimal")
     closed, open_ = [], []
     with threadpool_limits(1):
@@ -97,7 +124,7 @@ def main() -> None:
         f"{scenario.name}: {scenario.plant.contact_model}, time step "
         f"{scenario.plant.time_step * 1000:g} ms, mesh rings {scenario.plant.mesh_rings}, "
         f"{args.seconds:g} s of task, {args.runs} runs, allocator "
-        f"{scenario.controller.allocator_solver}"
+        f"{scenario.controller.allocator_solver}, {scenario.robots.drive} robots"
     )
     print(f"closed loop: median real-time factor {c:.2f} (runs {[round(x, 2) for x in closed]})")
     print(f"plant only (constant commands): median real-time factor {o:.2f}")

@@ -61,6 +61,9 @@ def _experiments() -> list[Run]:
         scenario = load_scenario(name)
         runs.append(Run(f"{name}_optimal", scenario, "optimal", figure))
         runs.append(Run(f"{name}_baseline", scenario, "baseline", figure))
+        # the paper's robots: e-puck differential drive at the same Theta* (issue 10)
+        differential = replace(scenario, robots={"drive": "differential"})
+        runs.append(Run(f"{name}_differential", differential, "optimal", figure))
     real = load_scenario("real_ellipse_diagonal_2")
     runs.append(Run("real_ellipse_noise_free", real, "optimal", "Fig. 11"))
     runs.append(
@@ -340,7 +343,10 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
     lines += [
         "",
         "Each run's folder has `metrics.json`, `log.npz`, `path.png`, `error.png`, "
-        "`forces.png`, `residual.png` and `animation.gif`.",
+        "`forces.png`, `residual.png`, `animation.gif` and `animation.mp4`. The "
+        "`*_differential` runs use the paper's e-puck differential-drive robots "
+        "(`robots.drive: differential`, feedback linearisation) at the holonomic run's "
+        "Theta*, with the same controller.",
         "",
     ]
     return "\n".join(lines)

@@ -262,3 +262,48 @@ def test_top_wheel_speed_gives_the_top_speed():
 def test_bad_differential_fields_are_named(robots, plant, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         replace(load_scenario("paper_bspline_3"), robots=robots, plant=plant)
+
+
+@pytest.mark.slow
+def test_differential_robots_approach_turn_and_start_the_task():
+    """Closed loop, approach phase: the robots drive in, turn on the spot to the way their
+    contacts will move, and only then does the task clock start; the wheels stay within
+    their top speed throughout."""
+    from drake_push.simulate import PushingSimulation
+
+    s = _differential()
+    sim = PushingSimulation(s, s.paper_theta)
+    while not np.isfinite(sim.task_start_time()) and sim.time < 30.0:
+        sim.advance_to(sim.time + 0.5)
+    start = sim.task_start_time()
+    assert np.isfinite(start)
+    sim.advance_to(start + 2.0)
+    logs = sim.logs()
+    supervisor = sim.built.systems["phase_supervisor"]
+    at_start = np.searchsorted(logs["time"], start)
+    heading_error = wrap_angle(logs["robot_headings"][at_start] - supervisor._headings)
+    assert np.all(np.abs(heading_error) < 0.1 + 0.05)  # logged up to 1/32 s later
+    assert np.max(np.abs(logs["wheel_speeds"])) <= max_wheel_speed(s) + 1e-9
+    misaligned = wrap_angle(supervisor._headings - logs["robot_headings"][0])
+    assert np.max(np.abs(misaligned)) > 0.25  # facing the object, robot 2 had to turn
+
+
+def test_differential_robots_in_contact_drop_the_tangential_position_term():
+    """A differential robot 3 mm along the object from its place (within the 1 cm ray
+    gate) gets no tangential correction; a holonomic one gets K_PR times the lag."""
+    from drake_push.model.shapes import Ellipse
+    from drake_push.systems.robot_controller import PHASE_PUSH, RobotController
+
+    contacts = Ellipse(0.5, 0.2).contact(np.array([4.7]), 0.05)
+    kw = dict(period=1 / 128, kp=0.5, kv=0.02, max_speed=0.13, standoff=0.15)
+    pose = np.zeros(3)
+    place = contacts.p_BR[0]
+    t = np.array([-contacts.n[0][1], contacts.n[0][0]])  # tangent (W = B here)
+    positions = place + 0.003 * t
+    velocity, forces = np.zeros(3), np.zeros(2)
+    args = (positions, pose, velocity, forces, PHASE_PUSH)
+    holonomic = RobotController(contacts, **kw).commands(*args)[0]
+    differential = RobotController(contacts, headings=True, **kw).commands(*args)[0]
+    assert holonomic @ t == pytest.approx(-0.5 * 0.003)
+    assert differential @ t == pytest.approx(0.0, abs=1e-15)
+    assert differential @ contacts.n[0] == pytest.approx(holonomic @ contacts.n[0], abs=1e-15)

@@ -132,6 +132,11 @@ class RobotController(LeafSystem):
     Every ``|u_i|`` is saturated at ``max_speed``. Positions and commands are in W [m,
     m/s]; ``velocity_commands`` is the state the last tick stored (a state output port).
 
+    Differential robots (``headings``): in contact the position term keeps only its
+    normal part. A differential robot can correct a lag along the object only by
+    turning, which tilts its motors' force off the normal and out of the friction cone
+    (measured: README, "Differential-drive robots").
+
     ``desired_headings`` [rad] are for differential robots
     (:class:`~drake_push.systems.differential_drive.FeedbackLinearization`, which turns a
     robot on the spot towards a finite one): during the approach, for a robot within
@@ -161,9 +166,10 @@ class RobotController(LeafSystem):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
         ``separation`` [m], ``radius`` (the robots') [m] and ``start_velocity`` (the
-        task's at 0, W) [m/s, rad/s]; ``headings``: compute ``desired_headings``
-        (differential robots; NaN otherwise) for robots within ``place_tolerance`` [m]
-        of their places. See the class docstring."""
+        task's at 0, W) [m/s, rad/s]; ``headings``: differential robots (compute
+        ``desired_headings`` for robots within ``place_tolerance`` [m] of their places,
+        NaN otherwise; no tangential position term in contact). See the class
+        docstring."""
         super().__init__()
         self._p_BR = np.asarray(contacts.p_BR)
         self._t_B = np.asarray(contacts.t)  # R_BC = [t z], z = -n
@@ -242,7 +248,12 @@ class RobotController(LeafSystem):
             # in contact the preload and the force term set the normal motion: the position
             # term never backs a robot out of the object (where the real surface lies inside
             # the nominal one, e.g. the mesh's facets, it would cancel the preload)
-            outward = np.maximum(u[:, 0] * n_W[:, 0] + u[:, 1] * n_W[:, 1], 0.0) * near
+            normal = u[:, 0] * n_W[:, 0] + u[:, 1] * n_W[:, 1]
+            outward = np.maximum(normal, 0.0) * near
+            if self._headings:
+                # differential robots in contact: no tangential position correction (it
+                # can only be made by turning, which tilts the motors' force off the normal)
+                u = u - (u - normal[:, None] * n_W) * near[:, None]
             if keep is not None:
                 outward = outward + keep  # the keeper's extra inward speed
             v_c = self._contact_velocities(velocity, r_W)
