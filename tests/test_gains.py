@@ -86,6 +86,9 @@ def test_orientation_weight_is_the_far_end_displacement_by_default():
     s = load_scenario("paper_bspline_3")
     assert orientation_weight(s) == pytest.approx(s.optimizer.q_position * 0.5**2)
     assert orientation_weight(replace(s, optimizer={"q_orientation": 7.0})) == 7.0
+    differential = replace(s, robots={"drive": "differential"})
+    assert orientation_weight(differential) == pytest.approx(1.0)  # the paper's weight
+    assert orientation_weight(replace(differential, optimizer={"q_position": 2e4})) == 2.0
 
 
 def test_footprint_radius_against_closed_forms_and_sampling(rng):

@@ -39,15 +39,28 @@ def _reverse_cumsum(a: np.ndarray) -> np.ndarray:
     return np.cumsum(a[::-1], axis=0)[::-1]
 
 
+PAPER_ORIENTATION_RATIO = 1e-4  # the paper's Q = diag(1e4, 1e4, 1): q_theta / q_p [m^2]
+
+
 def orientation_weight(scenario: Scenario) -> float:
     """The tracking weight on theta [1/rad^2]: ``optimizer.q_orientation``, or with 0
-    (the default) ``q_position a^2``: an orientation error then costs what the
-    displacement ``a theta`` of the object's far end would (``a`` the major semi-axis).
-    With the paper's weight 1 the optimiser accepts turning the object by up to 1 rad to
-    save effort, which the closed loop cannot execute (README, "closed loop")."""
+    (the default):
+
+    - holonomic robots: ``q_position a^2``: an orientation error then costs what the
+      displacement ``a theta`` of the object's far end would (``a`` the major
+      semi-axis). With the paper's weight 1 the optimiser accepts turning the object by
+      up to 1.5 rad to save effort, which the holonomic loop cannot execute (README,
+      "closed loop");
+    - differential robots: the paper's ratio, ``q_position x 1e-4 m^2`` (1 for the
+      default ``q_position``). The plans then let the object turn with its path, which
+      keeps the contact points moving along their normals, the only way a robot that
+      pushes along its heading can follow them (README, "Differential-drive robots").
+    """
     opt = scenario.optimizer
     if opt.q_orientation > 0:
         return opt.q_orientation
+    if scenario.robots.drive == "differential":
+        return opt.q_position * PAPER_ORIENTATION_RATIO
     a = max(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
     return opt.q_position * a**2
 
