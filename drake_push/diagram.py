@@ -38,7 +38,6 @@ from pydrake.systems.primitives import (
 )
 
 from drake_push.errors import ConfigError
-from drake_push.model.dynamics import rotation
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
@@ -55,7 +54,6 @@ from drake_push.systems.gains import derive_gains
 from drake_push.systems.robot_controller import (
     PhaseSupervisor,
     RobotController,
-    desired_headings,
 )
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
 from drake_push.systems.trajectory_source import TaskTrajectorySource
@@ -213,17 +211,14 @@ def build_diagram(
     velocities = pick("robot_velocities", (s // 2, s // 2 + 1))
     headings = pick("robot_headings", (2,)) if differential else None
 
-    start_headings = None
-    if differential:  # the way each contact point moves at the task's start
-        R0 = rotation(task.pose_at(0.0)[2])
-        r0 = contacts.p_BR @ R0.T
-        v0 = task.velocity_at(0.0)
-        v_c0 = v0[:2] + v0[2] * np.stack([-r0[:, 1], r0[:, 0]], axis=1)
-        start_headings = desired_headings(v_c0, contacts.n @ R0.T)
     supervisor = add(
         "phase_supervisor",
         PhaseSupervisor(
-            contacts.p_BR, period=period, tolerance=c.approach_tolerance, headings=start_headings
+            contacts.p_BR,
+            period=period,
+            tolerance=c.approach_tolerance,
+            n_B=contacts.n if differential else None,
+            start_velocity=task.velocity_at(0.0) if differential else None,
         ),
     )
     builder.Connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())

@@ -222,7 +222,8 @@ def test_the_wheels_do_not_slip_sideways_under_a_1_newton_side_push(forward_spee
     assert max(lateral) < 1e-3  # slip speed < 1 mm/s after 0.2 s
     assert abs((q2[:2] - q1[:2]) @ h_perp) / 1.8 < 1e-4  # mean slip 0.2..2 s < 0.1 mm/s
     # the push deflects the tyres by about 1 / stiffness, then holds: no drift
-    assert abs(q2[:2] @ h_perp) == pytest.approx(1.0 / rig.s.plant.wheel_lateral_stiffness, rel=0.3)
+    k_lat = rig.s.plant.wheel_lateral_stiffness
+    assert abs(q2[:2] @ h_perp) == pytest.approx(1.0 / k_lat, rel=0.02)
     assert v2[:2] @ h == pytest.approx(forward_speed, abs=1e-6)  # rolls on at its speed
 
 
@@ -269,7 +270,9 @@ def test_differential_robots_approach_turn_and_start_the_task():
     """Closed loop, approach phase: the robots drive in, turn on the spot to the way their
     contacts will move, and only then does the task clock start; the wheels stay within
     their top speed throughout."""
+    from drake_push.model.shapes import Ellipse
     from drake_push.simulate import PushingSimulation
+    from drake_push.systems.robot_controller import start_headings
 
     s = _differential()
     sim = PushingSimulation(s, s.paper_theta)
@@ -279,12 +282,14 @@ def test_differential_robots_approach_turn_and_start_the_task():
     assert np.isfinite(start)
     sim.advance_to(start + 2.0)
     logs = sim.logs()
-    supervisor = sim.built.systems["phase_supervisor"]
     at_start = np.searchsorted(logs["time"], start)
-    heading_error = wrap_angle(logs["robot_headings"][at_start] - supervisor._headings)
+    contacts = Ellipse(0.5, 0.2).contact(np.asarray(s.paper_theta), 0.05)
+    v0 = sim.built.task.velocity_at(0.0)
+    want = start_headings(logs["estimated_pose"][at_start], contacts.p_BR, contacts.n, v0)
+    heading_error = wrap_angle(logs["robot_headings"][at_start] - want)
     assert np.all(np.abs(heading_error) < 0.1 + 0.05)  # logged up to 1/32 s later
     assert np.max(np.abs(logs["wheel_speeds"])) <= max_wheel_speed(s) + 1e-9
-    misaligned = wrap_angle(supervisor._headings - logs["robot_headings"][0])
+    misaligned = wrap_angle(want - logs["robot_headings"][0])
     assert np.max(np.abs(misaligned)) > 0.25  # facing the object, robot 2 had to turn
 
 
@@ -299,11 +304,19 @@ def test_differential_robots_in_contact_drop_the_tangential_position_term():
     pose = np.zeros(3)
     place = contacts.p_BR[0]
     t = np.array([-contacts.n[0][1], contacts.n[0][0]])  # tangent (W = B here)
-    positions = place + 0.003 * t
+    n = contacts.n[0]
+    positions = place + 0.003 * t + 0.002 * n  # 3 mm along, 2 mm out
     velocity, forces = np.zeros(3), np.zeros(2)
     args = (positions, pose, velocity, forces, PHASE_PUSH)
     holonomic = RobotController(contacts, **kw).commands(*args)[0]
     differential = RobotController(contacts, headings=True, **kw).commands(*args)[0]
     assert holonomic @ t == pytest.approx(-0.5 * 0.003)
     assert differential @ t == pytest.approx(0.0, abs=1e-15)
-    assert differential @ contacts.n[0] == pytest.approx(holonomic @ contacts.n[0], abs=1e-15)
+    assert differential @ n == pytest.approx(-0.5 * 0.002)  # the normal part is kept
+    assert holonomic @ n == pytest.approx(-0.5 * 0.002)
+    # off the ray (beyond the 1 cm gate) both run the approach funnel, tangent included
+    far = (place + 0.03 * t, pose, velocity, forces, PHASE_PUSH)
+    np.testing.assert_allclose(
+        RobotController(contacts, headings=True, **kw).commands(*far),
+        RobotController(contacts, **kw).commands(*far),
+    )

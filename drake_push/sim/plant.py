@@ -388,8 +388,14 @@ def add_pushing_plant(
             )
             robot_yaw_joints.append(joint_yaw)
             gains = differential_servo_gains(scenario)
-            for joint, (kp, kd) in zip((joint_x, joint_y, joint_yaw), gains, strict=True):
-                actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
+            # force limits per world axis [N]; the two wheels' torque limit [N m]
+            limits = (cfg.robot_effort_limit,) * 2 + (
+                cfg.robot_effort_limit * 0.5 * robots.axle_length,
+            )
+            for joint, (kp, kd), limit in zip(
+                (joint_x, joint_y, joint_yaw), gains, limits, strict=True
+            ):
+                actuator = plant.AddJointActuator(joint.name(), joint, limit)
                 actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
         else:
             joint_y = plant.AddJoint(
@@ -609,6 +615,9 @@ def differential_servo_gains(scenario: Scenario) -> tuple[tuple[float, float], .
     as for a holonomic robot) and ``k_lat`` (no-slip line) ``+ k_d`` (velocity) across
     it (the tyres). The heading servo is the two wheel motors' torque: ``kp = 0``, ``kd =
     k_d a^2 / 4`` for axle length ``a`` (each wheel a ``k_d / 2`` servo at ``a / 2``).
+    Effort limits: ``plant.robot_effort_limit`` on each world axis (motors and tyres
+    share it) and ``robot_effort_limit x a / 2`` on the heading (each wheel at half the
+    force limit, ``a / 2`` from the centre).
     """
     cfg, robots = scenario.plant, scenario.robots
     k_lat, k_d = cfg.wheel_lateral_stiffness, cfg.robot_damping

@@ -53,7 +53,8 @@ class WheelDrive(LeafSystem):
         - desired_states
 
     ``wheel_speeds`` are ``[omega_L, omega_R]`` per robot (2n) [rad/s]. The anchors are
-    discrete state, updated every ``time_step`` (the plant's step) [s].
+    discrete state, set from the robots' positions when the simulator initialises and
+    updated every ``time_step`` (the plant's step) [s].
     """
 
     def __init__(self, count: int, *, time_step: float, wheel_radius: float, axle_length: float):
@@ -64,6 +65,7 @@ class WheelDrive(LeafSystem):
         self._states = self.DeclareVectorInputPort("robot_states", 6 * count)
         self._anchor_state = self.DeclareDiscreteState(np.full(2 * count, np.nan))
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)  # anchors at the start
         self._desired = self.DeclareVectorOutputPort("desired_states", 6 * count, self._calc)
 
     def get_wheel_speeds_input_port(self):

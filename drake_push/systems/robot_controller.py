@@ -60,6 +60,17 @@ def desired_headings(contact_velocities, n_W) -> np.ndarray:
     return np.arctan2(lean[:, 1], lean[:, 0])
 
 
+def start_headings(pose, p_BR, n_B, start_velocity) -> np.ndarray:
+    """The headings (W) [rad], (n,) differential robots turn to before the task starts:
+    :func:`desired_headings` of the velocities their places ``p_BR`` (B) will have when
+    the object at ``pose`` moves at ``start_velocity`` (W), outward normals ``n_B``."""
+    R_o = rotation(pose[2])
+    r_W = np.asarray(p_BR) @ R_o.T
+    v = np.asarray(start_velocity, dtype=float)
+    v_c = v[:2] + v[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+    return desired_headings(v_c, np.asarray(n_B) @ R_o.T)
+
+
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
     """``p*_i = p_o + R_o c_i``: where each robot's centre should be (W) [m], (n, 2)."""
     return pose[:2] + p_BR @ rotation(pose[2]).T
@@ -143,7 +154,16 @@ class RobotController(LeafSystem):
     ``place_tolerance`` of its place, the heading along the velocity its contact point
     will have at the task's start (``start_velocity``, the task's ``[v_x, v_y, omega]``
     at 0), leaning inwards (:func:`desired_headings`): each robot starts the task turned
-    the way it will move. NaN otherwise (no turn asked).
+    the way it will move. NaN otherwise (no turn asked). The supervisor starts the task
+    on the same tick as this law's update, so for one tick (1/128 s) after the start the
+    robots still turn on the spot.
+
+    The contact keeper's force ``k_d (u_i - v_i)`` is a holonomic robot's. For a
+    differential robot ``u_i`` drives the point ``d`` ahead of the axle while ``v_i`` is
+    the centre's: while it turns at ``omega`` the estimate is off by ``k_d d omega``
+    (0.25 N at 0.5 rad/s, d = 10 mm), and the tyres' share of the contact force is not
+    seen at all. Reading only the motors' force along the heading was measured to do
+    worse (README, "Differential-drive robots").
     """
 
     def __init__(
@@ -296,7 +316,8 @@ class RobotController(LeafSystem):
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
         if self._headings:  # approach: a robot at its place turns the way it will move
-            heading = desired_headings(self._contact_velocities(self._start_velocity, g.r_W), g.n_W)
+            pose = self._pose.Eval(context)
+            heading = start_headings(pose, self._p_BR, self._n_B, self._start_velocity)
             placed = np.hypot(*(g.target - g.p).T) < self._place_tolerance
             turn = placed & (phase < PHASE_PUSH)
             discrete_state.set_value(self._heading_state, np.where(turn, heading, np.nan))
@@ -311,13 +332,14 @@ class PhaseSupervisor(LeafSystem):
         input_ports:
         - robot_positions
         - estimated_pose
+        - robot_headings
         output_ports:
         - phase
         - task_start_time
 
     Checked every ``period`` seconds: once every robot is within ``tolerance`` [m] of
-    its place ``p*_i`` (and differential robots, given ``headings``, turned to them
-    within ``heading_tolerance``, input ``robot_headings``) the phase switches from
+    its place ``p*_i`` (and differential robots turned to :func:`start_headings` within
+    ``heading_tolerance``) the phase switches from
     approach (0) to push (1) for good and ``task_start_time`` [s] (``inf`` before) is
     set to that time.
     """
@@ -328,21 +350,24 @@ class PhaseSupervisor(LeafSystem):
         *,
         period: float,
         tolerance: float,
-        headings=None,
+        n_B=None,
+        start_velocity=None,
         heading_tolerance: float = HEADING_TOLERANCE,
     ):
-        """``headings`` (n,) [rad]: differential robots must also be turned to these
-        (W) within ``heading_tolerance`` [rad]; they then take ``robot_headings``."""
+        """Differential robots (``n_B``, the outward normals at the places (B), and
+        ``start_velocity``, the task's at 0 (W), given) must also be turned to
+        :func:`start_headings` (from the estimated pose, as the robot controller aims)
+        within ``heading_tolerance`` [rad], read from ``robot_headings`` (unused, and
+        may stay unconnected, otherwise)."""
         super().__init__()
         self._p_BR = np.asarray(p_BR)
         self._tolerance = tolerance
         n = len(self._p_BR)
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
-        self._headings, self._heading_tolerance = None, heading_tolerance
-        if headings is not None:
-            self._headings = np.asarray(headings, dtype=float)
-            self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
+        self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
+        self._n_B, self._start_velocity = n_B, start_velocity
+        self._heading_tolerance = heading_tolerance
         self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
         self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -370,9 +395,12 @@ class PhaseSupervisor(LeafSystem):
             p = self._positions.Eval(context).reshape(-1, 2)
             error = contact_targets(self._pose.Eval(context), self._p_BR) - p
             placed = np.all(np.linalg.norm(error, axis=1) < self._tolerance)
-            if placed and self._headings is not None:
+            if placed and self._n_B is not None:
+                want = start_headings(
+                    self._pose.Eval(context), self._p_BR, self._n_B, self._start_velocity
+                )
                 phi = self._robot_headings.Eval(context)
-                placed = np.all(np.abs(wrap_angle(self._headings - phi)) < self._heading_tolerance)
+                placed = np.all(np.abs(wrap_angle(want - phi)) < self._heading_tolerance)
             if placed:
                 discrete_state.set_value(self._phase_state, [PHASE_PUSH])
                 discrete_state.set_value(self._start_state, [context.get_time()])

@@ -65,7 +65,7 @@ class TaskTrajectorySource(LeafSystem):
         """The grid index of task time ``tau``, or None off the grid."""
         if self._period <= 0:
             return None
-        k = round(tau / self._period)
+        k = round(float(tau) / self._period)  # an int for a float (numpy 1.x: not for float64)
         return k if abs(tau - k * self._period) < 1e-9 and 0 <= k < len(self._poses) else None
 
     def _calc_pose(self, context, output: BasicVector):
