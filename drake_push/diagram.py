@@ -228,7 +228,7 @@ def build_diagram(
     if differential:
         builder.Connect(headings.get_output_port(), supervisor.get_robot_headings_input_port())
 
-    source = add("task_trajectory_source", TaskTrajectorySource(task, period=period))
+    source = add("task_trajectory_source", TaskTrajectorySource(task))
     builder.Connect(
         supervisor.get_task_start_time_output_port(), source.get_task_start_time_input_port()
     )

@@ -62,7 +62,10 @@ def _experiments() -> list[Run]:
         runs.append(Run(f"{name}_optimal", scenario, "optimal", figure))
         runs.append(Run(f"{name}_baseline", scenario, "baseline", figure))
         # the paper's robots: e-puck differential drive at the same Theta* (issue 10)
-        differential = replace(scenario, robots={"drive": "differential"})
+        # (its own plan: differential robots plan with the paper's orientation weight)
+        differential = replace(
+            scenario, name=f"{name}_differential", robots={"drive": "differential"}
+        )
         runs.append(Run(f"{name}_differential", differential, "optimal", figure))
     real = load_scenario("real_ellipse_diagonal_2")
     runs.append(Run("real_ellipse_noise_free", real, "optimal", "Fig. 11"))
@@ -345,8 +348,9 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "Each run's folder has `metrics.json`, `log.npz`, `path.png`, `error.png`, "
         "`forces.png`, `residual.png`, `animation.gif` and `animation.mp4`. The "
         "`*_differential` runs use the paper's e-puck differential-drive robots "
-        "(`robots.drive: differential`, feedback linearisation) at the holonomic run's "
-        "Theta*, with the same controller.",
+        "(`robots.drive: differential`, feedback linearisation), each with its own plan "
+        "(differential robots plan with the paper's orientation weight) and the same "
+        "controller.",
         "",
     ]
     return "\n".join(lines)

@@ -54,31 +54,6 @@ def test_trajectory_source_clock():
     np.testing.assert_allclose(source.get_desired_velocity_output_port().Eval(ctx), 0)
 
 
-def test_trajectory_source_grid_equals_the_trajectory(rng):
-    """The per-tick table (period > 0) gives the trajectory's own values on the grid and
-    falls back to evaluating it off the grid."""
-    task = bspline_task([[0, 0], [0, 0.3], [0.3, 0.6], [0.6, 0.6]], 4, 10.0)
-    exact, gridded = TaskTrajectorySource(task), TaskTrajectorySource(task, period=1 / 128)
-    contexts = [exact.CreateDefaultContext(), gridded.CreateDefaultContext()]
-    for system, ctx in zip((exact, gridded), contexts, strict=True):
-        system.get_task_start_time_input_port().FixValue(ctx, [1.0])
-    times = [1.0 + k / 128 for k in rng.integers(0, 1281, 20)] + list(rng.uniform(1, 11, 5))
-    for t in [*times, 11.0, 12.0]:
-        out = []
-        for system, ctx in zip((exact, gridded), contexts, strict=True):
-            ctx.SetTime(t)
-            out.append(
-                np.concatenate(
-                    [
-                        system.get_desired_pose_output_port().Eval(ctx),
-                        system.get_desired_velocity_output_port().Eval(ctx),
-                    ]
-                )
-            )
-        np.testing.assert_allclose(out[1], out[0], rtol=0, atol=1e-15)
-    assert gridded._tick(3 / 128) == 3 and gridded._tick(3.5 / 128) is None
-
-
 def test_wrench_controller_against_hand_computation():
     ls = LimitSurface(0.3, 0.0072, 0.6)
     system = WrenchController(ls, kp=[40, 40, 2], kd=[20, 20, 0.5])

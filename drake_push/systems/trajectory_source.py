@@ -26,22 +26,11 @@ class TaskTrajectorySource(LeafSystem):
     ``[v_x, v_y, omega]`` are in the world frame W [m, rad, m/s, rad/s]. The orientation
     reference is the task's, or the plan's when the task carries one
     (:meth:`Task.with_orientation`).
-
-    With ``period`` > 0 the task is sampled at construction on the grid ``tau = k
-    period`` (the control ticks: the task clock starts on a tick, and the loggers sample
-    on ticks), and a task time on that grid (within 1e-9 s) reads the sample instead of
-    evaluating the trajectory: the same values, a table lookup per tick instead of
-    Drake's trajectory evaluation from Python.
     """
 
-    def __init__(self, task: Task, *, period: float = 0.0):
+    def __init__(self, task: Task):
         super().__init__()
         self._task = task
-        self._period = period
-        if period > 0:
-            ticks = np.arange(int(np.floor(task.duration / period + 1e-9)) + 1) * period
-            self._poses = np.array([task.pose_at(tau) for tau in ticks])
-            self._velocities = np.array([task.velocity_at(tau) for tau in ticks])
         self._start_input = self.DeclareVectorInputPort("task_start_time", 1)
         self._pose_output = self.DeclareVectorOutputPort("desired_pose", 3, self._calc_pose)
         self._velocity_output = self.DeclareVectorOutputPort(
@@ -61,22 +50,13 @@ class TaskTrajectorySource(LeafSystem):
         start = self._start_input.Eval(context)[0]
         return context.get_time() - start if np.isfinite(start) else -np.inf
 
-    def _tick(self, tau: float) -> int | None:
-        """The grid index of task time ``tau``, or None off the grid."""
-        if self._period <= 0:
-            return None
-        k = round(float(tau) / self._period)  # an int for a float (numpy 1.x: not for float64)
-        return k if abs(tau - k * self._period) < 1e-9 and 0 <= k < len(self._poses) else None
-
     def _calc_pose(self, context, output: BasicVector):
         tau = float(np.clip(self._task_time(context), 0.0, self._task.duration))
-        k = self._tick(tau)
-        output.SetFromVector(self._task.pose_at(tau) if k is None else self._poses[k])
+        output.SetFromVector(self._task.pose_at(tau))
 
     def _calc_velocity(self, context, output: BasicVector):
         tau = self._task_time(context)
         if 0.0 <= tau <= self._task.duration:
-            k = self._tick(tau)
-            output.SetFromVector(self._task.velocity_at(tau) if k is None else self._velocities[k])
+            output.SetFromVector(self._task.velocity_at(tau))
         else:
             output.SetFromVector(np.zeros(3))
