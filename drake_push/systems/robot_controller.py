@@ -60,14 +60,19 @@ def desired_headings(contact_velocities, n_W) -> np.ndarray:
     return np.arctan2(lean[:, 1], lean[:, 0])
 
 
+def contact_velocities(velocity, r_W) -> np.ndarray:
+    """``v_ci = v + omega x r_i`` (W) [m/s], (n, 2): the velocities of the points ``r_W``
+    (relative to the object's origin, W) when the object moves at ``[v_x, v_y, omega]``."""
+    v = np.asarray(velocity, dtype=float)
+    return v[:2] + v[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+
+
 def start_headings(pose, p_BR, n_B, start_velocity) -> np.ndarray:
     """The headings (W) [rad], (n,) differential robots turn to before the task starts:
     :func:`desired_headings` of the velocities their places ``p_BR`` (B) will have when
     the object at ``pose`` moves at ``start_velocity`` (W), outward normals ``n_B``."""
     R_o = rotation(pose[2])
-    r_W = np.asarray(p_BR) @ R_o.T
-    v = np.asarray(start_velocity, dtype=float)
-    v_c = v[:2] + v[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+    v_c = contact_velocities(start_velocity, np.asarray(p_BR) @ R_o.T)
     return desired_headings(v_c, np.asarray(n_B) @ R_o.T)
 
 
@@ -239,11 +244,6 @@ class RobotController(LeafSystem):
     def get_desired_headings_output_port(self):
         return self._headings_output
 
-    @staticmethod
-    def _contact_velocities(velocity, r_W) -> np.ndarray:
-        """``v_ci = v + omega x R_o c_i`` (W) [m/s], (n, 2)."""
-        return velocity[:2] + velocity[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
-
     def _geometry(self, positions, pose) -> _Geometry:
         """Where the robots are against their places on the object (one pass per tick)."""
         p = np.reshape(positions, (self._n, 2))
@@ -276,7 +276,7 @@ class RobotController(LeafSystem):
                 u = u - (u - normal[:, None] * n_W) * near[:, None]
             if keep is not None:
                 outward = outward + keep  # the keeper's extra inward speed
-            v_c = self._contact_velocities(velocity, r_W)
+            v_c = contact_velocities(velocity, r_W)
             f = np.reshape(forces, (self._n, 2))
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             u = u - outward[:, None] * n_W + v_c + self._kv * f_W
