@@ -51,10 +51,7 @@ from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import FeedbackLinearization
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import derive_gains
-from drake_push.systems.robot_controller import (
-    PhaseSupervisor,
-    RobotController,
-)
+from drake_push.systems.robot_controller import PhaseSupervisor, RobotController
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
 from drake_push.systems.trajectory_source import TaskTrajectorySource
 from drake_push.systems.wrench_controller import WrenchController

@@ -30,7 +30,7 @@ moves with ``u_i``.
 
 Turning on the spot: where ``desired_headings`` is finite (the approach, once a robot is
 at its place: the law asks it to face the way its contact will move at the task's start,
-:func:`~drake_push.systems.robot_controller.desired_headings`), the robot only turns,
+:func:`~drake_push.systems.robot_controller.start_headings`), the robot only turns,
 ``v = 0``, ``omega = TURN_GAIN wrap(phi* - phi)``. Feedback linearisation cannot do
 that: it steers ``P``, two outputs of a three-degree-of-freedom robot, and a robot at its
 place with the wrong heading would stay so.
@@ -97,8 +97,8 @@ class FeedbackLinearization(LeafSystem):
         - wheel_speeds
 
     ``velocity_commands`` ``u_i`` (2n, W) [m/s] drive the points ``control_point`` ahead
-    of the axles; where ``desired_headings`` (n) [rad] is finite the robot also turns
-    towards it (module docstring); ``robot_headings`` (n) [rad]; ``wheel_speeds`` are
+    of the axles; where ``desired_headings`` (n) [rad] is finite the robot instead turns
+    on the spot towards it (module docstring); ``robot_headings`` (n) [rad]; ``wheel_speeds`` are
     ``[omega_L, omega_R]`` per robot (2n) [rad/s], saturated at ``max_wheel_speed``
     keeping the direction of motion. No state: the output follows the inputs.
     """
