@@ -32,7 +32,7 @@ def start_positions(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> 
     return pose[:2] + (geo.p_BR + scenario.controller.approach_standoff * geo.n) @ R.T
 
 
-def start_headings(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> np.ndarray:
+def initial_headings(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Differential robots start facing their contact point along the inward normal
     (W) [rad], (n,)."""
     shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
@@ -105,7 +105,7 @@ class PushingSimulation:
             self.built.plant_handles,
             x0,
             start_positions(scenario, self.theta, x0),
-            start_headings(scenario, self.theta, x0),
+            initial_headings(scenario, self.theta, x0),
         )
         estimator = self.built.systems["object_state_estimator"]
         estimator.set_initial_estimate(estimator.GetMyMutableContextFromRoot(self.context), x0)

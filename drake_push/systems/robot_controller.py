@@ -316,11 +316,12 @@ class RobotController(LeafSystem):
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
         if self._headings:  # approach: a robot at its place turns the way it will move
-            pose = self._pose.Eval(context)
-            heading = start_headings(pose, self._p_BR, self._n_B, self._start_velocity)
-            placed = np.hypot(*(g.target - g.p).T) < self._place_tolerance
-            turn = placed & (phase < PHASE_PUSH)
-            discrete_state.set_value(self._heading_state, np.where(turn, heading, np.nan))
+            heading = np.full(self._n, np.nan)
+            if phase < PHASE_PUSH:  # start_headings from this tick's geometry
+                want = desired_headings(contact_velocities(self._start_velocity, g.r_W), g.n_W)
+                placed = np.hypot(*(g.target - g.p).T) < self._place_tolerance
+                heading = np.where(placed, want, np.nan)
+            discrete_state.set_value(self._heading_state, heading)
 
 
 class PhaseSupervisor(LeafSystem):
