@@ -2,7 +2,7 @@
 
     python benchmarks/bench_closed_loop.py [--scenario paper_bspline_3] [--seconds 10]
         [--runs 3] [--contact-model hydroelastic_with_fallback|point] [--time-step 0.005]
-        [--allocator nnls|clarabel|osqp] [--drive holonomic|differential]
+        [--allocator nnls|clarabel|osqp] [--drive holonomic|differential] [--floor]
 
 Simulates ``--seconds`` of the task (after the approach), single-threaded, and prints
 the median real-time factor of (a) the full closed loop and (b) the same plant and
@@ -10,11 +10,19 @@ diagram with the controller's discrete updates replaced by constant commands (th
 robots driven at the speeds the controller commanded at the end of the window;
 differential robots through their wheel drive at the last wheel speeds), and the
 ratio: the controller's overhead.
+
+``--floor`` also times (c) the closed loop with its controller callbacks frozen after
+the approach: every Python controller system's update does nothing and its outputs
+return their last value, while the plant, the wheel drive, the C++ systems (multiplexers,
+gains), the contact meter and the loggers still run. Its ratio to (b) is the overhead
+of the diagram's structure alone, the least any Python controller of this layout can
+cost (a closed loop "frozen" this way drives the robots at constant speeds, like (b)).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
 
@@ -29,16 +37,76 @@ from drake_push.scenario import load_scenario, replace
 from drake_push.sim.plant import add_pushing_plant, set_initial_state
 from drake_push.sim.wheels import WheelDrive
 from drake_push.simulate import PushingSimulation
+from drake_push.systems import (
+    allocator,
+    differential_drive,
+    estimator,
+    robot_controller,
+    trajectory_source,
+    wrench_controller,
+)
+
+CONTROLLER_SYSTEMS = (  # the Python systems that --floor freezes (not the plant's WheelDrive)
+    allocator.ContactForceAllocator,
+    differential_drive.FeedbackLinearization,
+    estimator.ObjectPoseSensor,
+    estimator.ObjectStateEstimator,
+    robot_controller.PhaseSupervisor,
+    robot_controller.RobotController,
+    trajectory_source.TaskTrajectorySource,
+    wrench_controller.WrenchController,
+)
 
 
-def closed_loop_rtf(scenario, theta, seconds):
+@contextlib.contextmanager
+def freezable_controller():
+    """Systems built inside stop computing while ``frozen[0]`` is true: updates do
+    nothing, outputs repeat their last value. (The callbacks are bound when a system
+    is built, so the classes are patched before.)"""
+    frozen, saved, last = [False], [], {}
+    for cls in CONTROLLER_SYSTEMS:
+        for name, method in list(vars(cls).items()):
+            if name.startswith("_update"):
+
+                def update(self, context, state, _method=method):
+                    if not frozen[0]:
+                        _method(self, context, state)
+
+                wrapper = update
+            elif name.startswith("_calc"):
+
+                def calc(self, context, output, _method=method, _name=name):
+                    key = (id(self), _name)
+                    if frozen[0] and key in last:
+                        output.SetFromVector(last[key])
+                    else:
+                        _method(self, context, output)
+                        last[key] = output.get_value().copy()
+
+                wrapper = calc
+            else:
+                continue
+            saved.append((cls, name, method))
+            setattr(cls, name, wrapper)
+    try:
+        yield frozen
+    finally:
+        for cls, name, method in saved:
+            setattr(cls, name, method)
+
+
+def closed_loop_rtf(scenario, theta, seconds, frozen=None):
     sim = PushingSimulation(scenario, theta)
     while not np.isfinite(sim.task_start_time()):
         sim.advance_to(sim.time + 0.25)
     start = sim.time
+    if frozen is not None:
+        frozen[0] = True
     t0 = time.perf_counter()
     sim.advance_to(start + seconds)
     wall = time.perf_counter() - t0
+    if frozen is not None:
+        frozen[0] = False
     logs = sim.logs()
     commands = logs["wheel_speeds" if "wheel_speeds" in logs else "velocity_commands"][-1]
     return seconds / wall, sim, commands
@@ -99,6 +167,9 @@ def main() -> None:
     parser.add_argument("--time-step", type=float, default=None)
     parser.add_argument("--allocator", default=None, help="nnls | clarabel | osqp")
     parser.add_argument("--drive", default=None, help="holonomic | differential")
+    parser.add_argument(
+        "--floor", action="store_true", help="also time the loop with its controller frozen"
+    )
     args = parser.parse_args()
     scenario = load_scenario(args.scenario)
     plant = {}
@@ -113,12 +184,15 @@ def main() -> None:
     if args.drive:
         scenario = replace(scenario, robots={"drive": args.drive})
     theta = resolve_contacts(scenario, "optimal")
-    closed, open_ = [], []
+    closed, open_, floor = [], [], []
     with threadpool_limits(1):
         for _ in range(args.runs):
             rtf, sim, commands = closed_loop_rtf(scenario, theta, args.seconds)
             closed.append(rtf)
             open_.append(plant_only_rtf(scenario, sim, commands, args.seconds))
+            if args.floor:
+                with freezable_controller() as frozen:
+                    floor.append(closed_loop_rtf(scenario, theta, args.seconds, frozen)[0])
     c, o = statistics.median(closed), statistics.median(open_)
     print(
         f"{scenario.name}: {scenario.plant.contact_model}, time step "
@@ -129,6 +203,11 @@ def main() -> None:
     print(f"closed loop: median real-time factor {c:.2f} (runs {[round(x, 2) for x in closed]})")
     print(f"plant only (constant commands): median real-time factor {o:.2f}")
     print(f"controller overhead: closed-loop wall time / plant-only wall time = {o / c:.2f}")
+    if floor:
+        f = statistics.median(floor)
+        runs = [round(x, 2) for x in floor]
+        print(f"frozen controller: median real-time factor {f:.2f} (runs {runs})")
+        print(f"structural overhead: frozen-loop wall time / plant-only wall time = {o / f:.2f}")
 
 
 if __name__ == "__main__":
