@@ -42,6 +42,7 @@ from drake_push.systems import (
     differential_drive,
     estimator,
     robot_controller,
+    supervisor,
     trajectory_source,
     wrench_controller,
 )
@@ -51,7 +52,7 @@ CONTROLLER_SYSTEMS = (  # the Python systems that --floor freezes (not the plant
     differential_drive.FeedbackLinearization,
     estimator.ObjectPoseSensor,
     estimator.ObjectStateEstimator,
-    robot_controller.PhaseSupervisor,
+    supervisor.PhaseSupervisor,
     robot_controller.RobotController,
     trajectory_source.TaskTrajectorySource,
     wrench_controller.WrenchController,

@@ -103,14 +103,28 @@ def resolve_contacts(scenario, contacts: str):
         ) from None
 
 
+def parse_drop_robot(text: str | None) -> tuple[int, float] | None:
+    """``"I:T"`` -> ``(I, T)`` (robot index, task time [s]); None stays None."""
+    if text is None:
+        return None
+    try:
+        robot, when = text.split(":")
+        return int(robot), float(when)
+    except ValueError:
+        raise ConfigError(
+            "--drop-robot", f"must be I:T, a robot index and a task time [s], got '{text}'"
+        ) from None
+
+
 def _cmd_simulate(args) -> int:
     from pathlib import Path
 
     from drake_push.diagram import check_theta
     from drake_push.planning.contact_optimizer import ContactOptimizer
-    from drake_push.simulate import simulate
+    from drake_push.simulate import check_drop_robot, simulate
 
     scenario = _load(args)
+    drop_robot = check_drop_robot(scenario, parse_drop_robot(args.drop_robot))
     theta = check_theta(scenario, resolve_contacts(scenario, args.contacts))
     plan_rms = ContactOptimizer(scenario).evaluate(theta).rms_position_error()
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}_{args.contacts}"
@@ -120,8 +134,22 @@ def _cmd_simulate(args) -> int:
         progress=not args.quiet,
         out_dir=out,
         plan_rms_position_error=plan_rms,
+        drop_robot=drop_robot,
     )
     m = result.metrics
+    if m.get("robots_lost"):
+        print(
+            f"robot(s) {m['robots_lost']} lost at {_fmt(t for t in m['robot_lost_time_s'] if t)} s"
+            + (
+                f" ({m['detection_delay_s']:.3f} s after the failure)"
+                if m.get("detection_delay_s") is not None
+                else ""
+            )
+            + f"; re-plan {m['replan_wall_time_s']:.3f} s wall, Theta "
+            f"{_fmt(m['replan_theta'])}; task clock paused {m['pause_time_s']:.2f} s"
+        )
+    elif drop_robot is not None:
+        print(f"robot {drop_robot[0]} failed but was not detected as lost")
     print(
         f"{scenario.name} Theta {np.round(theta, 4).tolist()}: RMS position error "
         f"{m['rms_position_error_m'] * 100:.2f} cm (the plan predicts {plan_rms * 100:.2f} cm), "
@@ -270,6 +298,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--contacts",
         default="optimal",
         help="optimal (default), baseline, paper, or comma-separated angles [rad]",
+    )
+    sim.add_argument(
+        "--drop-robot",
+        metavar="I:T",
+        help="robot I's actuators die at task time T [s] (robot loss: detect, re-plan, go on)",
     )
     sim.add_argument("--out", help="output directory (default results/<scenario>_<contacts>)")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")

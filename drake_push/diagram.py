@@ -43,6 +43,7 @@ from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface
+from drake_push.planning.replan import Replanner
 from drake_push.scenario import Scenario, max_wheel_speed
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.sim.wheels import WheelDrive
@@ -51,8 +52,10 @@ from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import FeedbackLinearization
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import derive_gains
-from drake_push.systems.robot_controller import PhaseSupervisor, RobotController
+from drake_push.systems.robot_controller import RobotController
+from drake_push.systems.robot_loss import ActuatorFailure
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
+from drake_push.systems.supervisor import LossHandling, PhaseSupervisor
 from drake_push.systems.trajectory_source import TaskTrajectorySource
 from drake_push.systems.wrench_controller import WrenchController
 from drake_push.tasks import Task, make_task
@@ -75,6 +78,7 @@ LOGGED = (
     "max_penetration",
 )
 DIFFERENTIAL_LOGGED = ("robot_headings", "wheel_speeds")  # with robots.drive: differential
+LOSS_LOGGED = ("robot_loss", "contact_angles")  # with loss detection (controller.loss_time)
 
 
 @dataclass
@@ -116,6 +120,7 @@ def build_diagram(
     *,
     task: Task | None = None,
     pose_dropout: tuple[float, float] | None = None,
+    drop_robot: tuple[int, float] | None = None,
 ) -> PushingDiagram:
     """Builds plant + controller for contact angles ``theta``.
 
@@ -124,6 +129,8 @@ def build_diagram(
         theta: contact angles (n,) [rad], e.g. ``optimize_contacts(scenario).theta``.
         task: the desired trajectory (default: built from ``scenario.task``).
         pose_dropout: optional ``(t0, t1)`` during which the pose measurement is NaN.
+        drop_robot: optional ``(i, tau)``: robot i's actuators die at task time tau
+            (:class:`~drake_push.systems.robot_loss.ActuatorFailure`).
 
     Returns:
         A :class:`PushingDiagram`. The diagram exports the output ports
@@ -208,14 +215,23 @@ def build_diagram(
     velocities = pick("robot_velocities", (s // 2, s // 2 + 1))
     headings = pick("robot_headings", (2,)) if differential else None
 
+    loss = None
+    if c.loss_time > 0 and not differential:  # robot loss: detect, re-plan, re-position
+        opt = scenario.optimizer
+        replanner = Replanner(
+            scenario, task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
+        )
+        loss = LossHandling(replanner, shape, scenario.robots.radius, c.loss_time)
     supervisor = add(
         "phase_supervisor",
         PhaseSupervisor(
+            theta,
             contacts.p_BR,
             period=period,
             tolerance=c.approach_tolerance,
             n_B=contacts.n if differential else None,
             start_velocity=task.velocity_at(0.0) if differential else None,
+            loss=loss,
         ),
     )
     builder.Connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
@@ -258,6 +274,10 @@ def build_diagram(
             rho=c.allocator_regularisation,
             solver=c.allocator_solver,
             min_normal_force=gains.min_normal_force,
+            contacts_model=(shape, scenario.robots.radius, scenario.friction.robot_object)
+            if loss
+            else None,
+            theta=theta,
         ),
     )
     builder.Connect(
@@ -280,8 +300,25 @@ def build_diagram(
             start_velocity=task.velocity_at(0.0),
             headings=differential,
             place_tolerance=c.approach_tolerance,
+            shape=shape if loss else None,
+            reposition=(c.reposition_standoff, c.reposition_speed),
         ),
     )
+    if loss:
+        for system in (robots, allocator):
+            builder.Connect(
+                supervisor.get_contact_angles_output_port(),
+                system.get_contact_angles_input_port(),
+            )
+            builder.Connect(
+                supervisor.get_working_robots_output_port(),
+                system.get_working_robots_input_port(),
+            )
+        builder.Connect(
+            robots.get_velocity_commands_output_port(),
+            supervisor.get_velocity_commands_input_port(),
+        )
+        builder.Connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
     builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())
     builder.Connect(velocities.get_output_port(), robots.get_robot_velocities_input_port())
     builder.Connect(
@@ -294,6 +331,18 @@ def build_diagram(
         allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()
     )
     builder.Connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
+
+    def failed(commands):  # the actuators' commands: robot i's die with drop_robot (i, tau)
+        if drop_robot is None:
+            return commands
+        i, tau = drop_robot
+        failure = add("actuator_failure", ActuatorFailure(n, robot=i, task_time=tau, period=period))
+        builder.Connect(commands, failure.get_commands_input_port())
+        builder.Connect(
+            supervisor.get_task_start_time_output_port(), failure.get_task_start_time_input_port()
+        )
+        return failure.get_delivered_commands_output_port()
+
     if differential:
         # u_i drives the point d ahead of each axle: wheel speeds, then the wheels' servos
         r = scenario.robots
@@ -326,7 +375,8 @@ def build_diagram(
             ),
         )
         builder.Connect(
-            linearization.get_wheel_speeds_output_port(), servo.get_wheel_speeds_input_port()
+            failed(linearization.get_wheel_speeds_output_port()),
+            servo.get_wheel_speeds_input_port(),
         )
         builder.Connect(mux.get_output_port(), servo.get_robot_states_input_port())
         desired = servo.get_desired_states_output_port()
@@ -336,7 +386,7 @@ def build_diagram(
         for i in range(n):
             to_servo[4 * i + 2, 2 * i] = to_servo[4 * i + 3, 2 * i + 1] = 1.0
         servo = add("robot_desired_states", MatrixGain(to_servo))
-        builder.Connect(robots.get_velocity_commands_output_port(), servo.get_input_port())
+        builder.Connect(failed(robots.get_velocity_commands_output_port()), servo.get_input_port())
         desired = servo.get_output_port()
     split = add("robot_desired_state_demux", Demultiplexer([s] * n))
     builder.Connect(desired, split.get_input_port())
@@ -365,11 +415,15 @@ def build_diagram(
         "rejected_measurements": estimator.get_rejected_measurements_output_port(),
         "max_penetration": meter.get_max_penetration_output_port(),
     }
+    if loss:
+        sources["robot_loss"] = supervisor.get_robot_loss_output_port()
+        sources["contact_angles"] = supervisor.get_contact_angles_output_port()
     if differential:
         sources["robot_headings"] = headings.get_output_port()
         sources["wheel_speeds"] = linearization.get_wheel_speeds_output_port()
     loggers = {}
-    for name in LOGGED + (DIFFERENTIAL_LOGGED if differential else ()):
+    extra = (DIFFERENTIAL_LOGGED if differential else ()) + (LOSS_LOGGED if loss else ())
+    for name in LOGGED + extra:
         loggers[name] = LogVectorOutput(sources[name], builder, c.log_period)
         loggers[name].set_name(f"log_{name}")
 

@@ -112,6 +112,10 @@ class OptimizerConfig:
     max_iterations: int = 3000  # solver iteration limit [-]
     tolerance: float = 1e-6  # solver optimality / feasibility tolerance [-]
     initial_theta: list[float] = field(default_factory=list)  # [] = baseline_theta [rad]
+    # the in-loop re-plan after a robot loss (planning/replan.py): knots over the rest of
+    # the task and the solver's tolerance, coarser than the first plan's to be quick
+    replan_knots: int = 20  # [-]
+    replan_tolerance: float = 1.0e-4  # [-]
 
 
 @dataclass
@@ -143,6 +147,11 @@ class ControllerConfig:
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
     orientation_reference: str = "plan"  # plan (optimiser's theta_o(k)) | task (held, as the paper)
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
+    # robot loss (systems/robot_loss.py; holonomic robots): a robot that moves at most a
+    # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection
+    loss_time: float = 0.25  # [s]
+    reposition_standoff: float = 0.03  # re-positioning robots pass this far outside [m]
+    reposition_speed: float = 0.05  # ... the fastest of them at this speed [m/s]
 
 
 @dataclass
@@ -446,6 +455,11 @@ def validate(s: Scenario) -> None:
         )
     _positive("optimizer.tolerance", opt.tolerance, "")
     _theta_list("optimizer.initial_theta", opt.initial_theta, r.count)
+    if not (isinstance(opt.replan_knots, int) and 2 <= opt.replan_knots <= 1000):
+        raise ConfigError(
+            "optimizer.replan_knots", f"must be an integer in [2, 1000], got {opt.replan_knots}"
+        )
+    _positive("optimizer.replan_tolerance", opt.replan_tolerance, "")
     _theta_list("baseline_theta", s.baseline_theta, r.count)
     _theta_list("paper_theta", s.paper_theta, r.count)
 
@@ -466,9 +480,12 @@ def validate(s: Scenario) -> None:
         "approach_standoff",
         "contact_keeping",
         "robot_separation",
+        "loss_time",
     ):
         _non_negative(f"controller.{name}", getattr(c, name), "")
     _positive("controller.approach_tolerance", c.approach_tolerance, "m")
+    _positive("controller.reposition_standoff", c.reposition_standoff, "m")
+    _positive("controller.reposition_speed", c.reposition_speed, "m/s")
     _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
     _choice("controller.orientation_reference", c.orientation_reference, ("plan", "task"))

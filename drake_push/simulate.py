@@ -12,7 +12,7 @@ from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
 from drake_push.diagram import PushingDiagram, build_diagram, check_theta
-from drake_push.errors import SimulationError
+from drake_push.errors import ConfigError, SimulationError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
@@ -73,6 +73,7 @@ class PushingSimulation:
         theta: contact angles [rad].
         progress: print a progress bar on stderr.
         pose_dropout: optional ``(t0, t1)`` of NaN pose measurements (fault injection).
+        drop_robot: optional ``(i, tau)``: robot i's actuators die at task time tau.
         seed: seed of the measurement noise.
     """
 
@@ -84,11 +85,13 @@ class PushingSimulation:
         progress: bool = False,
         pose_dropout: tuple[float, float] | None = None,
         seed: int = 0,
+        drop_robot: tuple[int, float] | None = None,
     ):
         self.scenario = scenario
+        self.drop_robot = check_drop_robot(scenario, drop_robot)
         task = reference_task(scenario, check_theta(scenario, theta))
         self.built: PushingDiagram = build_diagram(
-            scenario, theta, task=task, pose_dropout=pose_dropout
+            scenario, theta, task=task, pose_dropout=pose_dropout, drop_robot=self.drop_robot
         )
         self.theta = self.built.theta
         self.progress = progress
@@ -171,6 +174,12 @@ class PushingSimulation:
         metrics = compute_metrics(
             self.scenario, self.theta, logs, self.task_start_time(), self.built.task.duration
         )
+        if "robot_loss" in logs:
+            metrics.update(loss_metrics(self.scenario, logs, self.drop_robot))
+            replan = self.built.systems["phase_supervisor"].last_replan
+            if replan is not None:
+                metrics["replan_theta"] = replan.theta.tolist()
+                metrics["replan_plan_rms_position_error_m"] = replan.plan.rms_position_error()
         metrics["sim_time_s"] = self.time
         metrics["wall_time_s"] = self.wall_time
         metrics["real_time_factor"] = self.time / max(self.wall_time, 1e-9)
@@ -179,11 +188,63 @@ class PushingSimulation:
         return SimulationResult(metrics, logs, self.task_start_time(), self.theta)
 
 
+def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None:
+    """``(i, tau)`` checked against the scenario: a robot index in ``[0, n - 1]``, a
+    task time in ``[0, T]``, holonomic robots with loss detection on."""
+    if drop_robot is None:
+        return None
+    i, tau = drop_robot
+    n, T = scenario.robots.count, scenario.task.duration
+    if not (isinstance(i, (int, np.integer)) and 0 <= i < n):
+        raise ConfigError("--drop-robot", f"robot must be an integer in [0, {n - 1}], got {i}")
+    if not (np.isfinite(tau) and 0.0 <= tau <= T):
+        raise ConfigError("--drop-robot", f"time must be in [0, {T:g}] s of the task, got {tau}")
+    if scenario.robots.drive != "holonomic":
+        raise ConfigError("--drop-robot", "robot loss is handled for holonomic robots only")
+    if scenario.controller.loss_time <= 0:
+        raise ConfigError(
+            "--drop-robot", "needs controller.loss_time > 0 (the loss detection is off)"
+        )
+    if n < 2:
+        raise ConfigError("--drop-robot", "needs at least 2 robots: one must be left")
+    return int(i), float(tau)
+
+
+def loss_metrics(scenario: Scenario, logs, drop_robot) -> dict:
+    """Robot-loss figures: which robots were found lost and when, the detection delay
+    after the injected failure, re-plan wall time and the time the clock stood still."""
+    n = scenario.robots.count
+    report = logs["robot_loss"][-1]
+    lost_at = report[:n]
+    out = {
+        "robots_lost": [int(i) for i in np.flatnonzero(np.isfinite(lost_at))],
+        "robot_lost_time_s": [None if not np.isfinite(x) else float(x) for x in lost_at],
+        "replan_wall_time_s": float(report[n]),
+        "pause_time_s": float(report[n + 1]),
+    }
+    if drop_robot is not None:
+        i, tau = drop_robot
+        starts = logs["task_start_time"][:, 0]
+        first = starts[np.isfinite(starts)]
+        failure = float(first[0]) + tau if len(first) else np.nan
+        out["drop_robot"] = [i, tau]
+        out["detection_delay_s"] = float(lost_at[i] - failure) if np.isfinite(lost_at[i]) else None
+    return out
+
+
 def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: float) -> dict:
-    """SPEC section 8 metrics over the task window ``[start, start + duration]``."""
+    """SPEC section 8 metrics over the task window ``[start, start + duration]``.
+
+    With a robot lost, the task clock stood still while the others re-positioned: the
+    window then runs from the first start to ``start + duration`` (``start`` the last,
+    shifted by the pauses), and a robot counts as out of contact only while pushing
+    (phase 1) and, for a lost robot, only until it was found lost."""
     t = logs["time"]
     n = scenario.robots.count
-    window = (t >= start) & (t <= start + duration + 1e-9)
+    starts = logs["task_start_time"][:, 0]
+    first = starts[np.isfinite(starts)]
+    begin = float(first[0]) if len(first) else start
+    window = (t >= begin) & (t <= start + duration + 1e-9)
     if not np.any(window):
         raise SimulationError("the task never started: no samples in the task window")
     desired, actual = logs["desired_pose"][window], logs["true_pose"][window]
@@ -216,10 +277,20 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
     def rms(x) -> float:
         return float(np.sqrt(np.mean(np.square(x))))
 
+    # out of contact: over the pushing samples, and for a lost robot until it was lost
+    counted = np.ones_like(forces, dtype=bool)
+    if "robot_loss" in logs:
+        counted &= (logs["phase"][window, 0] == 1.0)[:, None]
+        lost_at = logs["robot_loss"][-1, :n]
+        counted &= ~(t[window][:, None] >= np.where(np.isfinite(lost_at), lost_at, np.inf))
+    out_of_contact = np.sum((forces < CONTACT_THRESHOLD_N) & counted, axis=0) / np.maximum(
+        np.sum(counted, axis=0), 1
+    )
+
     return {
         "scenario": scenario.name,
         "theta": np.asarray(theta).tolist(),
-        "task_start_time_s": float(start),
+        "task_start_time_s": float(begin),
         "task_duration_s": float(duration),
         "rms_position_error_m": rms(e_p),
         "max_position_error_m": float(e_p.max()),
@@ -234,7 +305,7 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
         "contact_force_spread_N": float(np.mean(np.std(forces, axis=1))),
         "rms_wrench_residual": rms(residual),
         "rms_achieved_wrench_residual": rms(achieved_residual),
-        "out_of_contact_fraction": np.mean(forces < CONTACT_THRESHOLD_N, axis=0).tolist(),
+        "out_of_contact_fraction": out_of_contact.tolist(),
         "min_robot_clearance_m": clearance if np.isfinite(clearance) else None,
         "max_robot_penetration_m": float(np.max(logs["max_penetration"])),
         "allocator_failures": int(logs["allocator_failures"][-1, 0]),
@@ -250,11 +321,12 @@ def simulate(
     out_dir=None,
     seed: int = 0,
     plan_rms_position_error: float | None = None,
+    drop_robot: tuple[int, float] | None = None,
 ) -> SimulationResult:
     """Simulates the closed loop at ``theta`` and, with ``out_dir``, writes
     ``metrics.json``, ``log.npz`` and the plots there. ``plan_rms_position_error`` (the
     optimiser's own prediction at ``theta``, [m]) is reported beside the achieved error."""
-    sim = PushingSimulation(scenario, theta, progress=progress, seed=seed)
+    sim = PushingSimulation(scenario, theta, progress=progress, seed=seed, drop_robot=drop_robot)
     sim.run()
     result = sim.result()
     result.metrics["plan_rms_position_error_m"] = plan_rms_position_error

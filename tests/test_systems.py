@@ -15,10 +15,10 @@ from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.robot_controller import (
     PHASE_APPROACH,
     PHASE_PUSH,
-    PhaseSupervisor,
     RobotController,
     contact_targets,
 )
+from drake_push.systems.supervisor import PhaseSupervisor
 from drake_push.systems.trajectory_source import TaskTrajectorySource
 from drake_push.systems.wrench_controller import WrenchController
 from drake_push.tasks import bspline_task
@@ -249,7 +249,7 @@ def test_robot_controller_system_holds_commands_between_ticks(ellipse):
 
 def test_phase_supervisor_starts_the_task_once_all_robots_are_in_place(ellipse):
     contacts = ellipse.contact(THETA, 0.05)
-    sup = PhaseSupervisor(contacts.p_BR, period=1 / 128, tolerance=0.005)
+    sup = PhaseSupervisor(contacts.theta, contacts.p_BR, period=1 / 128, tolerance=0.005)
     ctx = sup.CreateDefaultContext()
     sup.get_estimated_pose_input_port().FixValue(ctx, np.zeros(3))
     far = contacts.p_BR.copy()

@@ -159,10 +159,20 @@ class ContactOptimizer:
         scenario: the validated scenario; its ``optimizer`` section sets weights,
             knots, solver, gap constraint, tolerances.
         problem: the discretised problem (built from the scenario if omitted).
+        theta_bounds: optional ``(lower, upper)`` (n,) bounds on each angle [rad]
+            (default: every angle in ``[-2 pi, 4 pi]``), e.g. the arcs a re-plan must
+            keep its robots in (:mod:`drake_push.planning.replan`).
     """
 
-    def __init__(self, scenario: Scenario, problem: PushingProblem | None = None):
+    def __init__(
+        self,
+        scenario: Scenario,
+        problem: PushingProblem | None = None,
+        *,
+        theta_bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ):
         self.scenario = scenario
+        self.theta_bounds = theta_bounds
         self.config: OptimizerConfig = scenario.optimizer
         self.problem = problem or PushingProblem.from_scenario(scenario)
         self.n = scenario.robots.count
@@ -242,7 +252,8 @@ class ContactOptimizer:
         n = self.n
         prog = MathematicalProgram()
         theta = prog.NewContinuousVariables(n, "theta")
-        prog.AddBoundingBoxConstraint(np.full(n, -2 * np.pi), np.full(n, 4 * np.pi), theta)
+        lower, upper = self.theta_bounds or (np.full(n, -2 * np.pi), np.full(n, 4 * np.pi))
+        prog.AddBoundingBoxConstraint(lower, upper, theta)
         prog.AddCost(_scalar_autodiff(self._reduced_cost), vars=theta, description="J*(Theta)")
         if n >= 2:
             D, thetabar = gap_matrix(n)

@@ -8,6 +8,8 @@ from pydrake.systems.framework import LeafSystem
 from scipy.optimize import nnls
 
 from drake_push.errors import ConfigError
+from drake_push.model.friction_cone import friction_cone_matrix
+from drake_push.model.grasp import grasp_matrix
 from drake_push.scenario import QP_SOLVERS
 
 NNLS_MAX_ITERATIONS = 200  # Lawson-Hanson's active-set iterations (2n variables: ~2n) [-]
@@ -109,6 +111,11 @@ class ContactForceAllocator(LeafSystem):
     the previous ``Lambda`` and increments ``allocator_failures``. With
     ``min_normal_force`` > 0 every ``lambda`` is bounded below so that each robot keeps
     at least that normal force (a contact preload; the paper's bound is 0).
+
+    Robot loss (``contacts_model = (shape, robot_radius, mu)`` given): the contacts come
+    from the ``contact_angles`` and ``working_robots`` inputs (the supervisor's). When
+    they change, ``G`` and the QP are built again for the working robots alone (once
+    per change, not per tick); a lost robot's force is 0.
     """
 
     def __init__(
@@ -120,14 +127,22 @@ class ContactForceAllocator(LeafSystem):
         rho: float,
         solver: str = "clarabel",
         min_normal_force: float = 0.0,
+        contacts_model=None,
+        theta=None,
     ):
         super().__init__()
         self._G, self._Fhat = np.asarray(G), np.asarray(Fhat)
         # both cone edges of a robot at lambda_min give a normal force 2 lambda_min cos(alpha)
         lower = min_normal_force / (2.0 * float(self._Fhat[1, 0]))
         self.qp = AllocationQP(self._G @ self._Fhat, rho, solver, lower_bound=lower)
+        self._qp_args = (rho, solver, lower)
+        self._contacts_model = contacts_model
+        self._contacts_key = None if theta is None else np.asarray(theta, dtype=float).tobytes()
+        self._columns = np.arange(self._Fhat.shape[1])  # the Lambda entries the QP sets
         m = self._Fhat.shape[1]
         self._input = self.DeclareVectorInputPort("desired_body_wrench", 3)
+        self._angles = self.DeclareVectorInputPort("contact_angles", m // 2)
+        self._working = self.DeclareVectorInputPort("working_robots", m // 2)
         self._lam_state = self.DeclareDiscreteState(m)
         self._forces_state = self.DeclareDiscreteState(m)  # F_c = Fhat Lambda
         self._residual_state = self.DeclareDiscreteState(3)
@@ -150,6 +165,31 @@ class ContactForceAllocator(LeafSystem):
     def get_cone_coefficients_output_port(self):
         return self._lam_output
 
+    def get_contact_angles_input_port(self):
+        return self._angles
+
+    def get_working_robots_input_port(self):
+        return self._working
+
+    def _use_contacts(self, context) -> None:
+        """Re-builds G, Fhat and the QP for the working robots when the contacts change."""
+        angles = self._angles.Eval(context)
+        key = angles.tobytes()
+        if key == self._contacts_key:
+            return
+        shape, radius, mu = self._contacts_model
+        working = np.flatnonzero(self._working.Eval(context) > 0.5)
+        G = grasp_matrix(shape.contact(angles[working], radius))
+        n = len(angles)
+        self._G = np.zeros((3, 2 * n))
+        self._G[:, np.ravel([2 * working, 2 * working + 1], order="F")] = G
+        self._Fhat = friction_cone_matrix(mu, n)
+        self._columns = np.ravel([2 * working, 2 * working + 1], order="F")
+        Fhat = friction_cone_matrix(mu, len(working))
+        rho, solver, lower = self._qp_args
+        self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)
+        self._contacts_key = key
+
     def get_wrench_residual_output_port(self):
         return self._residual_output
 
@@ -157,9 +197,15 @@ class ContactForceAllocator(LeafSystem):
         return self._failures_output
 
     def _update(self, context, discrete_state):
+        if self._contacts_model is not None:
+            self._use_contacts(context)
         F_od = self._input.Eval(context)
         finite = bool(np.all(np.isfinite(F_od)))
         lam, ok, _ = self.qp.solve(F_od) if finite else (None, False, "nan")
+        if ok and len(lam) < self._Fhat.shape[1]:  # lost robots: Lambda = 0
+            full = np.zeros(self._Fhat.shape[1])
+            full[self._columns] = lam
+            lam = full
         if ok:
             discrete_state.set_value(self._lam_state, lam)
         else:

@@ -7,16 +7,18 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_push.model.dynamics import rotation, wrap_angle
-from drake_push.model.shapes import ContactGeometry
+from drake_push.model.dynamics import rotation
+from drake_push.model.shapes import ContactGeometry, Shape
+from drake_push.planning.repositioning import RepositioningPath
 
-PHASE_APPROACH, PHASE_PUSH = 0.0, 1.0
+PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
 RAY_GATE = 0.01  # a pushing robot within this of its normal ray is at its contact [m]
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
+REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at this rate [1/s]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -163,6 +165,15 @@ class RobotController(LeafSystem):
     on the same tick as this law's update, so for one tick (1/128 s) after the start the
     robots still turn on the spot.
 
+    Robot loss (``shape`` given): the contacts in use come from the ``contact_angles``
+    and ``working_robots`` inputs (the supervisor's; NaN and 0 for a lost robot, which
+    is then commanded 0). When the supervisor switches to re-position (phase 2) after
+    a re-plan, the working robots follow
+    :class:`~drake_push.planning.repositioning.RepositioningPath` from the angles in
+    use to the new ones (``reposition = (standoff, speed)``), around the resting object
+    (at its estimated pose): ``u_i = v_path + REPOSITION_GAIN (p_path - p_i)``, with the
+    separation term and the saturation above; the allocated forces are ignored.
+
     The contact keeper's force ``k_d (u_i - v_i)`` is a holonomic robot's. For a
     differential robot ``u_i`` drives the point ``d`` ahead of the axle while ``v_i`` is
     the centre's: while it turns at ``omega`` the estimate is off by ``k_d d omega``
@@ -187,15 +198,22 @@ class RobotController(LeafSystem):
         start_velocity=(0.0, 0.0, 0.0),
         headings: bool = False,
         place_tolerance: float = 0.005,
+        shape: Shape | None = None,
+        reposition: tuple[float, float] = (0.03, 0.05),
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
         ``separation`` [m], ``radius`` (the robots') [m] and ``start_velocity`` (the
         task's at 0, W) [m/s, rad/s]; ``headings``: differential robots (compute
         ``desired_headings`` for robots within ``place_tolerance`` [m] of their places,
-        NaN otherwise; no tangential position term in contact). See the class
+        NaN otherwise; no tangential position term in contact); ``shape`` (the
+        object's): follow the supervisor's contacts and re-position after a robot loss,
+        along paths ``reposition = (standoff [m], speed [m/s])``. See the class
         docstring."""
         super().__init__()
+        self._shape, self._reposition = shape, reposition
+        self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
+        self._path_memo = (None, None)
         self._p_BR = np.asarray(contacts.p_BR)
         self._t_B = np.asarray(contacts.t)  # R_BC = [t z], z = -n
         self._n_B = np.asarray(contacts.n)
@@ -212,7 +230,12 @@ class RobotController(LeafSystem):
         self._velocity = self.DeclareVectorInputPort("desired_velocity", 3)
         self._forces = self.DeclareVectorInputPort("contact_forces", 2 * n)
         self._phase = self.DeclareVectorInputPort("phase", 1)
+        self._angles = self.DeclareVectorInputPort("contact_angles", n)
+        self._working = self.DeclareVectorInputPort("working_robots", n)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
+        # [start time of the move (NaN: none), the angles the move started from (n)]
+        self._move_state = self.DeclareDiscreteState(np.full(n + 1, np.nan))
+        self._in_use_state = self.DeclareDiscreteState(np.asarray(contacts.theta, dtype=float))
         self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
         self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -237,6 +260,12 @@ class RobotController(LeafSystem):
 
     def get_phase_input_port(self):
         return self._phase
+
+    def get_contact_angles_input_port(self):
+        return self._angles
+
+    def get_working_robots_input_port(self):
+        return self._working
 
     def get_velocity_commands_output_port(self):
         return self._commands_output
@@ -280,6 +309,9 @@ class RobotController(LeafSystem):
             f = np.reshape(forces, (self._n, 2))
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             u = u - outward[:, None] * n_W + v_c + self._kv * f_W
+        return self._separate_and_saturate(p, u)
+
+    def _separate_and_saturate(self, p, u) -> np.ndarray:
         if self._separation > 0:
             # robots never touch: push apart any pair closer than 2 r + separation
             d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
@@ -292,9 +324,65 @@ class RobotController(LeafSystem):
         speed = np.sqrt(np.sum(u * u, axis=1))
         return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))[:, None]
 
+    def _use_contacts(self, angles) -> None:
+        """The contact geometry for the supervisor's ``angles`` (a memo keyed by them;
+        a lost robot's NaN angle gets the geometry of angle 0: it is commanded 0)."""
+        key = angles.tobytes()
+        if key == self._contacts_key:
+            return
+        geo = self._shape.contact(np.where(np.isfinite(angles), angles, 0.0), self._radius)
+        self._p_BR, self._t_B, self._n_B = geo.p_BR, geo.t, geo.n
+        self._contacts_key = key
+
+    def _path(self, start, end) -> RepositioningPath:
+        key = (start.tobytes(), end.tobytes())
+        if self._path_memo[0] != key:
+            standoff, speed = self._reposition
+            path = RepositioningPath(self._shape, self._radius, start, end, standoff, speed)
+            self._path_memo = (key, path)
+        return self._path_memo[1]
+
+    def _repositioning(self, context, discrete_state, angles, working) -> np.ndarray:
+        """Commands along the re-positioning paths (working robots; 0 for the others)."""
+        move = context.get_discrete_state(self._move_state).get_value().copy()
+        if np.isnan(move[0]):  # the first tick of the move: from the angles in use
+            move[0] = context.get_time()
+            move[1:] = context.get_discrete_state(self._in_use_state).get_value()
+            discrete_state.set_value(self._move_state, move)
+        start = np.where(working, move[1:], 0.0)
+        path = self._path(start, np.where(working, angles, 0.0))
+        pose = self._pose.Eval(context)
+        R_o = rotation(pose[2])
+        elapsed = context.get_time() - move[0]
+        target = pose[:2] + path.targets(elapsed) @ R_o.T
+        p = np.reshape(self._positions.Eval(context), (self._n, 2))
+        u = path.velocities(elapsed) @ R_o.T + REPOSITION_GAIN * (target - p)
+        u = self._separate_and_saturate(p, u * working[:, None])
+        return u * working[:, None]
+
     def _update(self, context, discrete_state):
+        phase = self._phase.Eval(context)[0]
+        if self._shape is not None:
+            angles = self._angles.Eval(context)
+            working = self._working.Eval(context) > 0.5
+            self._use_contacts(angles)
+            if phase == PHASE_REPOSITION:
+                u = self._repositioning(context, discrete_state, angles, working)
+                discrete_state.set_value(self._u_state, u.ravel())
+                discrete_state.set_value(self._keep_state, np.zeros(self._n))
+                discrete_state.set_value(self._in_use_state, angles)
+                return
+            discrete_state.set_value(self._move_state, np.full(self._n + 1, np.nan))
+            discrete_state.set_value(self._in_use_state, angles)
+            if not working.all():
+                self._update_push(context, discrete_state, phase, working)
+                return
+        self._update_push(context, discrete_state, phase, None)
+
+    def _update_push(self, context, discrete_state, phase, working):
+        """The approach and push law of the class docstring (``working``: None = all)."""
         g = self._geometry(self._positions.Eval(context), self._pose.Eval(context))
-        forces, phase = self._forces.Eval(context), self._phase.Eval(context)[0]
+        forces = self._forces.Eval(context)
         keep = None
         if self._keep_rate > 0:
             n_W = g.n_W
@@ -312,6 +400,9 @@ class RobotController(LeafSystem):
             )
         velocity = self._velocity.Eval(context)
         u = self._commands(g, velocity, forces, phase, keep)
+        if working is not None:  # lost robots get nothing (their actuators are dead)
+            u = u * working[:, None]
+            keep = None if keep is None else keep * working
         discrete_state.set_value(self._u_state, u.ravel())
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
@@ -322,86 +413,3 @@ class RobotController(LeafSystem):
                 placed = np.hypot(*(g.target - g.p).T) < self._place_tolerance
                 heading = np.where(placed, want, np.nan)
             discrete_state.set_value(self._heading_state, heading)
-
-
-class PhaseSupervisor(LeafSystem):
-    """Ends the approach phase and starts the task clock (SPEC section 5.4).
-
-    .. pydrake_system::
-
-        name: PhaseSupervisor
-        input_ports:
-        - robot_positions
-        - estimated_pose
-        - robot_headings
-        output_ports:
-        - phase
-        - task_start_time
-
-    Checked every ``period`` seconds: once every robot is within ``tolerance`` [m] of
-    its place ``p*_i`` (and differential robots turned to :func:`start_headings` within
-    ``heading_tolerance``) the phase switches from
-    approach (0) to push (1) for good and ``task_start_time`` [s] (``inf`` before) is
-    set to that time.
-    """
-
-    def __init__(
-        self,
-        p_BR: np.ndarray,
-        *,
-        period: float,
-        tolerance: float,
-        n_B=None,
-        start_velocity=None,
-        heading_tolerance: float = HEADING_TOLERANCE,
-    ):
-        """Differential robots (``n_B``, the outward normals at the places (B), and
-        ``start_velocity``, the task's at 0 (W), given) must also be turned to
-        :func:`start_headings` (from the estimated pose, as the robot controller aims)
-        within ``heading_tolerance`` [rad], read from ``robot_headings`` (unused, and
-        may stay unconnected, otherwise)."""
-        super().__init__()
-        self._p_BR = np.asarray(p_BR)
-        self._tolerance = tolerance
-        n = len(self._p_BR)
-        self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
-        self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
-        self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
-        self._n_B, self._start_velocity = n_B, start_velocity
-        self._heading_tolerance = heading_tolerance
-        self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
-        self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
-        self._phase_output = self.DeclareStateOutputPort("phase", self._phase_state)
-        self._start_output = self.DeclareStateOutputPort("task_start_time", self._start_state)
-
-    def get_robot_positions_input_port(self):
-        return self._positions
-
-    def get_estimated_pose_input_port(self):
-        return self._pose
-
-    def get_robot_headings_input_port(self):
-        return self._robot_headings
-
-    def get_phase_output_port(self):
-        return self._phase_output
-
-    def get_task_start_time_output_port(self):
-        return self._start_output
-
-    def _update(self, context, discrete_state):
-        if context.get_discrete_state(self._phase_state).get_value()[0] == PHASE_APPROACH:
-            p = self._positions.Eval(context).reshape(-1, 2)
-            error = contact_targets(self._pose.Eval(context), self._p_BR) - p
-            placed = np.all(np.linalg.norm(error, axis=1) < self._tolerance)
-            if placed and self._n_B is not None:
-                want = start_headings(
-                    self._pose.Eval(context), self._p_BR, self._n_B, self._start_velocity
-                )
-                phi = self._robot_headings.Eval(context)
-                placed = np.all(np.abs(wrap_angle(want - phi)) < self._heading_tolerance)
-            if placed:
-                discrete_state.set_value(self._phase_state, [PHASE_PUSH])
-                discrete_state.set_value(self._start_state, [context.get_time()])

@@ -1,0 +1,98 @@
+"""Losing a robot: the injected actuator failure and the rule that detects it (SPEC 12).
+
+The failure (``simulate --drop-robot I:T``) is a plant-side fault: from task time ``T``
+on, robot ``I``'s actuators get a zero command, so its velocity servo brakes it to a
+stop and holds it there.
+
+Detection (:func:`loss_update`, run by
+:class:`~drake_push.systems.robot_controller.PhaseSupervisor` on every tick while
+pushing) reads only what a robot reports about itself, its command ``u_i`` and its
+measured velocity ``v_i`` (wheel odometry): a robot is *suspect* on a tick when it is
+asked to move, ``|u_i| >= LOSS_MIN_COMMAND``, and moves at most ``LOSS_SPEED_RATIO``
+of that, ``|v_i| <= LOSS_SPEED_RATIO |u_i|``; it is declared *lost* after
+``loss_time`` seconds of consecutive suspect ticks. A working pushing robot moves with
+its contact (``u_i = v_ci + f_i / k_d + ...``, ``v_i`` about ``v_ci``), so its speed
+ratio stays near 1 while the object moves; a braked robot's is about 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+LOSS_MIN_COMMAND = 0.01  # a robot asked for less than this speed is never suspect [m/s]
+LOSS_SPEED_RATIO = 0.25  # ... nor one moving faster than this share of its command [-]
+
+
+def loss_update(suspect_time, commands, velocities, working, *, dt: float, loss_time: float):
+    """One tick of the detector: ``(suspect_time', lost)``, both (n,).
+
+    ``suspect_time`` [s] is each robot's time of consecutive suspect ticks (see the
+    module docstring), ``commands`` and ``velocities`` (2n,) [m/s] are the robots'
+    ``u_i`` and ``v_i``, ``working`` (n,) bool the robots not yet lost. ``lost`` marks
+    the working robots whose suspect time reaches ``loss_time`` [s] on this tick."""
+    u = np.reshape(commands, (-1, 2))
+    v = np.reshape(velocities, (-1, 2))
+    speed_u = np.hypot(u[:, 0], u[:, 1])
+    speed_v = np.hypot(v[:, 0], v[:, 1])
+    suspect = (speed_u >= LOSS_MIN_COMMAND) & (speed_v <= LOSS_SPEED_RATIO * speed_u) & working
+    timer = np.where(suspect, np.asarray(suspect_time) + dt, 0.0)
+    return timer, suspect & (timer >= loss_time - 1e-9)
+
+
+class ActuatorFailure(LeafSystem):
+    """Passes the robots' commands to their actuators, except that from task time
+    ``task_time`` on robot ``robot``'s are zero (its actuators have died: the velocity
+    servo brakes it and holds it still).
+
+    .. pydrake_system::
+
+        name: ActuatorFailure
+        input_ports:
+        - commands
+        - task_start_time
+        output_ports:
+        - delivered_commands
+
+    ``commands`` are 2 per robot (velocity commands [m/s] or wheel speeds [rad/s]).
+    The task time is ``t - task_start_time``; the failure is permanent once it starts
+    (a later pause of the task clock does not revive the robot): the time it starts is
+    kept in the state.
+    """
+
+    def __init__(self, num_robots: int, *, robot: int, task_time: float, period: float):
+        super().__init__()
+        if not 0 <= robot < num_robots:
+            raise ValueError(f"robot must be in [0, {num_robots - 1}], got {robot}")
+        self._robot, self._task_time = robot, task_time
+        self._commands = self.DeclareVectorInputPort("commands", 2 * num_robots)
+        self._start = self.DeclareVectorInputPort("task_start_time", 1)
+        self._failed_state = self.DeclareDiscreteState(1)  # 1 once the actuators died
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
+        self._output = self.DeclareVectorOutputPort(
+            "delivered_commands", 2 * num_robots, self._calc
+        )
+
+    def get_commands_input_port(self):
+        return self._commands
+
+    def get_task_start_time_input_port(self):
+        return self._start
+
+    def get_delivered_commands_output_port(self):
+        return self._output
+
+    def failed(self, context) -> bool:
+        return context.get_discrete_state(self._failed_state).get_value()[0] > 0
+
+    def _update(self, context, discrete_state):
+        start = self._start.Eval(context)[0]
+        if np.isfinite(start) and context.get_time() - start >= self._task_time - 1e-9:
+            discrete_state.set_value(self._failed_state, [1.0])
+
+    def _calc(self, context, output: BasicVector):
+        u = self._commands.Eval(context).copy()
+        if self.failed(context):
+            u[2 * self._robot : 2 * self._robot + 2] = 0.0
+        output.SetFromVector(u)

@@ -1,0 +1,236 @@
+"""The task's phases and clock: approach, push, and re-positioning after a robot loss
+(SPEC sections 5.4 and 12)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_push.model.dynamics import wrap_angle
+from drake_push.model.shapes import Shape
+from drake_push.planning.replan import Replanner
+from drake_push.systems.robot_controller import (
+    HEADING_TOLERANCE,
+    PHASE_APPROACH,
+    PHASE_PUSH,
+    PHASE_REPOSITION,
+    contact_targets,
+    start_headings,
+)
+from drake_push.systems.robot_loss import loss_update
+
+
+@dataclass(frozen=True)
+class LossHandling:
+    """What the supervisor needs to detect a lost robot and re-plan without it."""
+
+    replanner: Replanner
+    shape: Shape
+    radius: float  # the robots' [m]
+    loss_time: float  # a robot suspect this long is lost [s] (systems/robot_loss.py)
+
+
+class PhaseSupervisor(LeafSystem):
+    """Ends the approach, starts (and pauses) the task clock, and re-plans when a robot
+    is lost.
+
+    .. pydrake_system::
+
+        name: PhaseSupervisor
+        input_ports:
+        - robot_positions
+        - estimated_pose
+        - robot_headings
+        - velocity_commands
+        - robot_velocities
+        output_ports:
+        - phase
+        - task_start_time
+        - contact_angles
+        - working_robots
+        - robot_loss
+
+    Checked every ``period`` seconds:
+
+    - *approach* (phase 0): once every robot is within ``tolerance`` [m] of its place
+      ``p*_i`` (and differential robots turned to :func:`start_headings` within
+      ``heading_tolerance``) the phase switches to push (1) and ``task_start_time`` [s]
+      (``inf`` before) is set to that time;
+    - *push* (1), with ``loss`` given: :func:`~drake_push.systems.robot_loss.loss_update`
+      on the robots' ``velocity_commands`` and ``robot_velocities``. A robot found lost
+      stops the task clock at its task time ``tau``, the
+      :class:`~drake_push.planning.replan.Replanner` re-plans the contacts of the
+      working robots from the estimated pose, and the phase switches to re-position (2);
+    - *re-position* (2): the clock stands still (``task_start_time`` follows ``t -
+      tau``) until every working robot is within ``tolerance`` of its new place; then
+      push again, the clock going on from ``tau``.
+
+    ``contact_angles`` (n) [rad] are the contacts in use (NaN for a lost robot),
+    ``working_robots`` (n) 1 or 0, and ``robot_loss`` ``[t_lost (n), replan wall time,
+    pause time]``: each robot's detection time (NaN while working) [s], the wall time of
+    all re-plans [s] and the total time the clock stood still [s].
+
+    The re-plan runs inside the discrete update, so the simulated robots wait for it
+    (its wall time is reported, not simulated).
+    """
+
+    def __init__(
+        self,
+        theta,
+        p_BR: np.ndarray,
+        *,
+        period: float,
+        tolerance: float,
+        n_B=None,
+        start_velocity=None,
+        heading_tolerance: float = HEADING_TOLERANCE,
+        loss: LossHandling | None = None,
+    ):
+        """``theta`` (n) [rad] and ``p_BR`` (n, 2) [m] are the first plan's contact
+        angles and places (B). Differential robots (``n_B``, the outward normals at the
+        places (B), and ``start_velocity``, the task's at 0 (W), given) must also be
+        turned to :func:`start_headings` (from the estimated pose, as the robot
+        controller aims) within ``heading_tolerance`` [rad], read from
+        ``robot_headings`` (unused, and may stay unconnected, otherwise). ``loss``
+        enables the loss detection (``velocity_commands`` and ``robot_velocities`` are
+        read only then)."""
+        super().__init__()
+        self._p_BR = np.asarray(p_BR)
+        self._tolerance, self._period = tolerance, period
+        n = len(self._p_BR)
+        self._n, self._loss = n, loss
+        self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
+        self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
+        self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
+        self._commands = self.DeclareVectorInputPort("velocity_commands", 2 * n)
+        self._velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
+        self._n_B, self._start_velocity = n_B, start_velocity
+        self._heading_tolerance = heading_tolerance
+        self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
+        self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
+        self._angles_state = self.DeclareDiscreteState(np.asarray(theta, dtype=float))
+        self._working_state = self.DeclareDiscreteState(np.ones(n))
+        self._suspect_state = self.DeclareDiscreteState(n)  # seconds suspect, per robot
+        self._paused_state = self.DeclareDiscreteState(np.array([np.nan, np.nan]))  # tau, t0
+        self._loss_state = self.DeclareDiscreteState(np.concatenate([np.full(n, np.nan), [0, 0]]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
+        self._phase_output = self.DeclareStateOutputPort("phase", self._phase_state)
+        self._start_output = self.DeclareStateOutputPort("task_start_time", self._start_state)
+        self._angles_output = self.DeclareStateOutputPort("contact_angles", self._angles_state)
+        self._working_output = self.DeclareStateOutputPort("working_robots", self._working_state)
+        self._loss_output = self.DeclareStateOutputPort("robot_loss", self._loss_state)
+        self.last_replan = None  # the last ReplanResult (for reports and tests)
+
+    def get_robot_positions_input_port(self):
+        return self._positions
+
+    def get_estimated_pose_input_port(self):
+        return self._pose
+
+    def get_robot_headings_input_port(self):
+        return self._robot_headings
+
+    def get_velocity_commands_input_port(self):
+        return self._commands
+
+    def get_robot_velocities_input_port(self):
+        return self._velocities
+
+    def get_phase_output_port(self):
+        return self._phase_output
+
+    def get_task_start_time_output_port(self):
+        return self._start_output
+
+    def get_contact_angles_output_port(self):
+        return self._angles_output
+
+    def get_working_robots_output_port(self):
+        return self._working_output
+
+    def get_robot_loss_output_port(self):
+        return self._loss_output
+
+    def _state(self, context, index) -> np.ndarray:
+        return context.get_discrete_state(index).get_value()
+
+    def _places(self, context) -> np.ndarray:
+        """The robots' places (B) [m], (n, 2), for the contacts in use (the first
+        plan's until a re-plan; NaN for lost robots)."""
+        if self._loss is None or self._state(context, self._working_state).all():
+            return self._p_BR
+        angles = self._state(context, self._angles_state)
+        places = np.full((self._n, 2), np.nan)
+        ok = np.isfinite(angles)
+        places[ok] = self._loss.shape.contact(angles[ok], self._loss.radius).p_BR
+        return places
+
+    def _update(self, context, discrete_state):
+        phase = self._state(context, self._phase_state)[0]
+        if phase == PHASE_APPROACH:
+            p = self._positions.Eval(context).reshape(-1, 2)
+            error = contact_targets(self._pose.Eval(context), self._p_BR) - p
+            placed = np.all(np.linalg.norm(error, axis=1) < self._tolerance)
+            if placed and self._n_B is not None:
+                want = start_headings(
+                    self._pose.Eval(context), self._p_BR, self._n_B, self._start_velocity
+                )
+                phi = self._robot_headings.Eval(context)
+                placed = np.all(np.abs(wrap_angle(want - phi)) < self._heading_tolerance)
+            if placed:
+                discrete_state.set_value(self._phase_state, [PHASE_PUSH])
+                discrete_state.set_value(self._start_state, [context.get_time()])
+        elif phase == PHASE_PUSH and self._loss is not None:
+            self._detect(context, discrete_state)
+        elif phase == PHASE_REPOSITION:
+            self._reposition(context, discrete_state)
+
+    def _detect(self, context, discrete_state):
+        working = self._state(context, self._working_state) > 0.5
+        timer, lost = loss_update(
+            self._state(context, self._suspect_state),
+            self._commands.Eval(context),
+            self._velocities.Eval(context),
+            working,
+            dt=self._period,
+            loss_time=self._loss.loss_time,
+        )
+        discrete_state.set_value(self._suspect_state, timer)
+        if not lost.any():
+            return
+        t = context.get_time()
+        tau = t - self._state(context, self._start_state)[0]
+        working = working & ~lost
+        result = self._loss.replanner.replan(
+            tau,
+            self._pose.Eval(context),
+            self._state(context, self._angles_state),
+            working,
+            self._positions.Eval(context),
+        )
+        self.last_replan = result
+        report = self._state(context, self._loss_state).copy()
+        report[: self._n][lost] = t
+        report[self._n] += result.solve_time_s
+        discrete_state.set_value(self._loss_state, report)
+        discrete_state.set_value(self._angles_state, result.theta)
+        discrete_state.set_value(self._working_state, working.astype(float))
+        discrete_state.set_value(self._paused_state, [tau, t])
+        discrete_state.set_value(self._phase_state, [PHASE_REPOSITION])
+
+    def _reposition(self, context, discrete_state):
+        t = context.get_time()
+        tau, paused_at = self._state(context, self._paused_state)
+        discrete_state.set_value(self._start_state, [t - tau])  # the clock stands still
+        p = self._positions.Eval(context).reshape(-1, 2)
+        error = contact_targets(self._pose.Eval(context), self._places(context)) - p
+        working = self._state(context, self._working_state) > 0.5
+        if np.all(np.linalg.norm(error[working], axis=1) < self._tolerance):
+            report = self._state(context, self._loss_state).copy()
+            report[self._n + 1] += t - paused_at
+            discrete_state.set_value(self._loss_state, report)
+            discrete_state.set_value(self._paused_state, [np.nan, np.nan])
+            discrete_state.set_value(self._phase_state, [PHASE_PUSH])
