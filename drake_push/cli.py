@@ -83,11 +83,16 @@ def _print_result(scenario, out):
 
 
 def resolve_contacts(scenario, contacts: str):
-    """``optimal`` (runs the optimiser), ``baseline``, ``paper`` or ``t1,t2,...`` [rad]."""
-    from drake_push.planning.contact_optimizer import baseline_theta, optimize_contacts
+    """``optimal`` (runs the optimiser: Theta (n,), or a contact schedule's (K, n) when
+    ``optimizer.segments`` is not 1), ``baseline``, ``paper`` or ``t1,t2,...`` [rad]."""
+    from drake_push.planning.contact_optimizer import (
+        baseline_theta,
+        optimize_contacts,
+        schedule_of,
+    )
 
     if contacts == "optimal":
-        return optimize_contacts(scenario, with_baseline=False).theta
+        return schedule_of(optimize_contacts(scenario, with_baseline=False))
     if contacts == "baseline":
         return baseline_theta(scenario)
     if contacts == "paper":
@@ -120,13 +125,14 @@ def _cmd_simulate(args) -> int:
     from pathlib import Path
 
     from drake_push.diagram import check_theta
-    from drake_push.planning.contact_optimizer import ContactOptimizer
+    from drake_push.planning.contact_optimizer import evaluate_plan
+    from drake_push.planning.problem import switch_times
     from drake_push.simulate import check_drop_robot, simulate
 
     scenario = _load(args)
     drop_robot = check_drop_robot(scenario, parse_drop_robot(args.drop_robot))
     theta = check_theta(scenario, resolve_contacts(scenario, args.contacts))
-    plan_rms = ContactOptimizer(scenario).evaluate(theta).rms_position_error()
+    plan_rms = evaluate_plan(scenario, theta).rms_position_error()
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}_{args.contacts}"
     result = simulate(
         scenario,
@@ -150,6 +156,12 @@ def _cmd_simulate(args) -> int:
         )
     elif drop_robot is not None:
         print(f"robot {drop_robot[0]} failed but was not detected as lost")
+    if theta.ndim == 2:
+        print(
+            f"contact schedule: {len(theta)} segments, switches at task times "
+            f"{_fmt(switch_times(scenario, len(theta)))} s, task clock paused "
+            f"{m['pause_time_s']:.2f} s in all"
+        )
     print(
         f"{scenario.name} Theta {np.round(theta, 4).tolist()}: RMS position error "
         f"{m['rms_position_error_m'] * 100:.2f} cm (the plan predicts {plan_rms * 100:.2f} cm), "

@@ -42,7 +42,7 @@ from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
-from drake_push.planning.problem import nominal_limit_surface
+from drake_push.planning.problem import nominal_limit_surface, switch_times
 from drake_push.planning.replan import Replanner
 from drake_push.scenario import Scenario, max_wheel_speed
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
@@ -78,7 +78,8 @@ LOGGED = (
     "max_penetration",
 )
 DIFFERENTIAL_LOGGED = ("robot_headings", "wheel_speeds")  # with robots.drive: differential
-LOSS_LOGGED = ("robot_loss", "contact_angles")  # with loss detection (controller.loss_time)
+# with loss detection (controller.loss_time) or a contact schedule
+LOSS_LOGGED = ("contact_events", "contact_angles")
 
 
 @dataclass
@@ -98,9 +99,12 @@ class PushingDiagram:
 
 
 def check_theta(scenario: Scenario, theta) -> np.ndarray:
-    """Refuses contact angles that make robots overlap (before simulating anything)."""
+    """Refuses contact angles that make robots overlap (before simulating anything):
+    ``theta`` (n,), or a contact schedule's (K, n), one row per segment."""
     theta = np.asarray(theta, dtype=float)
     n = scenario.robots.count
+    if theta.ndim == 2 and theta.shape[1] == n and len(theta) >= 1:
+        return np.array([check_theta(scenario, row) for row in theta])
     if theta.shape != (n,) or not np.all(np.isfinite(theta)):
         raise ConfigError("theta", f"needs {n} finite angles [rad], got {theta.tolist()}")
     shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
@@ -126,7 +130,9 @@ def build_diagram(
 
     Args:
         scenario: the validated scenario.
-        theta: contact angles (n,) [rad], e.g. ``optimize_contacts(scenario).theta``.
+        theta: contact angles (n,) [rad], e.g. ``optimize_contacts(scenario).theta``, or
+            a contact schedule (K, n) (``segment_theta``): segment k's contacts from task
+            time ``switch_times(scenario, K)[k - 1]`` on.
         task: the desired trajectory (default: built from ``scenario.task``).
         pose_dropout: optional ``(t0, t1)`` during which the pose measurement is NaN.
         drop_robot: optional ``(i, tau)``: robot i's actuators die at task time tau
@@ -142,6 +148,10 @@ def build_diagram(
         ConfigError: if the robots would overlap at ``theta``.
     """
     theta = check_theta(scenario, theta)
+    schedule = None
+    if theta.ndim == 2:  # a contact schedule: the first segment's contacts to begin with
+        schedule = (switch_times(scenario, len(theta)), theta[1:])
+        theta = theta[0]
     task = task or make_task(scenario.task)
     c, n = scenario.controller, scenario.robots.count
     period = c.period
@@ -221,7 +231,7 @@ def build_diagram(
         replanner = Replanner(
             scenario, task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
         )
-        loss = LossHandling(replanner, shape, scenario.robots.radius, c.loss_time)
+        loss = LossHandling(replanner, c.loss_time)
     supervisor = add(
         "phase_supervisor",
         PhaseSupervisor(
@@ -232,8 +242,12 @@ def build_diagram(
             n_B=contacts.n if differential else None,
             start_velocity=task.velocity_at(0.0) if differential else None,
             loss=loss,
+            schedule=schedule,
+            shape=shape,
+            radius=scenario.robots.radius,
         ),
     )
+    follow = loss is not None or schedule is not None  # the contacts in use can change
     builder.Connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
     builder.Connect(
         estimator.get_estimated_pose_output_port(), supervisor.get_estimated_pose_input_port()
@@ -275,7 +289,7 @@ def build_diagram(
             solver=c.allocator_solver,
             min_normal_force=gains.min_normal_force,
             contacts_model=(shape, scenario.robots.radius, scenario.friction.robot_object)
-            if loss
+            if follow
             else None,
             theta=theta,
         ),
@@ -300,11 +314,11 @@ def build_diagram(
             start_velocity=task.velocity_at(0.0),
             headings=differential,
             place_tolerance=c.approach_tolerance,
-            shape=shape if loss else None,
+            shape=shape if follow else None,
             reposition=(c.reposition_standoff, c.reposition_speed),
         ),
     )
-    if loss:
+    if follow:
         for system in (robots, allocator):
             builder.Connect(
                 supervisor.get_contact_angles_output_port(),
@@ -314,6 +328,7 @@ def build_diagram(
                 supervisor.get_working_robots_output_port(),
                 system.get_working_robots_input_port(),
             )
+    if loss:
         builder.Connect(
             robots.get_velocity_commands_output_port(),
             supervisor.get_velocity_commands_input_port(),
@@ -415,14 +430,14 @@ def build_diagram(
         "rejected_measurements": estimator.get_rejected_measurements_output_port(),
         "max_penetration": meter.get_max_penetration_output_port(),
     }
-    if loss:
-        sources["robot_loss"] = supervisor.get_robot_loss_output_port()
+    if follow:
+        sources["contact_events"] = supervisor.get_contact_events_output_port()
         sources["contact_angles"] = supervisor.get_contact_angles_output_port()
     if differential:
         sources["robot_headings"] = headings.get_output_port()
         sources["wheel_speeds"] = linearization.get_wheel_speeds_output_port()
     loggers = {}
-    extra = (DIFFERENTIAL_LOGGED if differential else ()) + (LOSS_LOGGED if loss else ())
+    extra = (DIFFERENTIAL_LOGGED if differential else ()) + (LOSS_LOGGED if follow else ())
     for name in LOGGED + extra:
         loggers[name] = LogVectorOutput(sources[name], builder, c.log_period)
         loggers[name].set_name(f"log_{name}")

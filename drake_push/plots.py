@@ -23,7 +23,7 @@ def plot_run(result, out_dir: Path, shape: Ellipse | None = None) -> list[Path]:
     """Writes path.png, error.png, forces.png and residual.png; returns their paths."""
     logs, m = result.logs, result.metrics
     t = logs["time"] - result.task_start_time
-    n = len(result.theta)
+    n = np.shape(result.theta)[-1]  # (n,), or a contact schedule's (K, n)
     files = []
 
     fig, ax = plt.subplots(figsize=(6, 6))

@@ -25,6 +25,7 @@ GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
 CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
 DRIVES = ("holonomic", "differential")  # robots.drive
+MAX_SEGMENTS = 20  # optimizer.segments and max_segments at most
 
 
 @dataclass
@@ -116,6 +117,12 @@ class OptimizerConfig:
     # the task and the solver's tolerance, coarser than the first plan's to be quick
     replan_knots: int = 20  # [-]
     replan_tolerance: float = 1.0e-4  # [-]
+    # contact schedules (SPEC 12): 1 = the paper's fixed contacts; K > 1 = K segments of
+    # equal duration, each with its own Theta, solved together; 0 = the smallest K (up to
+    # max_segments) whose plan is trackable (predicted RMS <= 1 cm)
+    segments: int = 1  # [-]
+    max_segments: int = 6  # [-]
+    travel_weight: float = 100.0  # cost of the robots' way round between segments [1/m^2]
 
 
 @dataclass
@@ -151,7 +158,7 @@ class ControllerConfig:
     # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection
     loss_time: float = 0.25  # [s]
     reposition_standoff: float = 0.03  # re-positioning robots pass this far outside [m]
-    reposition_speed: float = 0.05  # ... the fastest of them at this speed [m/s]
+    reposition_speed: float = 0.08  # ... the one with the longest way at this speed [m/s]
 
 
 @dataclass
@@ -460,6 +467,22 @@ def validate(s: Scenario) -> None:
             "optimizer.replan_knots", f"must be an integer in [2, 1000], got {opt.replan_knots}"
         )
     _positive("optimizer.replan_tolerance", opt.replan_tolerance, "")
+    if not (isinstance(opt.segments, int) and 0 <= opt.segments <= MAX_SEGMENTS):
+        raise ConfigError(
+            "optimizer.segments",
+            f"must be an integer in [0, {MAX_SEGMENTS}] (0 = automatic, 1 = fixed contacts), "
+            f"got {opt.segments}",
+        )
+    if not (isinstance(opt.max_segments, int) and 1 <= opt.max_segments <= MAX_SEGMENTS):
+        raise ConfigError(
+            "optimizer.max_segments",
+            f"must be an integer in [1, {MAX_SEGMENTS}], got {opt.max_segments}",
+        )
+    if opt.segments > opt.knots or opt.max_segments > opt.knots:
+        raise ConfigError(
+            "optimizer.segments", f"at most optimizer.knots = {opt.knots} segments, got more"
+        )
+    _non_negative("optimizer.travel_weight", opt.travel_weight, "1/m^2")
     _theta_list("baseline_theta", s.baseline_theta, r.count)
     _theta_list("paper_theta", s.paper_theta, r.count)
 

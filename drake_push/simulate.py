@@ -49,9 +49,9 @@ def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
     task = make_task(scenario.task)
     if scenario.controller.orientation_reference == "task":
         return task
-    from drake_push.planning.contact_optimizer import ContactOptimizer
+    from drake_push.planning.contact_optimizer import evaluate_plan
 
-    plan = ContactOptimizer(scenario).evaluate(theta)
+    plan = evaluate_plan(scenario, theta)  # fixed contacts, or a schedule's segments
     times = np.linspace(0.0, task.duration, len(plan.poses))
     return task.with_orientation(times, plan.poses[:, 2])
 
@@ -89,11 +89,12 @@ class PushingSimulation:
     ):
         self.scenario = scenario
         self.drop_robot = check_drop_robot(scenario, drop_robot)
-        task = reference_task(scenario, check_theta(scenario, theta))
+        self.theta = check_theta(scenario, theta)  # (n,), or (K, n) for a contact schedule
+        task = reference_task(scenario, self.theta)
         self.built: PushingDiagram = build_diagram(
-            scenario, theta, task=task, pose_dropout=pose_dropout, drop_robot=self.drop_robot
+            scenario, self.theta, task=task, pose_dropout=pose_dropout, drop_robot=self.drop_robot
         )
-        self.theta = self.built.theta
+        first = self.built.theta  # the first segment's
         self.progress = progress
         diagram = self.built.diagram
         self.simulator = Simulator(diagram)
@@ -107,8 +108,8 @@ class PushingSimulation:
             self.plant_context,
             self.built.plant_handles,
             x0,
-            start_positions(scenario, self.theta, x0),
-            initial_headings(scenario, self.theta, x0),
+            start_positions(scenario, first, x0),
+            initial_headings(scenario, first, x0),
         )
         estimator = self.built.systems["object_state_estimator"]
         estimator.set_initial_estimate(estimator.GetMyMutableContextFromRoot(self.context), x0)
@@ -174,12 +175,13 @@ class PushingSimulation:
         metrics = compute_metrics(
             self.scenario, self.theta, logs, self.task_start_time(), self.built.task.duration
         )
-        if "robot_loss" in logs:
+        if "contact_events" in logs:
             metrics.update(loss_metrics(self.scenario, logs, self.drop_robot))
             replan = self.built.systems["phase_supervisor"].last_replan
             if replan is not None:
                 metrics["replan_theta"] = replan.theta.tolist()
                 metrics["replan_plan_rms_position_error_m"] = replan.plan.rms_position_error()
+                metrics["replan_status"] = replan.status
         metrics["sim_time_s"] = self.time
         metrics["wall_time_s"] = self.wall_time
         metrics["real_time_factor"] = self.time / max(self.wall_time, 1e-9)
@@ -211,16 +213,18 @@ def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None
 
 
 def loss_metrics(scenario: Scenario, logs, drop_robot) -> dict:
-    """Robot-loss figures: which robots were found lost and when, the detection delay
-    after the injected failure, re-plan wall time and the time the clock stood still."""
+    """Robot-loss and schedule figures: which robots were found lost and when, the
+    detection delay after the injected failure, re-plan wall time, the time the clock
+    stood still and the segment switches made."""
     n = scenario.robots.count
-    report = logs["robot_loss"][-1]
+    report = logs["contact_events"][-1]
     lost_at = report[:n]
     out = {
         "robots_lost": [int(i) for i in np.flatnonzero(np.isfinite(lost_at))],
         "robot_lost_time_s": [None if not np.isfinite(x) else float(x) for x in lost_at],
         "replan_wall_time_s": float(report[n]),
         "pause_time_s": float(report[n + 1]),
+        "segment_switches": int(report[n + 2]),
     }
     if drop_robot is not None:
         i, tau = drop_robot
@@ -254,16 +258,27 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
     forces = np.linalg.norm(logs["achieved_forces"][window].reshape(-1, n, 2), axis=2)
     commanded = np.linalg.norm(logs["commanded_forces"][window].reshape(-1, n, 2), axis=2)
     residual = np.linalg.norm(logs["wrench_residual"][window], axis=1)
-    # achieved wrench residual: achieved forces into the contact frames, through G
+    # achieved wrench residual: achieved forces into the contact frames, through G (of
+    # the contacts in use at each sample, when they can change)
     shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
-    geo = shape.contact(theta, scenario.robots.radius)
-    G = grasp_matrix(geo)
     f_W = logs["achieved_forces"][window].reshape(-1, n, 2)
     R_o = rotation(actual[:, 2])
-    f_C = np.einsum("nji,tkj,tnk->tni", geo.R_BC, R_o, f_W)  # R_BC^T R_o^T f_W
-    achieved_residual = np.linalg.norm(
-        logs["desired_body_wrench"][window] - f_C.reshape(len(f_C), -1) @ G.T, axis=1
-    )
+    if "contact_angles" in logs:
+        in_use = logs["contact_angles"][window]
+    else:
+        in_use = np.broadcast_to(np.asarray(theta, dtype=float), (len(f_W), n))
+    in_use = np.where(np.isfinite(in_use), in_use, 0.0)  # a lost robot's force is 0 anyway
+    achieved_residual = np.empty(len(f_W))
+    rows, which = np.unique(in_use, axis=0, return_inverse=True)
+    for k, row in enumerate(rows):
+        at = np.ravel(which) == k
+        geo = shape.contact(row, scenario.robots.radius)
+        f_C = np.einsum("nji,tkj,tnk->tni", geo.R_BC, R_o[at], f_W[at])  # R_BC^T R_o^T f_W
+        achieved_residual[at] = np.linalg.norm(
+            logs["desired_body_wrench"][window][at]
+            - f_C.reshape(len(f_C), -1) @ grasp_matrix(geo).T,
+            axis=1,
+        )
     positions = logs["robot_positions"].reshape(len(t), n, 2)
     clearance = np.inf
     for i in range(n):
@@ -279,9 +294,9 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
 
     # out of contact: over the pushing samples, and for a lost robot until it was lost
     counted = np.ones_like(forces, dtype=bool)
-    if "robot_loss" in logs:
+    if "contact_events" in logs:
         counted &= (logs["phase"][window, 0] == 1.0)[:, None]
-        lost_at = logs["robot_loss"][-1, :n]
+        lost_at = logs["contact_events"][-1, :n]
         counted &= ~(t[window][:, None] >= np.where(np.isfinite(lost_at), lost_at, np.inf))
     out_of_contact = np.sum((forces < CONTACT_THRESHOLD_N) & counted, axis=0) / np.maximum(
         np.sum(counted, axis=0), 1

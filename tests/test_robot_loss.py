@@ -32,7 +32,7 @@ R = 0.05
 def test_a_braked_robot_is_lost_after_the_loss_time_and_a_moving_one_never():
     dt, loss_time = 1 / 128, 0.25
     commands = np.array([0.05, 0.0, 0.04, 0.03, 0.0, 0.005])  # robot 2 asked for 5 mm/s
-    velocities = np.array([0.0, 0.0, 0.012, 0.009, 0.0, 0.0])  # robot 1 at 0.3 of its command
+    velocities = np.array([0.0, 0.0, 0.024, 0.018, 0.0, 0.0])  # robot 1 at 0.6 of its command
     timer, working = np.zeros(3), np.ones(3, dtype=bool)
     lost_tick = None
     for k in range(1, 60):
@@ -42,10 +42,35 @@ def test_a_braked_robot_is_lost_after_the_loss_time_and_a_moving_one_never():
             lost_tick = k
             break
     assert lost_tick == int(np.ceil(loss_time / dt))  # 32 ticks of 1/128 s
-    assert timer[1] == 0.0 and timer[2] == 0.0  # 0.3 of the command; below the minimum
+    assert timer[1] == 0.0 and timer[2] == 0.0  # follows its command; below the minimum
     assert 0.005 < LOSS_MIN_COMMAND
-    # a robot already lost is not found again; one that moves again resets its timer
-    timer, lost = loss_update(timer, commands, velocities, ~lost, dt=dt, loss_time=loss_time)
+    # a jammed object: every robot stalls, none follows its command, none is suspect
+    stalled = np.array([0.0, 0.0, 0.004, 0.003, 0.0, 0.0])  # robot 1 at 0.1 of its command
+    # (the same when robot 1 moves as fast as asked but not the way it is asked)
+    sideways = np.array([0.0, 0.0, -0.03, 0.04, 0.0, 0.0])
+    timer = np.zeros(3)
+    for velocity in (stalled, sideways):
+        for _ in range(60):
+            timer, lost = loss_update(
+                timer, commands, velocity, working, dt=dt, loss_time=loss_time
+            )
+            assert not lost.any() and np.all(timer == 0.0)
+    # a robot already lost is not found again
+    timer, lost = loss_update(
+        np.array([1.0, 0, 0]),
+        commands,
+        velocities,
+        np.array([False, True, True]),
+        dt=dt,
+        loss_time=loss_time,
+    )
+    assert not lost.any() and timer[0] == 0.0
+    # one that moves again resets its timer
+    moving = velocities.copy()
+    moving[:2] = [0.04, 0.0]
+    timer, lost = loss_update(
+        np.array([0.2, 0, 0]), commands, moving, working, dt=dt, loss_time=loss_time
+    )
     assert not lost.any() and timer[0] == 0.0
 
 

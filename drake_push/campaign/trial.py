@@ -69,10 +69,12 @@ def _inject_fault(index: int) -> None:
 
 
 def _paths(result) -> dict:
-    """The task-window paths, sampled every :data:`PATH_SAMPLE_PERIOD` s, for pictures."""
+    """The task-window paths, sampled every :data:`PATH_SAMPLE_PERIOD` s, for pictures
+    (from the first start of the task clock: a robot loss pauses it)."""
     logs = result.logs
-    t = logs["time"] - result.task_start_time
-    window = (t >= 0) & (t <= result.metrics["task_duration_s"] + 1e-9)
+    t = logs["time"] - result.metrics["task_start_time_s"]
+    end = result.task_start_time - result.metrics["task_start_time_s"]  # the pauses
+    window = (t >= 0) & (t <= end + result.metrics["task_duration_s"] + 1e-9)
     idx = np.flatnonzero(window)
     if len(idx) == 0:
         return {}
@@ -139,7 +141,7 @@ def _error(error: Exception) -> dict:
 def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
     """Trial ``index`` of ``campaign`` (base scenario ``base``), as a JSON-able record."""
     from drake_push.feasibility import check_feasible
-    from drake_push.planning.contact_optimizer import optimize_contacts
+    from drake_push.planning.contact_optimizer import optimize_contacts, schedule_of
     from drake_push.simulate import PushingSimulation
 
     start = time.perf_counter()
@@ -159,12 +161,12 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
     try:
         _inject_fault(index)
         plan = optimize_contacts(scenario, with_baseline=False, workers=1)
-        record["theta"] = plan.theta.tolist()
+        record["theta"] = schedule_of(plan).tolist()  # (n,), or a schedule's (K, n)
         plan_rms = plan.rms_position_error()
         record["plan_rms_position_error_m"] = plan_rms
         record["trackable"] = plan_rms <= campaign.success.trackable_plan_rms
         record["plan_status"] = plan.status
-        sim = PushingSimulation(scenario, plan.theta, seed=index)
+        sim = PushingSimulation(scenario, schedule_of(plan), seed=index)
         try:
             sim.run(settle_time=campaign.settle_time)
         except SimulationError as error:  # the robots never reached their contacts

@@ -51,7 +51,9 @@ from drake_push.planning.clearance import (
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
 from drake_push.planning.problem import PushingProblem
-from drake_push.scenario import OptimizerConfig, Scenario
+from drake_push.scenario import OptimizerConfig, Scenario, replace
+
+TRACKABLE_PLAN_RMS = 0.01  # a plan predicting at most this RMS error is trackable (SPEC 9) [m]
 
 
 def default_baseline(n: int) -> np.ndarray:
@@ -94,6 +96,15 @@ class ContactPlacementResult:
     baseline_converged: bool | None = None  # False: baseline_cost is an upper bound
     starts: int = 1
     all_costs: list[float] = field(default_factory=list)  # one per start (multi-start)
+    # contact schedules (optimizer.segments > 1): each segment's Theta (K, n) [rad], its
+    # first row is ``theta``; the task times of the switches (K - 1) [s]; the travel term
+    segment_theta: np.ndarray | None = None
+    switch_times: np.ndarray | None = None
+    cost_travel: float = 0.0
+
+    @property
+    def segments(self) -> int:
+        return 1 if self.segment_theta is None else len(self.segment_theta)
 
     def rms_position_error(self) -> float:
         """RMS of the plan's own predicted position error over the knots 1..N [m]: the
@@ -120,6 +131,10 @@ class ContactPlacementResult:
             "initial_theta": self.initial_theta.tolist(),
             "starts": self.starts,
             "all_costs": self.all_costs,
+            "segments": self.segments,
+            "segment_theta": None if self.segment_theta is None else self.segment_theta.tolist(),
+            "switch_times": None if self.switch_times is None else self.switch_times.tolist(),
+            "cost_travel": self.cost_travel,
             "baseline": {
                 "theta": None if self.baseline_theta is None else self.baseline_theta.tolist(),
                 "cost": self.baseline_cost,
@@ -177,6 +192,8 @@ class ContactOptimizer:
         self.problem = problem or PushingProblem.from_scenario(scenario)
         self.n = scenario.robots.count
         self.N = self.problem.num_knots
+        segs = self.problem.segments
+        self.K = 1 if segs is None else int(segs.max()) + 1  # contact segments
         self._check_fit()
         self._program = None
         self._cache: list[tuple[np.ndarray, ForceSolution]] = []  # recent inner solutions
@@ -237,11 +254,34 @@ class ContactOptimizer:
         self._cache = [*self._cache[-7:], (theta, solution)]
         return solution
 
+    def _shaped(self, theta) -> np.ndarray:
+        """The program's flat variables as the problem's Theta: (n,) or (K, n)."""
+        theta = np.asarray(theta, dtype=float)
+        return theta if self.K == 1 else theta.reshape(self.K, self.n)
+
+    def travel_cost_and_gradient(self, theta) -> tuple[float, np.ndarray]:
+        """``sum_s sum_i 1/2 w (rho (theta_{s+1,i} - theta_{s,i}))^2`` of a (K, n)
+        schedule and its gradient: the robots' way round the object between segments,
+        ``rho`` the mean radius of the robots' centre curve (its perimeter / 2 pi) and
+        ``w = optimizer.travel_weight`` [1/m^2]."""
+        theta = np.asarray(theta, dtype=float)
+        if theta.ndim == 1:
+            return 0.0, np.zeros_like(theta)
+        rho = centre_curve_perimeter(self.problem.shape, self.problem.robot_radius) / (2 * np.pi)
+        w = self.config.travel_weight * rho**2
+        step = np.diff(theta, axis=0)  # (K - 1, n)
+        gradient = np.zeros_like(theta)
+        gradient[1:] += w * step
+        gradient[:-1] -= w * step
+        return 0.5 * w * float(np.sum(step**2)), gradient
+
     def _reduced_cost(self, theta):
         self._evaluations += 1
+        theta = self._shaped(theta)
         solution = self.inner(theta)
         _, dtheta, _ = self.problem.tracking_and_gradient(theta, solution.lam)
-        return solution.cost, dtheta
+        travel, dtravel = self.travel_cost_and_gradient(theta)
+        return solution.cost + travel, (dtheta + dtravel).ravel()
 
     def _clearance_value_and_jacobian(self, theta):
         return adjacent_distances_and_jacobian(self.problem.shape, theta, self.problem.robot_radius)
@@ -249,16 +289,17 @@ class ContactOptimizer:
     def _build(self):
         if self._program is not None:
             return self._program
-        n = self.n
+        n, K = self.n, self.K
         prog = MathematicalProgram()
-        theta = prog.NewContinuousVariables(n, "theta")
+        theta = prog.NewContinuousVariables(K * n, "theta")  # segment by segment
         lower, upper = self.theta_bounds or (np.full(n, -2 * np.pi), np.full(n, 4 * np.pi))
-        prog.AddBoundingBoxConstraint(lower, upper, theta)
+        prog.AddBoundingBoxConstraint(np.tile(lower, K), np.tile(upper, K), theta)
         prog.AddCost(_scalar_autodiff(self._reduced_cost), vars=theta, description="J*(Theta)")
-        if n >= 2:
+        for s in range(K if n >= 2 else 0):  # eq. 8 and the clearance in every segment
+            segment = theta[s * n : (s + 1) * n]
             D, thetabar = gap_matrix(n)
             eps = self.gap_lower_bound()
-            prog.AddLinearConstraint(D, np.full(n, eps) - thetabar, np.full(n, np.inf), theta)
+            prog.AddLinearConstraint(D, np.full(n, eps) - thetabar, np.full(n, np.inf), segment)
             if self.config.gap_constraint == "clearance":
                 need = 2 * self.problem.robot_radius + self.config.clearance_margin
                 m = len(adjacent_pairs(n))
@@ -266,8 +307,8 @@ class ContactOptimizer:
                     _vector_autodiff(self._clearance_value_and_jacobian),
                     lb=np.full(m, need),
                     ub=np.full(m, np.inf),
-                    vars=theta,
-                    description="clearance",
+                    vars=segment,
+                    description=f"clearance (segment {s})",
                 )
         self._program = (prog, theta)
         return self._program
@@ -315,8 +356,11 @@ class ContactOptimizer:
         if theta0 is None:
             theta0 = self.config.initial_theta or baseline_theta(self.scenario)
         theta0 = np.asarray(theta0, dtype=float)
-        if theta0.shape != (self.n,) or not np.all(np.isfinite(theta0)):
-            raise ConfigError("theta", f"needs {self.n} finite angles [rad], got {theta0}")
+        if self.K > 1 and theta0.shape == (self.n,):
+            theta0 = np.tile(theta0, (self.K, 1))  # every segment starts from the same Theta
+        shape = (self.n,) if self.K == 1 else (self.K, self.n)
+        if theta0.shape != shape or not np.all(np.isfinite(theta0)):
+            raise ConfigError("theta", f"needs {shape} finite angles [rad], got {theta0}")
         return theta0
 
     def evaluate(self, theta) -> ContactPlacementResult:
@@ -347,13 +391,13 @@ class ContactOptimizer:
         self._evaluations = self._inner_iterations = self._inner_failures = 0
         start = time.perf_counter()
         with threadpool_limits(1, user_api="blas"):  # small dense systems: threads only contend
-            result = solver.Solve(prog, theta0, options)
+            result = solver.Solve(prog, theta0.ravel(), options)
             if self._stalled(result):
                 # SNOPT info 41 ("current point cannot be improved"): its line search met
                 # the inner solve's round-off (~1e-10 of J). A restart from that point
                 # with a fresh Hessian approximation settles it (or reports a real failure).
                 result = solver.Solve(prog, result.GetSolution(theta), options)
-        th = result.GetSolution(theta)
+        th = self._shaped(result.GetSolution(theta))
         solution = self.inner(th, max_iterations=200)  # the answer: converge it fully
         elapsed = time.perf_counter() - start
         violation = 0.0
@@ -383,16 +427,25 @@ class ContactOptimizer:
         p = self.problem
         L = solution.lam
         # the same configuration, shifted by whole turns so that theta_1 lies in [0, 2 pi)
-        th = np.asarray(th, dtype=float) - 2 * np.pi * np.floor(th[0] / (2 * np.pi))
+        # (every segment by the same turns: their differences are the robots' ways round)
+        th = np.asarray(th, dtype=float)
+        th = th - 2 * np.pi * np.floor(th.flat[0] / (2 * np.pi))
         tracking = p.tracking(th, L)
         effort = p.effort(L)
+        travel, _ = self.travel_cost_and_gradient(th)
+        first = th if th.ndim == 1 else th[0]
+        segments = None if th.ndim == 1 else th
+        switches = None
+        if segments is not None:  # the task time at which each later segment starts
+            starts = np.flatnonzero(np.diff(p.segments)) + 1
+            switches = starts * p.dt
         return ContactPlacementResult(
-            theta=th,
+            theta=first,
             poses=p.predict(th, L),
             desired_poses=p.X_d,
             cone_coefficients=L,
             forces=L @ p.Fhat.T,
-            cost=tracking + effort,
+            cost=tracking + effort + travel,
             cost_tracking=tracking,
             cost_effort=effort,
             success=success,
@@ -401,10 +454,17 @@ class ContactOptimizer:
             evaluations=self._evaluations,
             inner_iterations=self._inner_iterations,
             solve_time_s=elapsed,
-            min_robot_clearance_m=min_robot_clearance(p.shape, th, p.robot_radius),
-            min_angular_gap_rad=float(angular_gaps(th).min()) if self.n > 1 else 2 * np.pi,
+            min_robot_clearance_m=min(
+                min_robot_clearance(p.shape, row, p.robot_radius) for row in np.atleast_2d(th)
+            ),
+            min_angular_gap_rad=min(float(angular_gaps(row).min()) for row in np.atleast_2d(th))
+            if self.n > 1
+            else 2 * np.pi,
             max_constraint_violation=violation,
             initial_theta=theta0,
+            segment_theta=segments,
+            switch_times=switches,
+            cost_travel=travel,
         )
 
     def random_initial_theta(self, rng: np.random.Generator) -> np.ndarray:
@@ -454,6 +514,10 @@ def optimize_contacts(
     Raises:
         SolverError: when no start succeeds (the message carries the solver status).
     """
+    if scenario.optimizer.segments == 0:
+        return _fewest_trackable_segments(
+            scenario, starts=starts, workers=workers, with_baseline=with_baseline
+        )
     starts = starts or scenario.optimizer.starts
     if starts < 1:
         raise ConfigError("starts", f"must be >= 1, got {starts}")
@@ -490,6 +554,34 @@ def optimize_contacts(
         evaluated = optimizer.evaluate(base)
         best.baseline_cost, best.baseline_converged = evaluated.cost, evaluated.success
     return best
+
+
+def _fewest_trackable_segments(scenario: Scenario, **kwargs) -> ContactPlacementResult:
+    """``optimizer.segments: 0``: K = 1, 2, ... up to ``max_segments`` until a plan is
+    trackable (predicted RMS <= :data:`TRACKABLE_PLAN_RMS`); else the best RMS found."""
+    best = None
+    for K in range(1, scenario.optimizer.max_segments + 1):
+        result = optimize_contacts(replace(scenario, optimizer={"segments": K}), **kwargs)
+        if best is None or result.rms_position_error() < best.rms_position_error():
+            best = result
+        if result.rms_position_error() <= TRACKABLE_PLAN_RMS:
+            return result
+    return best
+
+
+def schedule_of(result: ContactPlacementResult) -> np.ndarray:
+    """What the closed loop follows: ``theta`` (n,), or the schedule's (K, n)."""
+    return result.theta if result.segment_theta is None else result.segment_theta
+
+
+def evaluate_plan(scenario: Scenario, theta) -> ContactPlacementResult:
+    """:meth:`ContactOptimizer.evaluate` of fixed contacts (n,) or of a schedule (K, n)
+    (whatever ``optimizer.segments`` says: the schedule's own K)."""
+    theta = np.asarray(theta, dtype=float)
+    K = len(theta) if theta.ndim == 2 else 1
+    if scenario.optimizer.segments != K:
+        scenario = replace(scenario, optimizer={"segments": K})
+    return ContactOptimizer(scenario).evaluate(theta)
 
 
 def compare_with_paper(scenario: Scenario, result: ContactPlacementResult) -> dict:

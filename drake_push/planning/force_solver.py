@@ -73,18 +73,28 @@ class Sensitivity:
     """
 
     def __init__(self, problem: PushingProblem, M: np.ndarray, lam: np.ndarray):
+        """``M``: the mobility ``H G Fhat`` (3 x m), or one per knot (N x 3 x m) for a
+        contact schedule (then ``gamma`` too is per knot, (N, m))."""
         dt = problem.dt
         N, m = lam.shape
-        U = lam @ M.T
+        per_knot = M.ndim == 3
+        U = np.einsum("kij,kj->ki", M, lam) if per_knot else lam @ M.T
         X = rollout(problem.X_d[0], U, dt)
         R = rotation(X[:-1, 2])
         V_W = np.einsum("nij,nj->ni", R, U[:, :2])
         W = dt * np.stack([-V_W[:, 1], V_W[:, 0]], axis=1)
         C = np.vstack([np.zeros(2), np.cumsum(W, axis=0)])  # C(0..N)
-        gamma = dt * M[2]
         alpha = np.empty((N, 3, m))
-        alpha[:, :2] = dt * np.einsum("jab,bm->jam", R, M[:2]) - C[1:, :, None] * gamma
+        if per_knot:
+            gamma = dt * M[:, 2]  # (N, m)
+            alpha[:, :2] = (
+                dt * np.einsum("jab,jbm->jam", R, M[:, :2]) - C[1:, :, None] * gamma[:, None, :]
+            )
+        else:
+            gamma = dt * M[2]
+            alpha[:, :2] = dt * np.einsum("jab,bm->jam", R, M[:2]) - C[1:, :, None] * gamma
         alpha[:, 2] = gamma
+        self.per_knot = per_knot
         self.N, self.m = N, m
         self.w = np.sqrt(problem.q)  # (3,)
         self.alpha = alpha
@@ -96,7 +106,7 @@ class Sensitivity:
         """``A x`` for x of length N m; result (3N,)."""
         x = x.reshape(self.N, self.m)
         ax = np.cumsum(np.einsum("jam,jm->ja", self.alpha, x), axis=0)  # sum_{j<k}, k=1..N
-        gx = np.cumsum(x @ self.gamma)
+        gx = np.cumsum(np.sum(x * self.gamma, axis=1) if self.per_knot else x @ self.gamma)
         return (self.w * (ax + self.beta * gx[:, None])).ravel()
 
     def rmatvec(self, y: np.ndarray) -> np.ndarray:
@@ -111,8 +121,12 @@ class Sensitivity:
         d = d.reshape(self.N, self.m)
         ad = self.alpha * d[:, None, :]
         P1 = np.cumsum(np.einsum("jam,jbm->jab", ad, self.alpha), axis=0)  # (N, 3, 3)
-        p2 = np.cumsum(ad @ self.gamma, axis=0)  # (N, 3)
-        s3 = np.cumsum(d @ self.gamma**2)  # (N,)
+        if self.per_knot:
+            p2 = np.cumsum(np.einsum("jam,jm->ja", ad, self.gamma), axis=0)  # (N, 3)
+            s3 = np.cumsum(np.sum(d * self.gamma**2, axis=1))  # (N,)
+        else:
+            p2 = np.cumsum(ad @ self.gamma, axis=0)
+            s3 = np.cumsum(d @ self.gamma**2)
         k = np.arange(self.N)
         mn = np.minimum.outer(k, k)  # block [k, l] sums j <= min(k, l)
         b = self.beta
@@ -169,7 +183,7 @@ def solve_forces(
     ``max_iterations`` still returns a feasible ``Lambda`` whose cost is an upper
     bound of the optimum (the outer solver's line search rejects such trial points).
     """
-    M = problem.mobility_map(theta)
+    M = problem.knot_mobility(theta)
     lb = problem.lambda_min
     lam = problem.initial_lambda(theta) if lam0 is None else np.maximum(lam0, lb)
     N, m = lam.shape

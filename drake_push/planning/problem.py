@@ -83,6 +83,20 @@ def nominal_limit_surface(scenario: Scenario) -> LimitSurface:
     return LimitSurface(o.mass, o.inertia, f.object_floor, f.v_eps, gamma_override=gamma)
 
 
+def segment_of_knots(num_knots: int, segments: int) -> np.ndarray:
+    """The segment of each knot ``k = 0..N-1`` when ``[0, T]`` is split into
+    ``segments`` of (as nearly as the knots allow) equal duration: ``floor(k K / N)``."""
+    return (np.arange(num_knots) * segments) // num_knots
+
+
+def switch_times(scenario: Scenario, segments: int) -> np.ndarray:
+    """The task times [s] at which segments ``1..K-1`` of a ``segments``-segment schedule
+    start (:func:`segment_of_knots` on the scenario's knots)."""
+    N = scenario.optimizer.knots
+    starts = np.flatnonzero(np.diff(segment_of_knots(N, segments))) + 1
+    return starts * scenario.task.duration / N
+
+
 @dataclass
 class PushingProblem:
     """Model data of one scenario, discretised on N knots."""
@@ -98,6 +112,9 @@ class PushingProblem:
     q: np.ndarray  # (3,) diagonal of Q
     r: np.ndarray  # (2n,) diagonal of R
     lambda_min: float = 0.0  # lower bound of every Lambda entry (the loop's preload) [N]
+    # contact schedules (SPEC 12): the segment of each knot, (N,) integers 0..K-1, with
+    # Theta then (K, n), one row per segment; None = the paper's fixed contacts
+    segments: np.ndarray | None = None
 
     @staticmethod
     def from_scenario(scenario: Scenario, task: Task | None = None) -> PushingProblem:
@@ -121,6 +138,7 @@ class PushingProblem:
             q=np.array([opt.q_position, opt.q_position, orientation_weight(scenario)]),
             r=np.full(2 * n, opt.r_effort),
             lambda_min=preload_lambda(scenario),
+            segments=segment_of_knots(N, opt.segments) if opt.segments > 1 else None,
         )
 
     @property
@@ -132,13 +150,28 @@ class PushingProblem:
         return self.Fhat.shape[0] // 2
 
     def mobility_map(self, theta: np.ndarray) -> np.ndarray:
-        """``M(Theta) = H G(Theta) Fhat`` (3 x 2n): body twist per unit Lambda."""
+        """``M(Theta) = H G(Theta) Fhat`` (3 x 2n): body twist per unit Lambda; for a
+        schedule's ``(K, n)`` Theta, one per segment (K, 3, 2n)."""
+        theta = np.asarray(theta, dtype=float)
+        if theta.ndim == 2:
+            return np.stack([self.mobility_map(row) for row in theta])
         blocks = grasp_blocks(self.shape.contact(theta, self.robot_radius))
         return self.H @ np.concatenate(list(blocks), axis=1) @ self.Fhat
 
+    def knot_mobility(self, theta: np.ndarray) -> np.ndarray:
+        """The mobility acting at each knot: ``M`` (3 x 2n) for fixed contacts, else
+        the knots' segments' (N, 3, 2n)."""
+        M = self.mobility_map(theta)
+        return M if M.ndim == 2 else M[self.segments]
+
+    def twists(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """Body twists ``U(k) = M(k) Lambda(k)`` (N x 3)."""
+        M = self.knot_mobility(theta)
+        return lam @ M.T if M.ndim == 2 else np.einsum("kij,kj->ki", M, lam)
+
     def predict(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """Predicted poses ``x_o(0..N)`` ((N+1) x 3), eq. 7."""
-        return rollout(self.X_d[0], lam @ self.mobility_map(theta).T, self.dt)
+        return rollout(self.X_d[0], self.twists(theta, lam), self.dt)
 
     def tracking(self, theta: np.ndarray, lam: np.ndarray) -> float:
         E = self.predict(theta, lam)[1:] - self.X_d[1:]
@@ -152,16 +185,29 @@ class PushingProblem:
 
     def tracking_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
         """``(J_track, dJ/dTheta (n,), dJ/dLambda (N, 2n))`` by the adjoint of eq. 7."""
+        theta = np.asarray(theta, dtype=float)
+        if theta.ndim == 2:
+            return self._schedule_tracking_and_gradient(theta, lam)
         geo = self.shape.contact(theta, self.robot_radius)
         blocks = grasp_blocks(geo)  # (n, 3, 2)
-        dblocks = grasp_block_derivatives(geo)
         M = self.H @ np.concatenate(list(blocks), axis=1) @ self.Fhat
+        J, dU = self._backward(lam @ M.T)
+        dlam = dU @ M
+        dM = dU.T @ lam  # 3 x 2n
+        return J, self._dtheta(geo, grasp_block_derivatives(geo), dM), dlam
+
+    def _dtheta(self, geo, dblocks, dM) -> np.ndarray:
+        """dJ/dTheta (n,) from dJ/dM (3 x 2n) at contacts ``geo``."""
+        dG = self.H.T @ dM @ self.Fhat.T
+        n = len(geo.theta)
+        return np.einsum("nij,nij->n", dG.reshape(3, n, 2).transpose(1, 0, 2), dblocks)
+
+    def _backward(self, U: np.ndarray):
+        """The adjoint pass of eq. 7 for body twists ``U`` (N x 3): ``(J, dJ/dU)``."""
         dt = self.dt
-        U = lam @ M.T  # body twists, N x 3
         X = rollout(self.X_d[0], U, dt)
         E = X[1:] - self.X_d[1:]
         J = 0.5 * float(np.sum(self.q * E**2))
-
         gX = self.q * E  # dJ/dx_o(k), k = 1..N (row k-1)
         Gp = _reverse_cumsum(gX[:, :2])  # Gp[j] = sum_{k > j} dJ/dp(k)
         R = rotation(X[:-1, 2])  # R(theta_o(j)), j = 0..N-1
@@ -174,11 +220,20 @@ class PushingProblem:
         T_theta[:-1] += dt * np.sum(Gp[1:] * dRu[1:], axis=1)
         # theta_o(j) = theta_o(0) + dt sum_{i<j} U[i, 2]
         dU[:, 2] = dt * _reverse_cumsum(T_theta)
-        dlam = dU @ M
-        dM = dU.T @ lam  # 3 x 2n
-        dG = self.H.T @ dM @ self.Fhat.T
-        n = len(theta)
-        dtheta = np.einsum("nij,nij->n", dG.reshape(3, n, 2).transpose(1, 0, 2), dblocks)
+        return J, dU
+
+    def _schedule_tracking_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
+        """:meth:`tracking_and_gradient` of a schedule: Theta (K, n), dJ/dTheta (K, n).
+        The adjoint is the same; each segment's contacts collect the knots they act on."""
+        M = self.knot_mobility(theta)  # (N, 3, m)
+        J, dU = self._backward(np.einsum("kij,kj->ki", M, lam))
+        dlam = np.einsum("ki,kij->kj", dU, M)
+        dtheta = np.zeros_like(theta)
+        for s, row in enumerate(theta):
+            knots = self.segments == s
+            geo = self.shape.contact(row, self.robot_radius)
+            dM = dU[knots].T @ lam[knots]
+            dtheta[s] = self._dtheta(geo, grasp_block_derivatives(geo), dM)
         return J, dtheta, dlam
 
     def initial_lambda(self, theta: np.ndarray, ridge: float = 1e-3) -> np.ndarray:
@@ -189,16 +244,22 @@ class PushingProblem:
         ``ridge |Lambda|^2``, and the model is stepped with it. Unlike an open-loop
         inverse, this keeps the warm start's tracking error from accumulating.
         """
-        blocks = grasp_blocks(self.shape.contact(theta, self.robot_radius))
-        GF = np.concatenate(list(blocks), axis=1) @ self.Fhat
-        A = np.vstack([GF, np.sqrt(ridge) * np.eye(GF.shape[1])])
-        rhs = np.zeros(A.shape[0])
+        theta = np.asarray(theta, dtype=float)
+        rows = theta if theta.ndim == 2 else theta[None]
+        segments = self.segments if theta.ndim == 2 else np.zeros(self.num_knots, dtype=int)
         H_inv = np.linalg.inv(self.H)
-        M = self.H @ GF
-        lam = np.empty((self.num_knots, GF.shape[1]))
+        stacks, maps = [], []
+        for row in rows:
+            blocks = grasp_blocks(self.shape.contact(row, self.robot_radius))
+            GF = np.concatenate(list(blocks), axis=1) @ self.Fhat
+            stacks.append(np.vstack([GF, np.sqrt(ridge) * np.eye(GF.shape[1])]))
+            maps.append(self.H @ GF)
+        rhs = np.zeros(stacks[0].shape[0])
+        lam = np.empty((self.num_knots, stacks[0].shape[1]))
         x = self.X_d[0].copy()
         for k in range(self.num_knots):
+            s = segments[k]
             rhs[:3] = H_inv @ world_to_body(x[2], (self.X_d[k + 1] - x) / self.dt)
-            lam[k] = np.maximum(nnls(A, rhs)[0], self.lambda_min)
-            x = step(x, M @ lam[k], self.dt)
+            lam[k] = np.maximum(nnls(stacks[s], rhs)[0], self.lambda_min)
+            x = step(x, maps[s] @ lam[k], self.dt)
         return lam

@@ -6,9 +6,13 @@ is solved again for the working robots only, over the rest of the task,
 
     x_o(0) = the current pose,   x_d(k) = x_d(tau + k dt'),   k = 0..N',  dt' = (T - tau) / N',
 
-with ``N' = controller.replan_knots`` (coarser than the plan's knots: the re-plan runs in
+with ``N' = optimizer.replan_knots`` (coarser than the plan's knots: the re-plan runs in
 the loop and must be quick) and ``optimizer.replan_tolerance``, warm-started at the
-working robots' present angles. Every working robot must stay in the *free arc* it is
+working robots' present angles. When that plan predicts more than ``RETRY_PLAN_RMS``
+(a local optimum near the present angles: measured on paper_polynomial_3, whose two
+left robots must split, one going to the bottom), ``CANDIDATES`` configurations drawn in
+the free arcs are screened by a few inner iterations and the program is solved again
+from the best; the cheaper plan is kept. Every working robot must stay in the *free arc* it is
 in now: the angles whose robot centre, at the contact and all the way out to the
 re-positioning standoff, keeps ``2 r + clearance_margin`` from every lost robot. A robot
 that re-positions along its own arc (:mod:`drake_push.systems.repositioning`) then never
@@ -27,6 +31,7 @@ from drake_push.errors import SolverError
 from drake_push.model.dynamics import rotation
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.shapes import Shape
+from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.contact_optimizer import ContactOptimizer, ContactPlacementResult
 from drake_push.planning.problem import PushingProblem
 from drake_push.scenario import Scenario, replace
@@ -34,6 +39,10 @@ from drake_push.tasks import Task
 
 ARC_SAMPLES = 720  # angles sampled to find each robot's free arc [-]
 FUTURE_POSES = 200  # poses of the rest of the task at which the obstacles are checked [-]
+RETRY_PLAN_RMS = 0.01  # a re-plan predicting more RMS error than this is tried again [m]
+CANDIDATES = 8  # ... from the best of this many configurations drawn in the free arcs [-]
+SCREEN_ITERATIONS = 5  # inner Gauss-Newton iterations of each candidate's screening [-]
+FEASIBILITY = 1e-6  # a re-plan the solver did not converge is kept if this feasible [m, rad]
 
 
 def free_arcs(
@@ -122,6 +131,7 @@ class ReplanResult:
     tau: float  # the task time it planned from [s]
     pose: np.ndarray  # the object's (estimated) pose it planned from (W)
     robot_positions: np.ndarray  # (n, 2) the robots' positions then (W) [m]
+    status: str  # the solver's
 
 
 class Replanner:
@@ -205,13 +215,47 @@ class Replanner:
             optimizer={"knots": self.knots, "tolerance": self.tolerance, "initial_theta": []},
         )
         problem = self.problem(tau, pose, n_working)
-        plan = ContactOptimizer(scenario, problem, theta_bounds=bounds).solve(kept)
+        optimizer = ContactOptimizer(scenario, problem, theta_bounds=bounds)
+        plan = optimizer.solve(kept)
+        if not plan.success or plan.rms_position_error() > RETRY_PLAN_RMS:
+            # a local optimum near the present angles that cannot track: screen a few
+            # spread configurations in the free arcs and solve again from the best
+            candidates = self._candidates(bounds, CANDIDATES)
+            if candidates:
+                best = min(candidates, key=lambda th: optimizer.inner(th, SCREEN_ITERATIONS).cost)
+                second = optimizer.solve(best)
+                if second.success and (not plan.success or second.cost < plan.cost):
+                    plan = second
+        status = plan.status
         if not plan.success:
-            raise SolverError(plan.solver, plan.status, "the re-plan after a robot loss failed")
+            # in the loop a feasible point is better than none: SNOPT's "requested
+            # accuracy could not be achieved" (info 3) is accepted, with its status
+            if not (plan.max_constraint_violation <= FEASIBILITY and np.isfinite(plan.cost)):
+                raise SolverError(plan.solver, plan.status, "the re-plan after a robot loss failed")
+            status += "; not converged, accepted: feasible"
         new = np.full(len(theta), np.nan)
         # the result is shifted by whole turns (theta_1 in [0, 2 pi)): undo it, so each
         # robot keeps the unwrapping of its arc (the answer lies in [lower, upper])
         turns = np.floor((plan.theta[0] - bounds[0][0] + 1e-9) / (2 * np.pi))
         new[working] = plan.theta - 2 * np.pi * turns
         elapsed = time.perf_counter() - start
-        return ReplanResult(new, working, plan, bounds, elapsed, tau, pose, positions)
+        return ReplanResult(new, working, plan, bounds, elapsed, tau, pose, positions, status)
+
+    def _candidates(self, bounds, count: int) -> list[np.ndarray]:
+        """Up to ``count`` configurations drawn in the free arcs (a fixed seed): in the
+        robots' order, clear of each other by ``2 r + clearance_margin``."""
+        lower, upper = bounds
+        rng = np.random.default_rng(0)
+        margin = self.scenario.optimizer.clearance_margin
+        found = []
+        for _ in range(20 * count):
+            theta = rng.uniform(lower, upper)
+            ordered = np.all(np.diff(theta) < 0) and theta[-1] + 2 * np.pi > theta[0]
+            if ordered and (
+                len(theta) < 2
+                or min_robot_clearance(self.base.shape, theta, self.base.robot_radius) >= margin
+            ):
+                found.append(theta)
+                if len(found) == count:
+                    break
+        return found

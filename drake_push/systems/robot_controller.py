@@ -199,7 +199,7 @@ class RobotController(LeafSystem):
         headings: bool = False,
         place_tolerance: float = 0.005,
         shape: Shape | None = None,
-        reposition: tuple[float, float] = (0.03, 0.05),
+        reposition: tuple[float, float] = (0.03, 0.08),
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],

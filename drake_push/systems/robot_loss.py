@@ -7,12 +7,18 @@ stop and holds it there.
 Detection (:func:`loss_update`, run by
 :class:`~drake_push.systems.robot_controller.PhaseSupervisor` on every tick while
 pushing) reads only what a robot reports about itself, its command ``u_i`` and its
-measured velocity ``v_i`` (wheel odometry): a robot is *suspect* on a tick when it is
-asked to move, ``|u_i| >= LOSS_MIN_COMMAND``, and moves at most ``LOSS_SPEED_RATIO``
-of that, ``|v_i| <= LOSS_SPEED_RATIO |u_i|``; it is declared *lost* after
-``loss_time`` seconds of consecutive suspect ticks. A working pushing robot moves with
-its contact (``u_i = v_ci + f_i / k_d + ...``, ``v_i`` about ``v_ci``), so its speed
-ratio stays near 1 while the object moves; a braked robot's is about 0.
+measured velocity ``v_i`` (wheel odometry). Its *progress* is the share of its command
+it achieves, ``p_i = v_i . u_i / |u_i|^2``. A robot is *suspect* on a tick when it is
+asked to move, ``|u_i| >= LOSS_MIN_COMMAND``, and makes at most ``LOSS_PROGRESS``
+progress, while another working robot does follow its command (asked to move, progress
+at least ``FOLLOW_PROGRESS``); it is declared *lost* after ``loss_time`` seconds of
+consecutive suspect ticks. A working pushing robot moves with its contact (``u_i = v_ci
++ f_i / k_d + ...``, ``v_i`` about ``v_ci``), so its progress stays near 1 while the
+object moves; a braked robot's is about 0. When the object is stuck or pushed hard
+every pushing robot stalls or moves off its command: then none follows it and none is
+suspect (measured on paper_polynomial_3: with speed ratios ``|v_i| / |u_i|`` instead of
+progress, and without the second condition, a working robot pressing with 5 N against
+a slow object was declared lost).
 """
 
 from __future__ import annotations
@@ -21,7 +27,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 LOSS_MIN_COMMAND = 0.01  # a robot asked for less than this speed is never suspect [m/s]
-LOSS_SPEED_RATIO = 0.25  # ... nor one moving faster than this share of its command [-]
+LOSS_PROGRESS = 0.25  # ... nor one achieving more than this share of its command [-]
+FOLLOW_PROGRESS = 0.5  # a robot achieving this share of its command follows it [-]
 
 
 def loss_update(suspect_time, commands, velocities, working, *, dt: float, loss_time: float):
@@ -33,9 +40,12 @@ def loss_update(suspect_time, commands, velocities, working, *, dt: float, loss_
     the working robots whose suspect time reaches ``loss_time`` [s] on this tick."""
     u = np.reshape(commands, (-1, 2))
     v = np.reshape(velocities, (-1, 2))
-    speed_u = np.hypot(u[:, 0], u[:, 1])
-    speed_v = np.hypot(v[:, 0], v[:, 1])
-    suspect = (speed_u >= LOSS_MIN_COMMAND) & (speed_v <= LOSS_SPEED_RATIO * speed_u) & working
+    speed_u2 = u[:, 0] ** 2 + u[:, 1] ** 2
+    asked = (speed_u2 >= LOSS_MIN_COMMAND**2) & working
+    progress = (v[:, 0] * u[:, 0] + v[:, 1] * u[:, 1]) / np.maximum(speed_u2, 1e-12)
+    follows = asked & (progress >= FOLLOW_PROGRESS)
+    others_follow = follows.sum() - follows > 0  # some robot other than i follows
+    suspect = asked & (progress <= LOSS_PROGRESS) & others_follow
     timer = np.where(suspect, np.asarray(suspect_time) + dt, 0.0)
     return timer, suspect & (timer >= loss_time - 1e-9)
 

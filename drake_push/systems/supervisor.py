@@ -27,8 +27,6 @@ class LossHandling:
     """What the supervisor needs to detect a lost robot and re-plan without it."""
 
     replanner: Replanner
-    shape: Shape
-    radius: float  # the robots' [m]
     loss_time: float  # a robot suspect this long is lost [s] (systems/robot_loss.py)
 
 
@@ -50,7 +48,7 @@ class PhaseSupervisor(LeafSystem):
         - task_start_time
         - contact_angles
         - working_robots
-        - robot_loss
+        - contact_events
 
     Checked every ``period`` seconds:
 
@@ -63,14 +61,20 @@ class PhaseSupervisor(LeafSystem):
       stops the task clock at its task time ``tau``, the
       :class:`~drake_push.planning.replan.Replanner` re-plans the contacts of the
       working robots from the estimated pose, and the phase switches to re-position (2);
+    - *push* (1), with a contact ``schedule`` ``(switch_times (K - 1), Theta (K - 1, n))``
+      (segments 1..K-1 of the plan; segment 0's are ``theta``): when the task time
+      reaches the next switch time, the clock stops and the phase switches to
+      re-position (2) with that segment's contacts (a lost robot ends the schedule: the
+      re-plan is for the rest of the task);
     - *re-position* (2): the clock stands still (``task_start_time`` follows ``t -
       tau``) until every working robot is within ``tolerance`` of its new place; then
       push again, the clock going on from ``tau``.
 
-    ``contact_angles`` (n) [rad] are the contacts in use (NaN for a lost robot),
-    ``working_robots`` (n) 1 or 0, and ``robot_loss`` ``[t_lost (n), replan wall time,
-    pause time]``: each robot's detection time (NaN while working) [s], the wall time of
-    all re-plans [s] and the total time the clock stood still [s].
+    The supervisor is thus the source of the contact set in use: ``contact_angles``
+    (n) [rad] (NaN for a lost robot), ``working_robots`` (n) 1 or 0, and
+    ``contact_events`` ``[t_lost (n), replan wall time, pause time, switches]``: each
+    robot's detection time (NaN while working) [s], the wall time of all re-plans [s],
+    the total time the clock stood still [s] and the segments switched to.
 
     The re-plan runs inside the discrete update, so the simulated robots wait for it
     (its wall time is reported, not simulated).
@@ -87,6 +91,9 @@ class PhaseSupervisor(LeafSystem):
         start_velocity=None,
         heading_tolerance: float = HEADING_TOLERANCE,
         loss: LossHandling | None = None,
+        schedule: tuple[np.ndarray, np.ndarray] | None = None,
+        shape: Shape | None = None,
+        radius: float = 0.05,
     ):
         """``theta`` (n) [rad] and ``p_BR`` (n, 2) [m] are the first plan's contact
         angles and places (B). Differential robots (``n_B``, the outward normals at the
@@ -95,8 +102,13 @@ class PhaseSupervisor(LeafSystem):
         controller aims) within ``heading_tolerance`` [rad], read from
         ``robot_headings`` (unused, and may stay unconnected, otherwise). ``loss``
         enables the loss detection (``velocity_commands`` and ``robot_velocities`` are
-        read only then)."""
+        read only then); ``schedule`` the contact schedule. Both need ``shape`` (the
+        object's) and ``radius`` (the robots') [m] for the new places."""
         super().__init__()
+        if (loss is not None or schedule is not None) and shape is None:
+            raise ValueError("loss handling and contact schedules need the object's shape")
+        self._shape, self._radius = shape, radius
+        self._schedule = schedule
         self._p_BR = np.asarray(p_BR)
         self._tolerance, self._period = tolerance, period
         n = len(self._p_BR)
@@ -114,14 +126,16 @@ class PhaseSupervisor(LeafSystem):
         self._working_state = self.DeclareDiscreteState(np.ones(n))
         self._suspect_state = self.DeclareDiscreteState(n)  # seconds suspect, per robot
         self._paused_state = self.DeclareDiscreteState(np.array([np.nan, np.nan]))  # tau, t0
-        self._loss_state = self.DeclareDiscreteState(np.concatenate([np.full(n, np.nan), [0, 0]]))
+        self._events_state = self.DeclareDiscreteState(
+            np.concatenate([np.full(n, np.nan), [0.0, 0.0, 0.0]])
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._phase_output = self.DeclareStateOutputPort("phase", self._phase_state)
         self._start_output = self.DeclareStateOutputPort("task_start_time", self._start_state)
         self._angles_output = self.DeclareStateOutputPort("contact_angles", self._angles_state)
         self._working_output = self.DeclareStateOutputPort("working_robots", self._working_state)
-        self._loss_output = self.DeclareStateOutputPort("robot_loss", self._loss_state)
+        self._events_output = self.DeclareStateOutputPort("contact_events", self._events_state)
         self.last_replan = None  # the last ReplanResult (for reports and tests)
 
     def get_robot_positions_input_port(self):
@@ -151,8 +165,8 @@ class PhaseSupervisor(LeafSystem):
     def get_working_robots_output_port(self):
         return self._working_output
 
-    def get_robot_loss_output_port(self):
-        return self._loss_output
+    def get_contact_events_output_port(self):
+        return self._events_output
 
     def _state(self, context, index) -> np.ndarray:
         return context.get_discrete_state(index).get_value()
@@ -160,12 +174,12 @@ class PhaseSupervisor(LeafSystem):
     def _places(self, context) -> np.ndarray:
         """The robots' places (B) [m], (n, 2), for the contacts in use (the first
         plan's until a re-plan; NaN for lost robots)."""
-        if self._loss is None or self._state(context, self._working_state).all():
+        if self._shape is None:
             return self._p_BR
         angles = self._state(context, self._angles_state)
         places = np.full((self._n, 2), np.nan)
         ok = np.isfinite(angles)
-        places[ok] = self._loss.shape.contact(angles[ok], self._loss.radius).p_BR
+        places[ok] = self._shape.contact(angles[ok], self._radius).p_BR
         return places
 
     def _update(self, context, discrete_state):
@@ -183,8 +197,11 @@ class PhaseSupervisor(LeafSystem):
             if placed:
                 discrete_state.set_value(self._phase_state, [PHASE_PUSH])
                 discrete_state.set_value(self._start_state, [context.get_time()])
-        elif phase == PHASE_PUSH and self._loss is not None:
-            self._detect(context, discrete_state)
+        elif phase == PHASE_PUSH:
+            if self._loss is not None and self._detect(context, discrete_state):
+                return
+            if self._schedule is not None:
+                self._follow_schedule(context, discrete_state)
         elif phase == PHASE_REPOSITION:
             self._reposition(context, discrete_state)
 
@@ -200,7 +217,7 @@ class PhaseSupervisor(LeafSystem):
         )
         discrete_state.set_value(self._suspect_state, timer)
         if not lost.any():
-            return
+            return False
         t = context.get_time()
         tau = t - self._state(context, self._start_state)[0]
         working = working & ~lost
@@ -212,14 +229,31 @@ class PhaseSupervisor(LeafSystem):
             self._positions.Eval(context),
         )
         self.last_replan = result
-        report = self._state(context, self._loss_state).copy()
+        report = self._state(context, self._events_state).copy()
         report[: self._n][lost] = t
         report[self._n] += result.solve_time_s
-        discrete_state.set_value(self._loss_state, report)
-        discrete_state.set_value(self._angles_state, result.theta)
+        discrete_state.set_value(self._events_state, report)
         discrete_state.set_value(self._working_state, working.astype(float))
-        discrete_state.set_value(self._paused_state, [tau, t])
+        self._switch(context, discrete_state, result.theta, tau)
+        return True
+
+    def _switch(self, context, discrete_state, angles, tau) -> None:
+        """Stops the clock at task time ``tau`` and re-positions to ``angles``."""
+        discrete_state.set_value(self._angles_state, angles)
+        discrete_state.set_value(self._paused_state, [tau, context.get_time()])
         discrete_state.set_value(self._phase_state, [PHASE_REPOSITION])
+
+    def _follow_schedule(self, context, discrete_state) -> None:
+        times, rows = self._schedule
+        report = self._state(context, self._events_state)
+        done = int(report[self._n + 2])
+        working = self._state(context, self._working_state) > 0.5
+        tau = context.get_time() - self._state(context, self._start_state)[0]
+        if done < len(times) and tau >= times[done] - 1e-9 and working.all():
+            report = report.copy()
+            report[self._n + 2] = done + 1
+            discrete_state.set_value(self._events_state, report)
+            self._switch(context, discrete_state, rows[done], tau)
 
     def _reposition(self, context, discrete_state):
         t = context.get_time()
@@ -229,8 +263,8 @@ class PhaseSupervisor(LeafSystem):
         error = contact_targets(self._pose.Eval(context), self._places(context)) - p
         working = self._state(context, self._working_state) > 0.5
         if np.all(np.linalg.norm(error[working], axis=1) < self._tolerance):
-            report = self._state(context, self._loss_state).copy()
+            report = self._state(context, self._events_state).copy()
             report[self._n + 1] += t - paused_at
-            discrete_state.set_value(self._loss_state, report)
+            discrete_state.set_value(self._events_state, report)
             discrete_state.set_value(self._paused_state, [np.nan, np.nan])
             discrete_state.set_value(self._phase_state, [PHASE_PUSH])
