@@ -31,7 +31,7 @@ def animate_run(
     """Writes ``path`` (.gif) and the same as .mp4; returns both paths."""
     logs = result.logs
     t = logs["time"]
-    n = len(result.theta)
+    n = np.shape(result.theta)[-1]  # (n,), or a contact schedule's (K, n)
     idx = np.linspace(0, len(t) - 1, min(frames, len(t))).astype(int)
     poses, desired = logs["true_pose"], logs["desired_pose"]
     robots = logs["robot_positions"].reshape(len(t), n, 2)

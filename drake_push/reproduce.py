@@ -23,10 +23,11 @@ import numpy as np
 from drake_push.animation import animate_run
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.contact_optimizer import (
-    ContactOptimizer,
     baseline_theta,
     compare_with_paper,
+    evaluate_plan,
     optimize_contacts,
+    schedule_of,
 )
 from drake_push.scenario import Scenario, load_scenario, replace
 from drake_push.simulate import PushingSimulation, write_outputs
@@ -37,6 +38,10 @@ REAL_NOISE = {"pose_noise_position": 0.001, "pose_noise_orientation": 0.01}
 # The paper's object read as full axes (semi-axes 0.25 x 0.10 m, SPEC 2): optimised for the
 # Theta* table beside the semi-axes reading of the paper_* scenarios.
 SMALL_SCENARIOS = ("small_bspline_3", "small_bspline_2", "small_polynomial_3", "small_diagonal_2")
+# contact schedules beside fixed contacts: scenario -> segments (measured: the fixed
+# contacts' plan of figure_eight_3 is trackable in the model, 0.23 cm, yet its closed loop
+# ends 13 cm off; with 4 segments it tracks, README "Contact schedules and robot loss")
+SCHEDULES = {"figure_eight_3": 4, "hairpin_3": 2}
 
 
 @dataclass
@@ -48,6 +53,7 @@ class Run:
     theta: np.ndarray | None = None
     metrics: dict = field(default_factory=dict)
     result: object = None
+    drop_robot: tuple[int, float] | None = None  # robot loss (issue 9)
 
 
 def _experiments() -> list[Run]:
@@ -72,6 +78,24 @@ def _experiments() -> list[Run]:
     runs.append(
         Run("real_ellipse_noisy", replace(real, controller=REAL_NOISE), "optimal", "Fig. 11")
     )
+    # beyond the paper (issue 9): a robot lost mid-task, and contact schedules against
+    # fixed contacts (SCHEDULES segments each, equal durations)
+    runs.append(
+        Run(
+            "paper_bspline_3_drop_robot_0",
+            load_scenario("paper_bspline_3"),
+            "optimal",
+            "-",
+            drop_robot=(0, 20.0),
+        )
+    )
+    for name, segments in SCHEDULES.items():
+        scenario = load_scenario(name)
+        runs.append(Run(f"{name}_fixed", scenario, "optimal", "-"))
+        scheduled = replace(
+            scenario, name=f"{name}_schedule_{segments}", optimizer={"segments": segments}
+        )
+        runs.append(Run(f"{name}_schedule_{segments}", scheduled, "optimal", "-"))
     return runs
 
 
@@ -97,17 +121,17 @@ def run_all(out: Path, *, animate: bool = True) -> dict:
 
     for run in runs:
         if run.contacts == "optimal":
-            run.theta = optimise(run.scenario).theta
+            run.theta = schedule_of(optimise(run.scenario))  # (n,), or a schedule's (K, n)
         else:
             run.theta = baseline_theta(run.scenario)
     for name in SMALL_SCENARIOS:  # the half-size reading of the object: Theta* table only
         optimise(load_scenario(name))
     for i, run in enumerate(runs, 1):
-        sim = PushingSimulation(run.scenario, run.theta)
+        sim = PushingSimulation(run.scenario, run.theta, drop_robot=run.drop_robot)
         sim.run()
         run.result = sim.result()
         run.metrics = run.result.metrics
-        plan = ContactOptimizer(run.scenario).evaluate(run.theta)  # what the model predicts
+        plan = evaluate_plan(run.scenario, run.theta)  # what the model predicts
         run.metrics["plan_rms_position_error_m"] = plan.rms_position_error()
         folder = out / run.key
         shape = Ellipse(run.scenario.object.semi_axis_a, run.scenario.object.semi_axis_b)
@@ -206,6 +230,9 @@ def _figures(runs: dict, out: Path) -> list[str]:
 
 
 def _fmt(v):
+    """``[a, b, c]``; a schedule's rows joined by ``;``."""
+    if len(v) and np.ndim(v[0]) > 0:
+        return "; ".join(_fmt(row) for row in v)
     return "[" + ", ".join(f"{x:.3f}" for x in v) + "]"
 
 
@@ -297,6 +324,8 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, (s, res) in optima.items():
+        if not s.paper_theta:  # beyond the paper: no Theta* to compare with
+            continue
         c = compare_with_paper(s, res)
         paper_cost = f"{c['paper_theta_cost']:.2f}"
         if not c["paper_theta_cost_converged"]:
@@ -332,6 +361,33 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
             f"{m['rms_wrench_residual']:.3f} | {_fmt(m['out_of_contact_fraction'])} | "
             f"{m['min_robot_clearance_m'] * 1000:.1f} | {m['allocator_failures']} | "
             f"{m['real_time_factor']:.1f} |"
+        )
+    lines += [
+        "",
+        "## Beyond the paper: contact schedules and robot loss",
+        "",
+        "Fixed contacts against a contact schedule of K equal segments (the task clock "
+        "pauses while the robots re-position around the resting object), and "
+        "paper_bspline_3 with robot 0's actuators dead from task time 20 s (found lost "
+        "when it moves less than a quarter of its command for 0.25 s; the others re-plan "
+        "over the rest of the task and go on). RMS and max are over the whole task.",
+        "",
+        "| run | segments | RMS pos. [cm] | max pos. [cm] | out of contact | min clearance "
+        "[mm] | switches | pause [s] | robots lost | detection delay [s] | re-plan wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        m = r.metrics
+        if not (r.key.endswith("_fixed") or "_schedule_" in r.key or r.drop_robot):
+            continue
+        delay = m.get("detection_delay_s")
+        lines.append(
+            f"| {r.key} | {np.atleast_2d(r.theta).shape[0]} | "
+            f"{m['rms_position_error_m'] * 100:.2f} | {m['max_position_error_m'] * 100:.2f} | "
+            f"{_fmt(m['out_of_contact_fraction'])} | {m['min_robot_clearance_m'] * 1000:.1f} | "
+            f"{m.get('segment_switches', 0)} | {m.get('pause_time_s', 0.0):.2f} | "
+            f"{m.get('robots_lost', [])} | {'-' if delay is None else f'{delay:.3f}'} | "
+            f"{m.get('replan_wall_time_s', 0.0):.3f} |"
         )
     lines += [
         "",

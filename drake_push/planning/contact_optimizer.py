@@ -358,6 +358,8 @@ class ContactOptimizer:
         theta0 = np.asarray(theta0, dtype=float)
         if self.K > 1 and theta0.shape == (self.n,):
             theta0 = np.tile(theta0, (self.K, 1))  # every segment starts from the same Theta
+        elif theta0.ndim == 2 and theta0.shape[1] == self.n and len(theta0) != self.K:
+            theta0 = resample_schedule(theta0, self.K)
         shape = (self.n,) if self.K == 1 else (self.K, self.n)
         if theta0.shape != shape or not np.all(np.isfinite(theta0)):
             raise ConfigError("theta", f"needs {shape} finite angles [rad], got {theta0}")
@@ -498,6 +500,7 @@ def optimize_contacts(
     starts: int | None = None,
     workers: int | None = None,
     with_baseline: bool = True,
+    initial_theta=None,
 ) -> ContactPlacementResult:
     """Theta* for a scenario: the best of ``starts`` local solves (the first from the
     scenario's initial Theta, the others random), plus the baseline's cost.
@@ -507,6 +510,8 @@ def optimize_contacts(
         starts: number of initial configurations (default ``optimizer.starts``).
         workers: processes for multi-start (default: the number of CPUs, at most starts).
         with_baseline: also evaluate the cost at the baseline configuration.
+        initial_theta: the first start's Theta (default ``optimizer.initial_theta`` or the
+            baseline), (n,), or a schedule (K', n) resampled to the scenario's segments.
 
     Returns:
         The best successful :class:`ContactPlacementResult`.
@@ -518,6 +523,14 @@ def optimize_contacts(
         return _fewest_trackable_segments(
             scenario, starts=starts, workers=workers, with_baseline=with_baseline
         )
+    if scenario.optimizer.segments > 1 and initial_theta is None:
+        # a schedule starts from the fixed contacts' optimum: never worse than it
+        initial_theta = optimize_contacts(
+            replace(scenario, optimizer={"segments": 1}),
+            starts=starts,
+            workers=workers,
+            with_baseline=False,
+        ).theta
     starts = starts or scenario.optimizer.starts
     if starts < 1:
         raise ConfigError("starts", f"must be >= 1, got {starts}")
@@ -526,13 +539,14 @@ def optimize_contacts(
     check_feasible(scenario)
     optimizer = ContactOptimizer(scenario)
     rng = np.random.default_rng(scenario.optimizer.seed)
-    initial = [None] + [optimizer.random_initial_theta(rng) for _ in range(starts - 1)]
+    initial = [initial_theta] + [optimizer.random_initial_theta(rng) for _ in range(starts - 1)]
     total_start = time.perf_counter()
     if starts == 1:
         results = [optimizer.solve(initial[0])]
     else:
-        first = optimizer.config.initial_theta or baseline_theta(scenario)
-        initial[0] = np.asarray(first, dtype=float)
+        if initial_theta is None:
+            first = optimizer.config.initial_theta or baseline_theta(scenario)
+            initial[0] = np.asarray(first, dtype=float)
         workers = workers or min(starts, os.cpu_count() or 1)
         if workers > 1:
             with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -556,12 +570,26 @@ def optimize_contacts(
     return best
 
 
+def resample_schedule(theta, segments: int) -> np.ndarray:
+    """A (K', n) schedule as ``segments`` rows of equal duration: each new segment takes
+    the old segment its midpoint falls in (the warm start of a finer schedule)."""
+    theta = np.asarray(theta, dtype=float)
+    midpoints = (np.arange(segments) + 0.5) / segments
+    return theta[np.minimum((midpoints * len(theta)).astype(int), len(theta) - 1)]
+
+
 def _fewest_trackable_segments(scenario: Scenario, **kwargs) -> ContactPlacementResult:
     """``optimizer.segments: 0``: K = 1, 2, ... up to ``max_segments`` until a plan is
-    trackable (predicted RMS <= :data:`TRACKABLE_PLAN_RMS`); else the best RMS found."""
-    best = None
+    trackable (predicted RMS <= :data:`TRACKABLE_PLAN_RMS`); else the best RMS found.
+    Each K starts from the previous K's plan (:func:`resample_schedule`), so it is never
+    worse than it (but for the travel cost)."""
+    best, previous = None, None
     for K in range(1, scenario.optimizer.max_segments + 1):
-        result = optimize_contacts(replace(scenario, optimizer={"segments": K}), **kwargs)
+        warm = None if previous is None else schedule_of(previous)
+        result = optimize_contacts(
+            replace(scenario, optimizer={"segments": K}), initial_theta=warm, **kwargs
+        )
+        previous = result
         if best is None or result.rms_position_error() < best.rms_position_error():
             best = result
         if result.rms_position_error() <= TRACKABLE_PLAN_RMS:
