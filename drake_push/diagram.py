@@ -330,8 +330,8 @@ def build_diagram(
             )
     if loss:
         builder.Connect(
-            robots.get_velocity_commands_output_port(),
-            supervisor.get_velocity_commands_input_port(),
+            robots.get_expected_velocities_output_port(),
+            supervisor.get_expected_velocities_input_port(),
         )
         builder.Connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
     builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())

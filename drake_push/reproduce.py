@@ -38,9 +38,8 @@ REAL_NOISE = {"pose_noise_position": 0.001, "pose_noise_orientation": 0.01}
 # The paper's object read as full axes (semi-axes 0.25 x 0.10 m, SPEC 2): optimised for the
 # Theta* table beside the semi-axes reading of the paper_* scenarios.
 SMALL_SCENARIOS = ("small_bspline_3", "small_bspline_2", "small_polynomial_3", "small_diagonal_2")
-# contact schedules beside fixed contacts: scenario -> segments (measured: the fixed
-# contacts' plan of figure_eight_3 is trackable in the model, 0.23 cm, yet its closed loop
-# ends 13 cm off; with 4 segments it tracks, README "Contact schedules and robot loss")
+# contact schedules beside fixed contacts: scenario -> segments (README "Contact
+# schedules and robot loss": both tasks are already trackable with fixed contacts)
 SCHEDULES = {"figure_eight_3": 4, "hairpin_3": 2}
 
 

@@ -99,6 +99,7 @@ class RobotController(LeafSystem):
         output_ports:
         - velocity_commands
         - desired_headings
+        - expected_velocities
 
     Pushing (``phase`` = 1), paper eq. 15 plus the contact point's velocity:
 
@@ -146,6 +147,11 @@ class RobotController(LeafSystem):
     and, the rays of a convex shape diverging outwards, does not cross a neighbour's
     path. Robots start on their rays (``standoff`` out). The same funnel brings a robot
     that was knocked off its contact back during pushing.
+
+    ``expected_velocities`` are the commands less the part of them that presses,
+    ``K_VR R_o R_ci f_ci - w_i n_i``: the velocity a working robot in sticking contact
+    moves at when it presses as commanded (the loss detector compares it with the
+    robot's odometry, :mod:`drake_push.systems.robot_loss`).
 
     Every ``|u_i|`` is saturated at ``max_speed``. Positions and commands are in W [m,
     m/s]; ``velocity_commands`` is the state the last tick stored (a state output port).
@@ -233,6 +239,7 @@ class RobotController(LeafSystem):
         self._angles = self.DeclareVectorInputPort("contact_angles", n)
         self._working = self.DeclareVectorInputPort("working_robots", n)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
+        self._expected_state = self.DeclareDiscreteState(2 * n)  # u less its pressing part
         # [start time of the move (NaN: none), the angles the move started from (n)]
         self._move_state = self.DeclareDiscreteState(np.full(n + 1, np.nan))
         self._in_use_state = self.DeclareDiscreteState(np.asarray(contacts.theta, dtype=float))
@@ -241,6 +248,9 @@ class RobotController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._commands_output = self.DeclareStateOutputPort("velocity_commands", self._u_state)
+        self._expected_output = self.DeclareStateOutputPort(
+            "expected_velocities", self._expected_state
+        )
         self._headings_output = self.DeclareStateOutputPort("desired_headings", self._heading_state)
 
     def get_robot_positions_input_port(self):
@@ -270,6 +280,9 @@ class RobotController(LeafSystem):
     def get_velocity_commands_output_port(self):
         return self._commands_output
 
+    def get_expected_velocities_output_port(self):
+        return self._expected_output
+
     def get_desired_headings_output_port(self):
         return self._headings_output
 
@@ -290,7 +303,14 @@ class RobotController(LeafSystem):
         return self._commands(self._geometry(positions, pose), velocity, forces, phase, keep)
 
     def _commands(self, g: _Geometry, velocity, forces, phase, keep) -> np.ndarray:
+        return self._commands_and_pressing(g, velocity, forces, phase, keep)[0]
+
+    def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep):
+        """The saturated commands (n, 2) and the part of them that presses rather than
+        moves, ``K_VR R_o R_ci f_ci - w_i n_i`` (n, 2): a robot in sticking contact that
+        presses as commanded moves at ``u_i`` less that (its *expected velocity*)."""
         p, R_o, r_W, target, n_W, off_ray, near = g
+        pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
         if phase >= PHASE_PUSH:
@@ -309,7 +329,8 @@ class RobotController(LeafSystem):
             f = np.reshape(forces, (self._n, 2))
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             u = u - outward[:, None] * n_W + v_c + self._kv * f_W
-        return self._separate_and_saturate(p, u)
+            pressing = self._kv * f_W - (0.0 if keep is None else keep[:, None]) * n_W
+        return self._separate_and_saturate(p, u), pressing
 
     def _separate_and_saturate(self, p, u) -> np.ndarray:
         if self._separation > 0:
@@ -369,6 +390,7 @@ class RobotController(LeafSystem):
             if phase == PHASE_REPOSITION:
                 u = self._repositioning(context, discrete_state, angles, working)
                 discrete_state.set_value(self._u_state, u.ravel())
+                discrete_state.set_value(self._expected_state, u.ravel())
                 discrete_state.set_value(self._keep_state, np.zeros(self._n))
                 discrete_state.set_value(self._in_use_state, angles)
                 return
@@ -399,11 +421,13 @@ class RobotController(LeafSystem):
                 active=g.near & (phase >= PHASE_PUSH),
             )
         velocity = self._velocity.Eval(context)
-        u = self._commands(g, velocity, forces, phase, keep)
+        u, pressing = self._commands_and_pressing(g, velocity, forces, phase, keep)
         if working is not None:  # lost robots get nothing (their actuators are dead)
             u = u * working[:, None]
+            pressing = pressing * working[:, None]
             keep = None if keep is None else keep * working
         discrete_state.set_value(self._u_state, u.ravel())
+        discrete_state.set_value(self._expected_state, (u - pressing).ravel())
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
         if self._headings:  # approach: a robot at its place turns the way it will move

@@ -5,20 +5,22 @@ on, robot ``I``'s actuators get a zero command, so its velocity servo brakes it 
 stop and holds it there.
 
 Detection (:func:`loss_update`, run by
-:class:`~drake_push.systems.robot_controller.PhaseSupervisor` on every tick while
-pushing) reads only what a robot reports about itself, its command ``u_i`` and its
-measured velocity ``v_i`` (wheel odometry). Its *progress* is the share of its command
-it achieves, ``p_i = v_i . u_i / |u_i|^2``. A robot is *suspect* on a tick when it is
-asked to move, ``|u_i| >= LOSS_MIN_COMMAND``, and makes at most ``LOSS_PROGRESS``
-progress, while another working robot does follow its command (asked to move, progress
-at least ``FOLLOW_PROGRESS``); it is declared *lost* after ``loss_time`` seconds of
-consecutive suspect ticks. A working pushing robot moves with its contact (``u_i = v_ci
-+ f_i / k_d + ...``, ``v_i`` about ``v_ci``), so its progress stays near 1 while the
-object moves; a braked robot's is about 0. When the object is stuck or pushed hard
-every pushing robot stalls or moves off its command: then none follows it and none is
-suspect (measured on paper_polynomial_3: with speed ratios ``|v_i| / |u_i|`` instead of
-progress, and without the second condition, a working robot pressing with 5 N against
-a slow object was declared lost).
+:class:`~drake_push.systems.supervisor.PhaseSupervisor` on every tick while pushing)
+reads only what a robot's controller asks of it and what the robot measures of itself:
+its *expected velocity* ``e_i``, the command less the part that presses
+(``u_i - K_VR R_o R_ci f_ci + w_i n_i``: a robot pressing as commanded in sticking
+contact moves at ``e_i``, about its contact point's velocity), and its velocity ``v_i``
+(wheel odometry). Its *progress* is ``p_i = v_i . e_i / |e_i|^2``. A robot is *suspect*
+on a tick when it is expected to move, ``|e_i| >= LOSS_MIN_COMMAND``, and makes at most
+``LOSS_PROGRESS`` progress, while another working robot does follow (expected to move,
+progress at least ``FOLLOW_PROGRESS``); it is declared *lost* after ``loss_time``
+seconds of consecutive suspect ticks. A braked robot's progress is about 0. When the
+object is stuck every pushing robot stalls: then none follows and none is suspect.
+
+Measured while building it: progress against the raw command ``u_i`` declared a working
+robot pressing with 1.9 N lost on figure_eight_3 (its command is then mostly the force
+term), and the speed ratio ``|v_i| / |u_i|`` without the second condition declared one
+lost on paper_polynomial_3 (pressing with 5 N against a slow object).
 """
 
 from __future__ import annotations
@@ -26,19 +28,19 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-LOSS_MIN_COMMAND = 0.01  # a robot asked for less than this speed is never suspect [m/s]
-LOSS_PROGRESS = 0.25  # ... nor one achieving more than this share of its command [-]
-FOLLOW_PROGRESS = 0.5  # a robot achieving this share of its command follows it [-]
+LOSS_MIN_COMMAND = 0.01  # a robot expected to move slower than this is never suspect [m/s]
+LOSS_PROGRESS = 0.25  # ... nor one achieving more than this share of its expected velocity [-]
+FOLLOW_PROGRESS = 0.5  # a robot achieving this share of its expected velocity follows [-]
 
 
-def loss_update(suspect_time, commands, velocities, working, *, dt: float, loss_time: float):
+def loss_update(suspect_time, expected, velocities, working, *, dt: float, loss_time: float):
     """One tick of the detector: ``(suspect_time', lost)``, both (n,).
 
     ``suspect_time`` [s] is each robot's time of consecutive suspect ticks (see the
-    module docstring), ``commands`` and ``velocities`` (2n,) [m/s] are the robots'
-    ``u_i`` and ``v_i``, ``working`` (n,) bool the robots not yet lost. ``lost`` marks
+    module docstring), ``expected`` and ``velocities`` (2n,) [m/s] are the robots'
+    ``e_i`` and ``v_i``, ``working`` (n,) bool the robots not yet lost. ``lost`` marks
     the working robots whose suspect time reaches ``loss_time`` [s] on this tick."""
-    u = np.reshape(commands, (-1, 2))
+    u = np.reshape(expected, (-1, 2))
     v = np.reshape(velocities, (-1, 2))
     speed_u2 = u[:, 0] ** 2 + u[:, 1] ** 2
     asked = (speed_u2 >= LOSS_MIN_COMMAND**2) & working

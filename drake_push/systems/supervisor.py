@@ -41,7 +41,7 @@ class PhaseSupervisor(LeafSystem):
         - robot_positions
         - estimated_pose
         - robot_headings
-        - velocity_commands
+        - expected_velocities
         - robot_velocities
         output_ports:
         - phase
@@ -57,7 +57,8 @@ class PhaseSupervisor(LeafSystem):
       ``heading_tolerance``) the phase switches to push (1) and ``task_start_time`` [s]
       (``inf`` before) is set to that time;
     - *push* (1), with ``loss`` given: :func:`~drake_push.systems.robot_loss.loss_update`
-      on the robots' ``velocity_commands`` and ``robot_velocities``. A robot found lost
+      on the robots' ``expected_velocities`` (the robot controller's) and
+      ``robot_velocities``. A robot found lost
       stops the task clock at its task time ``tau``, the
       :class:`~drake_push.planning.replan.Replanner` re-plans the contacts of the
       working robots from the estimated pose, and the phase switches to re-position (2);
@@ -101,7 +102,7 @@ class PhaseSupervisor(LeafSystem):
         turned to :func:`start_headings` (from the estimated pose, as the robot
         controller aims) within ``heading_tolerance`` [rad], read from
         ``robot_headings`` (unused, and may stay unconnected, otherwise). ``loss``
-        enables the loss detection (``velocity_commands`` and ``robot_velocities`` are
+        enables the loss detection (``expected_velocities`` and ``robot_velocities`` are
         read only then); ``schedule`` the contact schedule. Both need ``shape`` (the
         object's) and ``radius`` (the robots') [m] for the new places."""
         super().__init__()
@@ -116,7 +117,7 @@ class PhaseSupervisor(LeafSystem):
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._pose = self.DeclareVectorInputPort("estimated_pose", 3)
         self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
-        self._commands = self.DeclareVectorInputPort("velocity_commands", 2 * n)
+        self._expected = self.DeclareVectorInputPort("expected_velocities", 2 * n)
         self._velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
         self._n_B, self._start_velocity = n_B, start_velocity
         self._heading_tolerance = heading_tolerance
@@ -147,8 +148,8 @@ class PhaseSupervisor(LeafSystem):
     def get_robot_headings_input_port(self):
         return self._robot_headings
 
-    def get_velocity_commands_input_port(self):
-        return self._commands
+    def get_expected_velocities_input_port(self):
+        return self._expected
 
     def get_robot_velocities_input_port(self):
         return self._velocities
@@ -209,7 +210,7 @@ class PhaseSupervisor(LeafSystem):
         working = self._state(context, self._working_state) > 0.5
         timer, lost = loss_update(
             self._state(context, self._suspect_state),
-            self._commands.Eval(context),
+            self._expected.Eval(context),
             self._velocities.Eval(context),
             working,
             dt=self._period,
