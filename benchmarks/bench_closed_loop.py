@@ -67,7 +67,7 @@ def freezable_controller():
     frozen, saved, last = [False], [], {}
     for cls in CONTROLLER_SYSTEMS:
         for name, method in list(vars(cls).items()):
-            if name.startswith("_update"):
+            if name == "_update":  # the periodic update (not its helpers)
 
                 def update(self, context, state, _method=method):
                     if not frozen[0]:
