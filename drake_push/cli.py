@@ -80,6 +80,15 @@ def _print_result(scenario, out):
     if base["cost"] is not None:
         print(f"baseline      {_fmt(base['theta'])} rad  cost {base['cost']:.4f}")
     print(f"min robot-robot clearance {out['min_robot_clearance_m'] * 1000:.1f} mm")
+    if out["segments"] > 1:
+        for k, row in enumerate(out["segment_theta"]):
+            start = 0.0 if k == 0 else out["switch_times"][k - 1]
+            print(f"segment {k}      from task time {start:.2f} s: Theta {_fmt(row)} rad")
+        print(
+            f"re-positioning between segments: task clock paused {out['pause_time_s']:.2f} s "
+            f"in all, robots at least {out['reposition_clearance_m'] * 1000:.1f} mm apart; "
+            f"travel cost {out['cost_travel']:.4f}"
+        )
 
 
 def resolve_contacts(scenario, contacts: str):

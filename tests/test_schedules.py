@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
+from drake_push.cli import main
 from drake_push.errors import ConfigError
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
@@ -18,6 +19,7 @@ from drake_push.planning.contact_optimizer import (
 from drake_push.planning.force_solver import Sensitivity, solve_forces
 from drake_push.planning.problem import PushingProblem, segment_of_knots, switch_times
 from drake_push.planning.repositioning import RepositioningPath
+from drake_push.scenario import DIAGRAMS_DIR as DIAGRAMS
 from drake_push.scenario import load_scenario, replace
 from drake_push.simulate import PushingSimulation
 
@@ -129,12 +131,28 @@ def test_a_two_segment_plan_keeps_its_constraints_and_beats_fixed_contacts():
     for row in two.segment_theta:  # the clearance in every segment
         assert min_robot_clearance(shape, row, 0.05) >= need
         assert np.all(np.diff(row) < 0) and row[-1] + 2 * np.pi > row[0]  # eq. 8's order
-    # the re-positioning between the segments is collision-free
+    # the re-positioning between the segments is collision-free, as the plan reports
     path = RepositioningPath(shape, 0.05, two.segment_theta[0], two.segment_theta[1], 0.03, 0.08)
+    closest = np.inf
     for t in np.linspace(0.0, path.duration, 200):
         p = path.targets(t)
         d = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(3)
-        assert d.min() > 2 * 0.05
+        closest = min(closest, d.min() - 2 * 0.05)
+    assert closest > 0 and two.pause_time_s == pytest.approx(path.duration)
+    assert two.reposition_clearance_m == pytest.approx(closest, abs=2e-3)
+
+
+def test_the_cli_prints_a_schedule_and_refuses_bad_segments(tmp_path, capsys):
+    text = (DIAGRAMS / "paper_bspline_3.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text + "optimizer:\n  segments: -2\n")
+    assert main(["optimize", str(bad)]) == 2
+    assert "optimizer.segments" in capsys.readouterr().err
+    good = tmp_path / "two.yaml"
+    good.write_text(text + "optimizer:\n  segments: 2\n  knots: 20\n")
+    assert main(["optimize", str(good)]) == 0
+    out = capsys.readouterr().out
+    assert "segment 1" in out and "from task time 20.00 s" in out and "paused" in out
 
 
 def test_bad_segment_values_are_named_with_their_range():

@@ -28,6 +28,7 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue, InitializeAutoDiff
@@ -51,9 +52,11 @@ from drake_push.planning.clearance import (
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
 from drake_push.planning.problem import PushingProblem
+from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import OptimizerConfig, Scenario, replace
 
 TRACKABLE_PLAN_RMS = 0.01  # a plan predicting at most this RMS error is trackable (SPEC 9) [m]
+WARM_START_TOLERANCE = 1e-4  # of the fixed-contacts solve that warm-starts a schedule [-]
 
 
 def default_baseline(n: int) -> np.ndarray:
@@ -101,6 +104,10 @@ class ContactPlacementResult:
     segment_theta: np.ndarray | None = None
     switch_times: np.ndarray | None = None
     cost_travel: float = 0.0
+    # the re-positioning between segments (planning/repositioning.py): the time the task
+    # clock stands still for it in all [s], and the closest two robots come on the way [m]
+    pause_time_s: float = 0.0
+    reposition_clearance_m: float | None = None
 
     @property
     def segments(self) -> int:
@@ -135,6 +142,8 @@ class ContactPlacementResult:
             "segment_theta": None if self.segment_theta is None else self.segment_theta.tolist(),
             "switch_times": None if self.switch_times is None else self.switch_times.tolist(),
             "cost_travel": self.cost_travel,
+            "pause_time_s": self.pause_time_s,
+            "reposition_clearance_m": self.reposition_clearance_m,
             "baseline": {
                 "theta": None if self.baseline_theta is None else self.baseline_theta.tolist(),
                 "cost": self.baseline_cost,
@@ -437,10 +446,11 @@ class ContactOptimizer:
         travel, _ = self.travel_cost_and_gradient(th)
         first = th if th.ndim == 1 else th[0]
         segments = None if th.ndim == 1 else th
-        switches = None
+        switches, pause, clearance = None, 0.0, None
         if segments is not None:  # the task time at which each later segment starts
             starts = np.flatnonzero(np.diff(p.segments)) + 1
             switches = starts * p.dt
+            pause, clearance = self.repositioning(segments)
         return ContactPlacementResult(
             theta=first,
             poses=p.predict(th, L),
@@ -467,7 +477,38 @@ class ContactOptimizer:
             segment_theta=segments,
             switch_times=switches,
             cost_travel=travel,
+            pause_time_s=pause,
+            reposition_clearance_m=clearance,
         )
+
+    def repositioning_paths(self, schedule) -> list[RepositioningPath]:
+        """The robots' paths between consecutive segments of a (K, n) ``schedule``, at
+        the closed loop's ``controller.reposition_standoff`` and ``reposition_speed``."""
+        c = self.scenario.controller
+        return [
+            RepositioningPath(
+                self.problem.shape,
+                self.problem.robot_radius,
+                a,
+                b,
+                c.reposition_standoff,
+                c.reposition_speed,
+            )
+            for a, b in pairwise(schedule)
+        ]
+
+    def repositioning(self, schedule, samples: int = 100) -> tuple[float, float]:
+        """``(pause, clearance)``: the paths' total duration [s] and the smallest
+        robot-robot clearance along them (sampled) [m]."""
+        pause, clearance = 0.0, np.inf
+        for path in self.repositioning_paths(schedule):
+            pause += path.duration
+            for t in np.linspace(0.0, path.duration, samples):
+                c = path.targets(t)
+                d = np.linalg.norm(c[:, None] - c[None], axis=2)
+                d[np.diag_indices(self.n)] = np.inf
+                clearance = min(clearance, float(d.min()) - 2 * self.problem.robot_radius)
+        return pause, clearance
 
     def random_initial_theta(self, rng: np.random.Generator) -> np.ndarray:
         """A random ordered configuration whose cyclic gaps all exceed eq. 8's eps."""
@@ -524,9 +565,11 @@ def optimize_contacts(
             scenario, starts=starts, workers=workers, with_baseline=with_baseline
         )
     if scenario.optimizer.segments > 1 and initial_theta is None:
-        # a schedule starts from the fixed contacts' optimum: never worse than it
+        # a schedule starts from the fixed contacts' optimum (to WARM_START_TOLERANCE: it
+        # is only a start), so it is never worse than fixed contacts but for the travel
+        tolerance = max(scenario.optimizer.tolerance, WARM_START_TOLERANCE)
         initial_theta = optimize_contacts(
-            replace(scenario, optimizer={"segments": 1}),
+            replace(scenario, optimizer={"segments": 1, "tolerance": tolerance}),
             starts=starts,
             workers=workers,
             with_baseline=False,
