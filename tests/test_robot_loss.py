@@ -55,6 +55,11 @@ def test_a_braked_robot_is_lost_after_the_loss_time_and_a_moving_one_never():
                 timer, commands, velocity, working, dt=dt, loss_time=loss_time
             )
             assert not lost.any() and np.all(timer == 0.0)
+    # a robot that moves (with an object off its reference), though not as expected
+    drifting = velocities.copy()
+    drifting[:2] = [0.0, 0.02]  # 2 cm/s across its expected velocity
+    timer, lost = loss_update(np.zeros(3), commands, drifting, working, dt=dt, loss_time=0.0)
+    assert not lost.any() and timer[0] == 0.0
     # a robot already lost is not found again
     timer, lost = loss_update(
         np.array([1.0, 0, 0]),

@@ -11,16 +11,20 @@ its *expected velocity* ``e_i``, the command less the part that presses
 (``u_i - K_VR R_o R_ci f_ci + w_i n_i``: a robot pressing as commanded in sticking
 contact moves at ``e_i``, about its contact point's velocity), and its velocity ``v_i``
 (wheel odometry). Its *progress* is ``p_i = v_i . e_i / |e_i|^2``. A robot is *suspect*
-on a tick when it is expected to move, ``|e_i| >= LOSS_MIN_COMMAND``, and makes at most
-``LOSS_PROGRESS`` progress, while another working robot does follow (expected to move,
-progress at least ``FOLLOW_PROGRESS``); it is declared *lost* after ``loss_time``
-seconds of consecutive suspect ticks. A braked robot's progress is about 0. When the
-object is stuck every pushing robot stalls: then none follows and none is suspect.
+on a tick when it is expected to move, ``|e_i| >= LOSS_MIN_COMMAND``, but hardly moves,
+``|v_i| <= LOSS_MAX_SPEED``, and makes at most ``LOSS_PROGRESS`` progress, while another
+working robot does follow (expected to move, progress at least ``FOLLOW_PROGRESS``); it
+is declared *lost* after ``loss_time`` seconds of consecutive suspect ticks. A braked
+robot stands still. When the object is stuck every pushing robot stalls: then none
+follows and none is suspect; a robot that moves with an object that is off its
+reference (``e_i`` is computed from the desired motion) is not suspect either.
 
 Measured while building it: progress against the raw command ``u_i`` declared a working
 robot pressing with 1.9 N lost on figure_eight_3 (its command is then mostly the force
 term), and the speed ratio ``|v_i| / |u_i|`` without the second condition declared one
-lost on paper_polynomial_3 (pressing with 5 N against a slow object).
+lost on paper_polynomial_3 (pressing with 5 N against a slow object), and without the
+speed bound a robot moving at 2 cm/s with an object that had left its path was found
+lost there.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 LOSS_MIN_COMMAND = 0.01  # a robot expected to move slower than this is never suspect [m/s]
 LOSS_PROGRESS = 0.25  # ... nor one achieving more than this share of its expected velocity [-]
 FOLLOW_PROGRESS = 0.5  # a robot achieving this share of its expected velocity follows [-]
+LOSS_MAX_SPEED = 0.005  # a robot moving faster than this is never suspect [m/s]
 
 
 def loss_update(suspect_time, expected, velocities, working, *, dt: float, loss_time: float):
@@ -47,7 +52,8 @@ def loss_update(suspect_time, expected, velocities, working, *, dt: float, loss_
     progress = (v[:, 0] * u[:, 0] + v[:, 1] * u[:, 1]) / np.maximum(speed_u2, 1e-12)
     follows = asked & (progress >= FOLLOW_PROGRESS)
     others_follow = follows.sum() - follows > 0  # some robot other than i follows
-    suspect = asked & (progress <= LOSS_PROGRESS) & others_follow
+    still = v[:, 0] ** 2 + v[:, 1] ** 2 <= LOSS_MAX_SPEED**2
+    suspect = asked & still & (progress <= LOSS_PROGRESS) & others_follow
     timer = np.where(suspect, np.asarray(suspect_time) + dt, 0.0)
     return timer, suspect & (timer >= loss_time - 1e-9)
 
