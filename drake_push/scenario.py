@@ -478,9 +478,15 @@ def validate(s: Scenario) -> None:
             "optimizer.max_segments",
             f"must be an integer in [1, {MAX_SEGMENTS}], got {opt.max_segments}",
         )
-    if opt.segments > opt.knots or opt.max_segments > opt.knots:
+    if opt.segments > opt.knots:
         raise ConfigError(
-            "optimizer.segments", f"at most optimizer.knots = {opt.knots} segments, got more"
+            "optimizer.segments",
+            f"must be at most optimizer.knots = {opt.knots}, got {opt.segments}",
+        )
+    if opt.segments == 0 and opt.max_segments > opt.knots:
+        raise ConfigError(
+            "optimizer.max_segments",
+            f"must be at most optimizer.knots = {opt.knots} (segments: 0), got {opt.max_segments}",
         )
     _non_negative("optimizer.travel_weight", opt.travel_weight, "1/m^2")
     _theta_list("baseline_theta", s.baseline_theta, r.count)

@@ -176,7 +176,13 @@ class PushingSimulation:
             self.scenario, self.theta, logs, self.task_start_time(), self.built.task.duration
         )
         if "contact_events" in logs:
-            metrics.update(loss_metrics(self.scenario, logs, self.drop_robot))
+            failure = self.built.systems.get("actuator_failure")
+            failed_at = (
+                failure.failure_time(failure.GetMyContextFromRoot(self.context))
+                if failure is not None
+                else None
+            )
+            metrics.update(loss_metrics(self.scenario, logs, self.drop_robot, failed_at))
             replan = self.built.systems["phase_supervisor"].last_replan
             if replan is not None:
                 metrics["replan_theta"] = replan.theta.tolist()
@@ -212,7 +218,7 @@ def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None
     return int(i), float(tau)
 
 
-def loss_metrics(scenario: Scenario, logs, drop_robot) -> dict:
+def loss_metrics(scenario: Scenario, logs, drop_robot, failed_at=None) -> dict:
     """Robot-loss and schedule figures: which robots were found lost and when, the
     detection delay after the injected failure, re-plan wall time, the time the clock
     stood still and the segment switches made."""
@@ -228,27 +234,29 @@ def loss_metrics(scenario: Scenario, logs, drop_robot) -> dict:
     }
     if drop_robot is not None:
         i, tau = drop_robot
-        starts = logs["task_start_time"][:, 0]
-        first = starts[np.isfinite(starts)]
-        failure = float(first[0]) + tau if len(first) else np.nan
+        failed = failed_at is not None and np.isfinite(failed_at)
         out["drop_robot"] = [i, tau]
-        out["detection_delay_s"] = float(lost_at[i] - failure) if np.isfinite(lost_at[i]) else None
+        out["failure_time_s"] = float(failed_at) if failed else None  # simulated time
+        found = failed and np.isfinite(lost_at[i])
+        out["detection_delay_s"] = float(lost_at[i] - failed_at) if found else None
     return out
 
 
 def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: float) -> dict:
     """SPEC section 8 metrics over the task window ``[start, start + duration]``.
 
-    With a robot lost, the task clock stood still while the others re-positioned: the
-    window then runs from the first start to ``start + duration`` (``start`` the last,
-    shifted by the pauses), and a robot counts as out of contact only while pushing
-    (phase 1) and, for a lost robot, only until it was found lost."""
+    With a robot lost or a contact schedule, the task clock stood still while robots
+    re-positioned: the window then runs from the first start to ``start + duration``
+    (``start`` the last, shifted by the pauses) and keeps the pushing samples (phase 1)
+    only, and a lost robot counts as out of contact only until it was found lost."""
     t = logs["time"]
     n = scenario.robots.count
     starts = logs["task_start_time"][:, 0]
     first = starts[np.isfinite(starts)]
     begin = float(first[0]) if len(first) else start
     window = (t >= begin) & (t <= start + duration + 1e-9)
+    if "contact_events" in logs and logs["contact_events"][-1, n + 1] > 0:
+        window &= logs["phase"][:, 0] == 1.0  # the clock stood still: pushing samples only
     if not np.any(window):
         raise SimulationError("the task never started: no samples in the task window")
     desired, actual = logs["desired_pose"][window], logs["true_pose"][window]

@@ -157,8 +157,9 @@ def test_free_arcs_leave_out_contacts_that_meet_an_obstacle_later():
 
 # -- re-positioning paths ----------------------------------------------------------------
 def test_repositioning_paths_go_out_around_and_in_without_crossing():
-    start, end = np.array([5.2, 4.2, 3.1]), np.array([5.0, 4.6, 3.3])
+    start, end = np.array([5.2, 4.2, 3.1]), np.array([5.0, 4.5, 3.2])
     path = RepositioningPath(SHAPE, R, start, end, standoff=0.03, speed=0.05)
+    assert not path.sequential  # together: nobody comes within 2 r on the way
     out, around, back = path.durations
     assert out == pytest.approx(0.6) and back == pytest.approx(0.6)
     places = lambda a: SHAPE.contact(a, R).p_BR  # noqa: E731
@@ -176,11 +177,29 @@ def test_repositioning_paths_go_out_around_and_in_without_crossing():
     # never inside the contact curve: every target is a contact place pushed outwards
     ellipse = (points[..., 0] / (0.5 + R)) ** 2 + (points[..., 1] / (0.2 + R)) ** 2
     assert ellipse.min() >= 0.97  # the centre curve is not an ellipse: a few % inside at most
-    # never closer than at the ends (the order is kept)
+    # the order is kept: every angular gap moves between its values at the ends
     d = lambda p, i, j: np.linalg.norm(p[..., i, :] - p[..., j, :], axis=-1)  # noqa: E731
-    for i, j in ((0, 1), (1, 2)):
-        ends = min(d(places(start), i, j), d(places(end), i, j))
-        assert d(points, i, j).min() >= ends - 1e-9
+    assert min(d(points, 0, 1).min(), d(points, 1, 2).min()) - 2 * R == pytest.approx(
+        path.clearance, abs=2e-3
+    )
+    assert path.clearance > 0
+
+
+def test_robots_that_would_meet_on_the_way_move_one_after_the_other():
+    # two robots moving the same way: apart at both ends, 45 mm into each other mid-way
+    start, end = np.array([5.837, 5.601]), np.array([3.538, 3.248])
+    ends = min(np.linalg.norm(np.subtract(*SHAPE.contact(a, R).p_BR)) - 2 * R for a in (start, end))
+    assert ends > 0
+    path = RepositioningPath(SHAPE, R, start, end, standoff=0.03, speed=0.05)
+    assert path.sequential
+    times = np.linspace(0.0, path.duration, 2001)
+    points = np.array([path.targets(t) for t in times])
+    gap = np.linalg.norm(points[:, 0] - points[:, 1], axis=1) - 2 * R
+    assert gap.min() >= ends - 1e-6 and gap.min() == pytest.approx(path.clearance, abs=2e-3)
+    # the clockwise movers' foremost (robot 1, the smaller angle) goes first
+    moved = np.linalg.norm(points - points[0], axis=2) > 1e-9  # (T, 2)
+    assert np.argmax(moved[:, 1]) < np.argmax(moved[:, 0])
+    assert np.allclose(points[-1], SHAPE.contact(end, R).p_BR)
     assert np.allclose(path.velocities(path.duration + 1.0), 0.0)
 
 
@@ -262,6 +281,8 @@ def test_a_robot_lost_mid_task_is_detected_and_the_others_finish_the_task(paper)
     m, logs = result.metrics, result.logs
     assert m["robots_lost"] == [0]
     assert 0.25 - 1e-9 <= m["detection_delay_s"] <= 0.6
+    # the failure's simulated time is the first start plus 20 s of task (no pause before)
+    assert m["failure_time_s"] == pytest.approx(m["task_start_time_s"] + 20.0, abs=0.01)
     assert m["pause_time_s"] > 0.5 and m["replan_wall_time_s"] > 0
     assert np.isnan(m["replan_theta"][0])
     assert m["rms_position_error_m"] < 0.03 and m["min_robot_clearance_m"] > 0
@@ -277,8 +298,13 @@ def test_a_robot_lost_mid_task_is_detected_and_the_others_finish_the_task(paper)
     assert np.all(logs["velocity_commands"][after][:, :2] == 0.0)
     forces = np.linalg.norm(logs["achieved_forces"].reshape(len(t), 3, 2), axis=2)
     assert forces[t > lost_at + 1.0, 0].max() < 0.02
-    # the task window includes the pause: from the first start to the last start + T
+    # the task window includes the pause: from the first start to the last start + T,
+    # and its time averages keep the pushing samples only
     assert m["task_start_time_s"] < logs["task_start_time"][-1, 0] - 0.5
+    window = (t >= m["task_start_time_s"]) & (t <= logs["task_start_time"][-1, 0] + 40.0)
+    pushing = window & (phase == 1.0)
+    e = np.linalg.norm(logs["desired_pose"][:, :2] - logs["true_pose"][:, :2], axis=1)
+    assert m["rms_position_error_m"] == pytest.approx(np.sqrt(np.mean(e[pushing] ** 2)))
 
 
 @pytest.mark.slow

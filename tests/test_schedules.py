@@ -188,3 +188,18 @@ def test_the_closed_loop_follows_a_schedule_and_re_positions_between_segments():
     # the switch happens at the switch time of the task clock
     start = m["task_start_time_s"]
     assert logs["time"][first] - start == pytest.approx(plan.switch_times[0], abs=0.05)
+
+
+@pytest.mark.slow
+def test_a_robot_lost_while_the_robots_re_position_is_re_planned_without():
+    # the failure at the switch time: it is found on the way to segment 1's contacts,
+    # the others re-plan (fixed contacts for the rest) and the task completes
+    s = replace(load_scenario("paper_bspline_3"), optimizer={"segments": 2})
+    plan = optimize_contacts(s, with_baseline=False)
+    sim = PushingSimulation(s, plan.segment_theta, drop_robot=(0, plan.switch_times[0]))
+    sim.run()
+    m = sim.result().metrics
+    assert m["robots_lost"] == [0] and m["segment_switches"] == 1
+    assert m["failure_time_s"] is not None
+    assert 0.25 - 1e-9 <= m["detection_delay_s"] <= 0.6
+    assert np.isnan(m["replan_theta"][0]) and m["rms_position_error_m"] < 0.03

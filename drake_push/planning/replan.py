@@ -15,7 +15,7 @@ the free arcs are screened by a few inner iterations and the program is solved a
 from the best; the cheaper plan is kept. Every working robot must stay in the *free arc* it is
 in now: the angles whose robot centre, at the contact and all the way out to the
 re-positioning standoff, keeps ``2 r + clearance_margin`` from every lost robot. A robot
-that re-positions along its own arc (:mod:`drake_push.systems.repositioning`) then never
+that re-positions along its own arc (:mod:`drake_push.planning.repositioning`) then never
 passes a lost robot, and the cyclic order of eq. 8 keeps it from crossing the others.
 """
 
@@ -95,8 +95,9 @@ def free_arcs(
             raise ValueError(f"robot {i}'s angle {t:.3f} rad is within {need:.3f} m of an obstacle")
         up = blocked(t + ks * step, obstacles_B, offsets)
         down = blocked(t - ks * step, obstacles_B, offsets)
-        k_up = np.argmax(up) - 1 if up.any() else ARC_SAMPLES // 2  # last free sample
-        k_down = np.argmax(down) - 1 if down.any() else ARC_SAMPLES // 2
+        # the last free sample on each side (up[k] is the sample k + 1 steps away)
+        k_up = np.argmax(up) if up.any() else ARC_SAMPLES // 2
+        k_down = np.argmax(down) if down.any() else ARC_SAMPLES // 2
         if up.any() != down.any():  # blocked on one side only: the arc runs round to it
             k_up, k_down = (
                 (k_up, ARC_SAMPLES - 2 - k_up)
@@ -171,6 +172,7 @@ class Replanner:
             X_d=X_d,
             dt=max(T - tau, 1e-3) / self.knots,
             r=np.full(2 * n_working, self.base.r[0]),
+            segments=None,  # the rest of the task with fixed contacts (a schedule ends)
         )
 
     def replan(self, tau: float, pose, theta, working, robot_positions) -> ReplanResult:
@@ -212,7 +214,12 @@ class Replanner:
             robots={"count": n_working},
             baseline_theta=[],
             paper_theta=[],
-            optimizer={"knots": self.knots, "tolerance": self.tolerance, "initial_theta": []},
+            optimizer={
+                "knots": self.knots,
+                "tolerance": self.tolerance,
+                "initial_theta": [],
+                "segments": 1,
+            },
         )
         problem = self.problem(tau, pose, n_working)
         optimizer = ContactOptimizer(scenario, problem, theta_bounds=bounds)

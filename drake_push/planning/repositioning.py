@@ -11,17 +11,28 @@ together, in the object frame B:
 
 Outside the contact curve the robots never touch the object. Sharing ``sigma`` keeps
 the cyclic order: every angular gap ``theta_i - theta_j`` moves linearly between its
-values at the ends, so robots whose angles are ordered at both ends (eq. 8) never cross,
-and a robot stays between the ends of its own move (within its free arc:
-:func:`drake_push.planning.replan.free_arcs`). Stage durations make the robot with the longest
+values at the ends, so robots whose angles are ordered at both ends (eq. 8) never pass
+each other, and a robot stays between the ends of its own move (within its free arc:
+:func:`drake_push.planning.replan.free_arcs`). The *distance* between two robots is not
+linear in the angles, though (an ellipse's arc per radian varies): two robots moving
+the same way can come closer mid-way than at either end. When the synchronous move,
+sampled, would bring two robots within ``2 r`` of each other, the robots move one after
+the other instead (:attr:`sequential`): those moving counter-clockwise first, the
+foremost first, then those moving clockwise, the foremost first, each while the others
+wait at their ends. A robot then passes only robots that are at their ends, which the
+order keeps ahead of or behind its whole way. :attr:`clearance` is the smallest
+robot-robot clearance of the move used (sampled).
+
+Stage durations make the robot with the longest
 way move at ``speed`` on average: ``standoff / speed`` out and in, ``max_i L_i / speed``
 around, with ``L_i`` the length of robot ``i``'s arc of the offset curve (the angle moves
-at a constant rate, so the speed along the curve varies by a few per cent).
+at a constant rate, so the speed along the curve varies by a few per cent); one after
+the other, each robot's own ``L_i / speed``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,21 +51,58 @@ class RepositioningPath:
     end: np.ndarray  # b_i [rad]
     standoff: float  # [m], > 0
     speed: float  # mean speed of the robot with the longest way [m/s], > 0
+    sequential: bool = field(init=False)  # one robot after the other (see above)
+    clearance: float = field(init=False)  # smallest robot-robot clearance on the way [m]
+    _order: tuple = field(init=False, repr=False)  # sequential: the robots in turn
 
-    @property
-    def durations(self) -> tuple[float, float, float]:
-        """Out, around and in [s]."""
+    def __post_init__(self):
+        object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
+        object.__setattr__(self, "end", np.asarray(self.end, dtype=float))
+        object.__setattr__(self, "_order", ())
+        object.__setattr__(self, "sequential", False)
+        object.__setattr__(self, "clearance", self._sampled_clearance())
+        if self.clearance < 0:
+            step = self.end - self.start
+            moving = np.flatnonzero(np.abs(step) > 1e-12)
+            ccw = sorted((i for i in moving if step[i] > 0), key=lambda i: -self.start[i])
+            cw = sorted((i for i in moving if step[i] < 0), key=lambda i: self.start[i])
+            object.__setattr__(self, "_order", tuple(ccw + cw))
+            object.__setattr__(self, "sequential", True)
+            object.__setattr__(self, "clearance", self._sampled_clearance())
+
+    def _arcs(self) -> np.ndarray:
+        """Each robot's way round at the standoff [m], (n,)."""
         s = np.linspace(0.0, 1.0, ARC_POINTS)
         angles = self.start[:, None] + s[None, :] * (self.end - self.start)[:, None]
         curve = self._centres(angles.ravel(), self.standoff).reshape(len(self.start), -1, 2)
-        arc = np.sum(np.linalg.norm(np.diff(curve, axis=1), axis=2), axis=1)
+        return np.sum(np.linalg.norm(np.diff(curve, axis=1), axis=2), axis=1)
+
+    @property
+    def durations(self) -> tuple[float, float, float]:
+        """Out, around and in [s] of the synchronous move."""
         edge = self.standoff / self.speed
-        return edge, float(arc.max(initial=0.0)) / self.speed, edge
+        return edge, float(self._arcs().max(initial=0.0)) / self.speed, edge
 
     @property
     def duration(self) -> float:
         """The whole move [s]."""
+        if self.sequential:
+            edge = self.standoff / self.speed
+            arcs = self._arcs()
+            return float(sum(2 * edge + arcs[i] / self.speed for i in self._order))
         return float(sum(self.durations))
+
+    def _sampled_clearance(self, samples: int = 200) -> float:
+        n = len(self.start)
+        if n < 2:
+            return float("inf")
+        closest = np.inf
+        for t in np.linspace(0.0, self.duration, samples):
+            c = self.targets(t)
+            d = np.linalg.norm(c[:, None] - c[None], axis=2)
+            d[np.diag_indices(n)] = np.inf
+            closest = min(closest, float(d.min()))
+        return closest - 2 * self.radius
 
     def _centres(self, angles: np.ndarray, offset) -> np.ndarray:
         geo = self.shape.contact(angles, self.radius)
@@ -62,6 +110,8 @@ class RepositioningPath:
 
     def targets(self, t: float) -> np.ndarray:
         """The robot centres (B) [m], (n, 2), ``t`` [s] into the move (held at the ends)."""
+        if self.sequential:
+            return self._sequential_targets(t)
         out, around, _ = self.durations
         if t < out:
             angles, offset = self.start, self.standoff * max(t, 0.0) / out
@@ -72,6 +122,29 @@ class RepositioningPath:
             rest = min(max(self.duration - t, 0.0) / out, 1.0)
             angles, offset = self.end, self.standoff * rest
         return self._centres(np.asarray(angles, dtype=float), np.full(len(self.start), offset))
+
+    def _sequential_targets(self, t: float) -> np.ndarray:
+        angles, offsets = self.start.copy(), np.zeros(len(self.start))
+        edge = self.standoff / self.speed
+        arcs = self._arcs()
+        begin = 0.0
+        for i in self._order:
+            around = arcs[i] / self.speed
+            local = t - begin
+            if local >= 2 * edge + around:  # done: at its end
+                angles[i] = self.end[i]
+            elif local >= 0.0:  # moving
+                if local < edge:
+                    offsets[i] = self.standoff * local / edge
+                elif local < edge + around:
+                    sigma = (local - edge) / around if around > 0 else 1.0
+                    angles[i] = self.start[i] + sigma * (self.end[i] - self.start[i])
+                    offsets[i] = self.standoff
+                else:
+                    angles[i] = self.end[i]
+                    offsets[i] = self.standoff * (2 * edge + around - local) / edge
+            begin += 2 * edge + around
+        return self._centres(angles, offsets)
 
     def velocities(self, t: float, dt: float = 1e-3) -> np.ndarray:
         """d targets / dt (B) [m/s], (n, 2), a central difference (zero after the end)."""

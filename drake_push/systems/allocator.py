@@ -208,8 +208,10 @@ class ContactForceAllocator(LeafSystem):
             lam = full
         if ok:
             discrete_state.set_value(self._lam_state, lam)
-        else:
-            lam = context.get_discrete_state(self._lam_state).get_value()
+        else:  # keep the last Lambda (of the working robots only, after a change)
+            last = context.get_discrete_state(self._lam_state).get_value()
+            lam = np.zeros_like(last)
+            lam[self._columns] = last[self._columns]
             failures = context.get_discrete_state(self._failures_state).get_value()
             discrete_state.set_value(self._failures_state, failures + 1)
         forces = self._Fhat @ lam

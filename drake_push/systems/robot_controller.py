@@ -330,9 +330,10 @@ class RobotController(LeafSystem):
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             u = u - outward[:, None] * n_W + v_c + self._kv * f_W
             pressing = self._kv * f_W - (0.0 if keep is None else keep[:, None]) * n_W
-        return self._separate_and_saturate(p, u), pressing
+        u, scale = self._separate_and_saturate(p, u, with_scale=True)
+        return u, pressing * scale[:, None]  # the pressing part is saturated with u
 
-    def _separate_and_saturate(self, p, u) -> np.ndarray:
+    def _separate_and_saturate(self, p, u, with_scale: bool = False):
         if self._separation > 0:
             # robots never touch: push apart any pair closer than 2 r + separation
             d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
@@ -343,7 +344,8 @@ class RobotController(LeafSystem):
                 rate = np.divide(overlap, dist, out=np.zeros_like(dist), where=dist > 1e-9)
                 u = u + SEPARATION_GAIN * np.einsum("ij,ijk->ik", rate, d)
         speed = np.sqrt(np.sum(u * u, axis=1))
-        return u * np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))[:, None]
+        scale = np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
+        return (u * scale[:, None], scale) if with_scale else u * scale[:, None]
 
     def _use_contacts(self, angles) -> None:
         """The contact geometry for the supervisor's ``angles`` (a memo keyed by them;

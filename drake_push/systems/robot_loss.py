@@ -74,8 +74,8 @@ class ActuatorFailure(LeafSystem):
 
     ``commands`` are 2 per robot (velocity commands [m/s] or wheel speeds [rad/s]).
     The task time is ``t - task_start_time``; the failure is permanent once it starts
-    (a later pause of the task clock does not revive the robot): the time it starts is
-    kept in the state.
+    (a later pause of the task clock does not revive the robot): the simulated time it
+    started (NaN before) is kept in the state (:meth:`failure_time`).
     """
 
     def __init__(self, num_robots: int, *, robot: int, task_time: float, period: float):
@@ -85,7 +85,7 @@ class ActuatorFailure(LeafSystem):
         self._robot, self._task_time = robot, task_time
         self._commands = self.DeclareVectorInputPort("commands", 2 * num_robots)
         self._start = self.DeclareVectorInputPort("task_start_time", 1)
-        self._failed_state = self.DeclareDiscreteState(1)  # 1 once the actuators died
+        self._failed_state = self.DeclareDiscreteState([np.nan])  # when they died [s]
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._output = self.DeclareVectorOutputPort(
@@ -101,13 +101,19 @@ class ActuatorFailure(LeafSystem):
     def get_delivered_commands_output_port(self):
         return self._output
 
+    def failure_time(self, context) -> float:
+        """The simulated time the actuators died [s] (NaN while they work)."""
+        return float(context.get_discrete_state(self._failed_state).get_value()[0])
+
     def failed(self, context) -> bool:
-        return context.get_discrete_state(self._failed_state).get_value()[0] > 0
+        return np.isfinite(self.failure_time(context))
 
     def _update(self, context, discrete_state):
         start = self._start.Eval(context)[0]
-        if np.isfinite(start) and context.get_time() - start >= self._task_time - 1e-9:
-            discrete_state.set_value(self._failed_state, [1.0])
+        if self.failed(context) or not np.isfinite(start):
+            return
+        if context.get_time() - start >= self._task_time - 1e-9:
+            discrete_state.set_value(self._failed_state, [context.get_time()])
 
     def _calc(self, context, output: BasicVector):
         u = self._commands.Eval(context).copy()

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_push.errors import SimulationError
 from drake_push.model.dynamics import wrap_angle
 from drake_push.model.shapes import Shape
 from drake_push.planning.replan import Replanner
@@ -20,6 +21,8 @@ from drake_push.systems.robot_controller import (
     start_headings,
 )
 from drake_push.systems.robot_loss import loss_update
+
+REPOSITION_TIMEOUT = 120.0  # a re-positioning that lasts longer is an error [s]
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,10 @@ class PhaseSupervisor(LeafSystem):
       re-plan is for the rest of the task);
     - *re-position* (2): the clock stands still (``task_start_time`` follows ``t -
       tau``) until every working robot is within ``tolerance`` of its new place; then
-      push again, the clock going on from ``tau``.
+      push again, the clock going on from ``tau``. A robot found lost on its way (the
+      detection runs here too) makes the others re-plan from where they are; a
+      re-positioning that lasts ``REPOSITION_TIMEOUT`` raises ``SimulationError``.
+      The robots' suspect times start again at every switch and every resume.
 
     The supervisor is thus the source of the contact set in use: ``contact_angles``
     (n) [rad] (NaN for a lost robot), ``working_robots`` (n) 1 or 0, and
@@ -204,6 +210,9 @@ class PhaseSupervisor(LeafSystem):
             if self._schedule is not None:
                 self._follow_schedule(context, discrete_state)
         elif phase == PHASE_REPOSITION:
+            # a robot can fail on its way too: re-plan from here (the clock stays paused)
+            if self._loss is not None and self._detect(context, discrete_state):
+                return
             self._reposition(context, discrete_state)
 
     def _detect(self, context, discrete_state):
@@ -239,10 +248,15 @@ class PhaseSupervisor(LeafSystem):
         return True
 
     def _switch(self, context, discrete_state, angles, tau) -> None:
-        """Stops the clock at task time ``tau`` and re-positions to ``angles``."""
+        """Stops the clock at task time ``tau`` (it may stand still already) and
+        re-positions to ``angles``; the robots' suspect times start again."""
+        paused_at = self._state(context, self._paused_state)[1]
+        if not np.isfinite(paused_at):
+            paused_at = context.get_time()
         discrete_state.set_value(self._angles_state, angles)
-        discrete_state.set_value(self._paused_state, [tau, context.get_time()])
+        discrete_state.set_value(self._paused_state, [tau, paused_at])
         discrete_state.set_value(self._phase_state, [PHASE_REPOSITION])
+        discrete_state.set_value(self._suspect_state, np.zeros(self._n))
 
     def _follow_schedule(self, context, discrete_state) -> None:
         times, rows = self._schedule
@@ -269,3 +283,10 @@ class PhaseSupervisor(LeafSystem):
             discrete_state.set_value(self._events_state, report)
             discrete_state.set_value(self._paused_state, [np.nan, np.nan])
             discrete_state.set_value(self._phase_state, [PHASE_PUSH])
+            discrete_state.set_value(self._suspect_state, np.zeros(self._n))
+        elif t - paused_at > REPOSITION_TIMEOUT:
+            late = np.flatnonzero(working & (np.linalg.norm(error, axis=1) >= self._tolerance))
+            raise SimulationError(
+                f"re-positioning did not end within {REPOSITION_TIMEOUT:g} s: robot(s) "
+                f"{late.tolist()} not at their new places"
+            )
