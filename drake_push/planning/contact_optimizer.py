@@ -57,6 +57,7 @@ from drake_push.scenario import OptimizerConfig, Scenario, replace
 
 TRACKABLE_PLAN_RMS = 0.01  # a plan predicting at most this RMS error is trackable (SPEC 9) [m]
 WARM_START_TOLERANCE = 1e-4  # of the fixed-contacts solve that warm-starts a schedule [-]
+WARM_START_MIN_KNOTS = 10  # ... on a quarter of the knots, at least this many [-]
 
 
 def default_baseline(n: int) -> np.ndarray:
@@ -565,11 +566,18 @@ def optimize_contacts(
             scenario, starts=starts, workers=workers, with_baseline=with_baseline
         )
     if scenario.optimizer.segments > 1 and initial_theta is None:
-        # a schedule starts from the fixed contacts' optimum (to WARM_START_TOLERANCE: it
-        # is only a start), so it is never worse than fixed contacts but for the travel
-        tolerance = max(scenario.optimizer.tolerance, WARM_START_TOLERANCE)
+        # a schedule starts from the fixed contacts' optimum, found on a coarser grid
+        # (a quarter of the knots) to WARM_START_TOLERANCE: it is only a start. Measured
+        # on hairpin_3, figure_eight_3 and paper_bspline_3: the same 2-segment optimum
+        # as from the full-grid one, in a third to a half of the time in all.
+        opt = scenario.optimizer
+        warm = {
+            "segments": 1,
+            "tolerance": max(opt.tolerance, WARM_START_TOLERANCE),
+            "knots": max(WARM_START_MIN_KNOTS, opt.knots // 4),
+        }
         initial_theta = optimize_contacts(
-            replace(scenario, optimizer={"segments": 1, "tolerance": tolerance}),
+            replace(scenario, optimizer=warm),
             starts=starts,
             workers=workers,
             with_baseline=False,
