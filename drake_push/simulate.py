@@ -301,9 +301,8 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
         return float(np.sqrt(np.mean(np.square(x))))
 
     # out of contact: over the pushing samples, and for a lost robot until it was lost
-    counted = np.ones_like(forces, dtype=bool)
+    counted = np.ones_like(forces, dtype=bool)  # (the window keeps pushing samples)
     if "contact_events" in logs:
-        counted &= (logs["phase"][window, 0] == 1.0)[:, None]
         lost_at = logs["contact_events"][-1, :n]
         counted &= ~(t[window][:, None] >= np.where(np.isfinite(lost_at), lost_at, np.inf))
     out_of_contact = np.sum((forces < CONTACT_THRESHOLD_N) & counted, axis=0) / np.maximum(
