@@ -110,8 +110,13 @@ class RepositioningPath:
 
     def targets(self, t: float) -> np.ndarray:
         """The robot centres (B) [m], (n, 2), ``t`` [s] into the move (held at the ends)."""
+        return self._centres(*self.angles_and_offsets(t))
+
+    def angles_and_offsets(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot's contact angle [rad] and distance out along its normal [m], (n,)
+        each, ``t`` [s] into the move."""
         if self.sequential:
-            return self._sequential_targets(t)
+            return self._sequential(t)
         out, around, _ = self.durations
         if t < out:
             angles, offset = self.start, self.standoff * max(t, 0.0) / out
@@ -121,9 +126,9 @@ class RepositioningPath:
         else:
             rest = min(max(self.duration - t, 0.0) / out, 1.0)
             angles, offset = self.end, self.standoff * rest
-        return self._centres(np.asarray(angles, dtype=float), np.full(len(self.start), offset))
+        return np.asarray(angles, dtype=float), np.full(len(self.start), offset)
 
-    def _sequential_targets(self, t: float) -> np.ndarray:
+    def _sequential(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         angles, offsets = self.start.copy(), np.zeros(len(self.start))
         edge = self.standoff / self.speed
         arcs = self._arcs()
@@ -144,7 +149,7 @@ class RepositioningPath:
                     angles[i] = self.end[i]
                     offsets[i] = self.standoff * (2 * edge + around - local) / edge
             begin += 2 * edge + around
-        return self._centres(angles, offsets)
+        return angles, offsets
 
     def velocities(self, t: float, dt: float = 1e-3) -> np.ndarray:
         """d targets / dt (B) [m/s], (n, 2), a central difference (zero after the end)."""

@@ -178,7 +178,9 @@ class RobotController(LeafSystem):
     :class:`~drake_push.planning.repositioning.RepositioningPath` from the angles in
     use to the new ones (``reposition = (standoff, speed)``), around the resting object
     (at its estimated pose): ``u_i = v_path + REPOSITION_GAIN (p_path - p_i)``, with the
-    separation term and the saturation above; the allocated forces are ignored.
+    separation term and the saturation above; the allocated forces are ignored. New
+    contacts mid-way (a robot lost on its way) start a new move from the angles the
+    robots have reached.
 
     The contact keeper's force ``k_d (u_i - v_i)`` is a holonomic robot's. For a
     differential robot ``u_i`` drives the point ``d`` ahead of the axle while ``v_i`` is
@@ -240,8 +242,8 @@ class RobotController(LeafSystem):
         self._working = self.DeclareVectorInputPort("working_robots", n)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
         self._expected_state = self.DeclareDiscreteState(2 * n)  # u less its pressing part
-        # [start time of the move (NaN: none), the angles the move started from (n)]
-        self._move_state = self.DeclareDiscreteState(np.full(n + 1, np.nan))
+        # [start time of the move (NaN: none), the angles it goes from (n) and to (n)]
+        self._move_state = self.DeclareDiscreteState(np.full(2 * n + 1, np.nan))
         self._in_use_state = self.DeclareDiscreteState(np.asarray(contacts.theta, dtype=float))
         self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
         self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
@@ -367,13 +369,19 @@ class RobotController(LeafSystem):
 
     def _repositioning(self, context, discrete_state, angles, working) -> np.ndarray:
         """Commands along the re-positioning paths (working robots; 0 for the others)."""
+        n = self._n
         move = context.get_discrete_state(self._move_state).get_value().copy()
+        end = np.where(working, angles, 0.0)
         if np.isnan(move[0]):  # the first tick of the move: from the angles in use
-            move[0] = context.get_time()
-            move[1:] = context.get_discrete_state(self._in_use_state).get_value()
+            start = context.get_discrete_state(self._in_use_state).get_value()
+            move = np.concatenate([[context.get_time()], np.where(working, start, 0.0), end])
             discrete_state.set_value(self._move_state, move)
-        start = np.where(working, move[1:], 0.0)
-        path = self._path(start, np.where(working, angles, 0.0))
+        elif not np.array_equal(move[1 + n :], end):  # new contacts mid-way (a robot lost)
+            now = self._path(move[1 : 1 + n], move[1 + n :])
+            here, _ = now.angles_and_offsets(context.get_time() - move[0])
+            move = np.concatenate([[context.get_time()], np.where(working, here, 0.0), end])
+            discrete_state.set_value(self._move_state, move)
+        path = self._path(move[1 : 1 + n], move[1 + n :])
         pose = self._pose.Eval(context)
         R_o = rotation(pose[2])
         elapsed = context.get_time() - move[0]
@@ -396,7 +404,7 @@ class RobotController(LeafSystem):
                 discrete_state.set_value(self._keep_state, np.zeros(self._n))
                 discrete_state.set_value(self._in_use_state, angles)
                 return
-            discrete_state.set_value(self._move_state, np.full(self._n + 1, np.nan))
+            discrete_state.set_value(self._move_state, np.full(2 * self._n + 1, np.nan))
             discrete_state.set_value(self._in_use_state, angles)
             if not working.all():
                 self._update_push(context, discrete_state, phase, working)
