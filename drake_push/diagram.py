@@ -11,6 +11,13 @@
 The plant (:mod:`drake_push.sim.plant`) holds the floor, the object and the robots;
 :class:`ContactForceMeter` reads the achieved forces from its contact results.
 
+With the robot-loss detection (``controller.loss_time`` > 0, holonomic robots: the
+default) or a contact schedule (``theta`` of shape (K, n)), the supervisor is also the
+source of the contacts in use: its ``contact_angles`` and ``working_robots`` outputs
+feed the allocator and the robot controller, and it reads the robot controller's
+``expected_velocities`` and the robots' velocities. ``drop_robot`` inserts an
+:class:`~drake_push.systems.robot_loss.ActuatorFailure` before the robots' servos.
+
 Measurement path, sensor to estimator: ``ObjectPoseSensor`` (true pose; NaN during an
 injected dropout), then, only when configured, Gaussian noise (``controller.pose_noise_*``),
 then :class:`~drake_push.systems.sensor_faults.PoseSensorFaults` (``controller.pose_rate``:
