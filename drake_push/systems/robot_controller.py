@@ -149,7 +149,7 @@ class RobotController(LeafSystem):
     that was knocked off its contact back during pushing.
 
     ``expected_velocities`` are the commands less the part of them that presses,
-    ``K_VR R_o R_ci f_ci - w_i n_i``: the velocity a working robot in sticking contact
+    ``K_VR R_o R_ci f_ci - w_i n_i`` (scaled by the same saturation): the velocity a working robot in sticking contact
     moves at when it presses as commanded (the loss detector compares it with the
     robot's odometry, :mod:`drake_push.systems.robot_loss`).
 
@@ -171,10 +171,11 @@ class RobotController(LeafSystem):
     on the same tick as this law's update, so for one tick (1/128 s) after the start the
     robots still turn on the spot.
 
-    Robot loss (``shape`` given): the contacts in use come from the ``contact_angles``
-    and ``working_robots`` inputs (the supervisor's; NaN and 0 for a lost robot, which
-    is then commanded 0). When the supervisor switches to re-position (phase 2) after
-    a re-plan, the working robots follow
+    Robot loss and contact schedules (``shape`` given): the contacts in use come from
+    the ``contact_angles`` and ``working_robots`` inputs (the supervisor's; NaN and 0
+    for a lost robot, which is then commanded 0). When the supervisor switches to
+    re-position (phase 2), at a schedule's switch or after a re-plan, the working
+    robots follow
     :class:`~drake_push.planning.repositioning.RepositioningPath` from the angles in
     use to the new ones (``reposition = (standoff, speed)``), around the resting object
     (at its estimated pose): ``u_i = v_path + REPOSITION_GAIN (p_path - p_i)``, with the
