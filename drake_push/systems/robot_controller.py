@@ -149,9 +149,9 @@ class RobotController(LeafSystem):
     that was knocked off its contact back during pushing.
 
     ``expected_velocities`` are the commands less the part of them that presses,
-    ``K_VR R_o R_ci f_ci - w_i n_i`` (scaled by the same saturation): the velocity a working robot in sticking contact
-    moves at when it presses as commanded (the loss detector compares it with the
-    robot's odometry, :mod:`drake_push.systems.robot_loss`).
+    ``K_VR R_o R_ci f_ci - w_i n_i`` (scaled by the same saturation): the velocity a
+    working robot in sticking contact moves at when it presses as commanded (the loss
+    detector compares it with the robot's odometry, :mod:`drake_push.systems.robot_loss`).
 
     Every ``|u_i|`` is saturated at ``max_speed``. Positions and commands are in W [m,
     m/s]; ``velocity_commands`` is the state the last tick stored (a state output port).
