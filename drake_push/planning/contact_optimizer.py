@@ -51,7 +51,7 @@ from drake_push.planning.clearance import (
     safe_angular_gap,
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
-from drake_push.planning.problem import PushingProblem
+from drake_push.planning.problem import PushingProblem, segment_starts
 from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import OptimizerConfig, Scenario, replace
 
@@ -449,8 +449,7 @@ class ContactOptimizer:
         segments = None if th.ndim == 1 else th
         switches, pause, clearance = None, 0.0, None
         if segments is not None:  # the task time at which each later segment starts
-            starts = np.flatnonzero(np.diff(p.segments)) + 1
-            switches = starts * p.dt
+            switches = segment_starts(p.segments) * p.dt
             pause, clearance = self.repositioning(segments)
         return ContactPlacementResult(
             theta=first,
@@ -498,18 +497,14 @@ class ContactOptimizer:
             for a, b in pairwise(schedule)
         ]
 
-    def repositioning(self, schedule, samples: int = 100) -> tuple[float, float]:
+    def repositioning(self, schedule) -> tuple[float, float]:
         """``(pause, clearance)``: the paths' total duration [s] and the smallest
-        robot-robot clearance along them (sampled) [m]."""
-        pause, clearance = 0.0, np.inf
-        for path in self.repositioning_paths(schedule):
-            pause += path.duration
-            for t in np.linspace(0.0, path.duration, samples):
-                c = path.targets(t)
-                d = np.linalg.norm(c[:, None] - c[None], axis=2)
-                d[np.diag_indices(self.n)] = np.inf
-                clearance = min(clearance, float(d.min()) - 2 * self.problem.robot_radius)
-        return pause, clearance
+        robot-robot clearance along them (:attr:`RepositioningPath.clearance`) [m]."""
+        paths = self.repositioning_paths(schedule)
+        return (
+            float(sum(path.duration for path in paths)),
+            min((path.clearance for path in paths), default=float("inf")),
+        )
 
     def random_initial_theta(self, rng: np.random.Generator) -> np.ndarray:
         """A random ordered configuration whose cyclic gaps all exceed eq. 8's eps."""

@@ -93,8 +93,12 @@ def switch_times(scenario: Scenario, segments: int) -> np.ndarray:
     """The task times [s] at which segments ``1..K-1`` of a ``segments``-segment schedule
     start (:func:`segment_of_knots` on the scenario's knots)."""
     N = scenario.optimizer.knots
-    starts = np.flatnonzero(np.diff(segment_of_knots(N, segments))) + 1
-    return starts * scenario.task.duration / N
+    return segment_starts(segment_of_knots(N, segments)) * scenario.task.duration / N
+
+
+def segment_starts(segments: np.ndarray) -> np.ndarray:
+    """The first knot of each segment after the first, from the knots' segments."""
+    return np.flatnonzero(np.diff(segments)) + 1
 
 
 @dataclass
