@@ -204,6 +204,8 @@ class ContactOptimizer:
         self.N = self.problem.num_knots
         segs = self.problem.segments
         self.K = 1 if segs is None else int(segs.max()) + 1  # contact segments
+        # the robots' centre curve [m]: the fit check's room and the travel cost's radius
+        self._perimeter = centre_curve_perimeter(self.problem.shape, self.problem.robot_radius)
         self._check_fit()
         self._program = None
         self._cache: list[tuple[np.ndarray, ForceSolution]] = []  # recent inner solutions
@@ -233,7 +235,7 @@ class ContactOptimizer:
             )
         if n >= 2:
             need = n * (2 * r + self.config.clearance_margin) if n > 2 else 0.0
-            perimeter = centre_curve_perimeter(self.problem.shape, r)
+            perimeter = self._perimeter
             if need > perimeter:
                 raise ConfigError(
                     "robots.count",
@@ -277,7 +279,7 @@ class ContactOptimizer:
         theta = np.asarray(theta, dtype=float)
         if theta.ndim == 1:
             return 0.0, np.zeros_like(theta)
-        rho = centre_curve_perimeter(self.problem.shape, self.problem.robot_radius) / (2 * np.pi)
+        rho = self._perimeter / (2 * np.pi)
         w = self.config.travel_weight * rho**2
         step = np.diff(theta, axis=0)  # (K - 1, n)
         gradient = np.zeros_like(theta)
@@ -305,10 +307,10 @@ class ContactOptimizer:
         lower, upper = self.theta_bounds or (np.full(n, -2 * np.pi), np.full(n, 4 * np.pi))
         prog.AddBoundingBoxConstraint(np.tile(lower, K), np.tile(upper, K), theta)
         prog.AddCost(_scalar_autodiff(self._reduced_cost), vars=theta, description="J*(Theta)")
+        D, thetabar = gap_matrix(n)
+        eps = self.gap_lower_bound()
         for s in range(K if n >= 2 else 0):  # eq. 8 and the clearance in every segment
             segment = theta[s * n : (s + 1) * n]
-            D, thetabar = gap_matrix(n)
-            eps = self.gap_lower_bound()
             prog.AddLinearConstraint(D, np.full(n, eps) - thetabar, np.full(n, np.inf), segment)
             if self.config.gap_constraint == "clearance":
                 need = 2 * self.problem.robot_radius + self.config.clearance_margin

@@ -31,15 +31,19 @@ from drake_push.errors import SolverError
 from drake_push.model.dynamics import rotation
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.shapes import Shape
-from drake_push.planning.clearance import min_robot_clearance
-from drake_push.planning.contact_optimizer import ContactOptimizer, ContactPlacementResult
+from drake_push.planning.clearance import angular_gaps, min_robot_clearance
+from drake_push.planning.contact_optimizer import (
+    TRACKABLE_PLAN_RMS,
+    ContactOptimizer,
+    ContactPlacementResult,
+)
 from drake_push.planning.problem import PushingProblem
 from drake_push.scenario import Scenario, replace
 from drake_push.tasks import Task
 
 ARC_SAMPLES = 720  # angles sampled to find each robot's free arc [-]
 FUTURE_POSES = 200  # poses of the rest of the task at which the obstacles are checked [-]
-RETRY_PLAN_RMS = 0.01  # a re-plan predicting more RMS error than this is tried again [m]
+RETRY_PLAN_RMS = TRACKABLE_PLAN_RMS  # a re-plan predicting more is tried again [m]
 CANDIDATES = 8  # ... from the best of this many configurations drawn in the free arcs [-]
 SCREEN_ITERATIONS = 5  # inner Gauss-Newton iterations of each candidate's screening [-]
 FEASIBILITY = 1e-6  # a re-plan the solver did not converge is kept if this feasible [m, rad]
@@ -257,10 +261,8 @@ class Replanner:
         found = []
         for _ in range(20 * count):
             theta = rng.uniform(lower, upper)
-            ordered = np.all(np.diff(theta) < 0) and theta[-1] + 2 * np.pi > theta[0]
-            if ordered and (
-                len(theta) < 2
-                or min_robot_clearance(self.base.shape, theta, self.base.robot_radius) >= margin
+            if np.all(angular_gaps(theta) > 0) and (  # the cyclic order (eq. 8)
+                min_robot_clearance(self.base.shape, theta, self.base.robot_radius) >= margin
             ):
                 found.append(theta)
                 if len(found) == count:

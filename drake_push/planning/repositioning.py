@@ -54,11 +54,13 @@ class RepositioningPath:
     sequential: bool = field(init=False)  # one robot after the other (see above)
     clearance: float = field(init=False)  # smallest robot-robot clearance on the way [m]
     _order: tuple = field(init=False, repr=False)  # sequential: the robots in turn
+    _arcs: np.ndarray = field(init=False, repr=False)  # each robot's way round [m], (n,)
 
     def __post_init__(self):
         object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
         object.__setattr__(self, "end", np.asarray(self.end, dtype=float))
         object.__setattr__(self, "_order", ())
+        object.__setattr__(self, "_arcs", self._arc_lengths())
         object.__setattr__(self, "sequential", False)
         object.__setattr__(self, "clearance", self._sampled_clearance())
         if self.clearance < 0:
@@ -70,7 +72,7 @@ class RepositioningPath:
             object.__setattr__(self, "sequential", True)
             object.__setattr__(self, "clearance", self._sampled_clearance())
 
-    def _arcs(self) -> np.ndarray:
+    def _arc_lengths(self) -> np.ndarray:
         """Each robot's way round at the standoff [m], (n,)."""
         s = np.linspace(0.0, 1.0, ARC_POINTS)
         angles = self.start[:, None] + s[None, :] * (self.end - self.start)[:, None]
@@ -81,15 +83,14 @@ class RepositioningPath:
     def durations(self) -> tuple[float, float, float]:
         """Out, around and in [s] of the synchronous move."""
         edge = self.standoff / self.speed
-        return edge, float(self._arcs().max(initial=0.0)) / self.speed, edge
+        return edge, float(self._arcs.max(initial=0.0)) / self.speed, edge
 
     @property
     def duration(self) -> float:
         """The whole move [s]."""
         if self.sequential:
             edge = self.standoff / self.speed
-            arcs = self._arcs()
-            return float(sum(2 * edge + arcs[i] / self.speed for i in self._order))
+            return float(sum(2 * edge + self._arcs[i] / self.speed for i in self._order))
         return float(sum(self.durations))
 
     def _sampled_clearance(self, samples: int = 200) -> float:
@@ -131,10 +132,9 @@ class RepositioningPath:
     def _sequential(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         angles, offsets = self.start.copy(), np.zeros(len(self.start))
         edge = self.standoff / self.speed
-        arcs = self._arcs()
         begin = 0.0
         for i in self._order:
-            around = arcs[i] / self.speed
+            around = self._arcs[i] / self.speed
             local = t - begin
             if local >= 2 * edge + around:  # done: at its end
                 angles[i] = self.end[i]

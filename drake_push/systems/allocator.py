@@ -172,7 +172,8 @@ class ContactForceAllocator(LeafSystem):
         return self._working
 
     def _use_contacts(self, context) -> None:
-        """Re-builds G, Fhat and the QP for the working robots when the contacts change."""
+        """Re-builds G and the QP for the working robots when the contacts change (``Fhat``,
+        the same cone for every robot, stays)."""
         angles = self._angles.Eval(context)
         key = angles.tobytes()
         if key == self._contacts_key:
@@ -181,10 +182,9 @@ class ContactForceAllocator(LeafSystem):
         working = np.flatnonzero(self._working.Eval(context) > 0.5)
         G = grasp_matrix(shape.contact(angles[working], radius))
         n = len(angles)
-        self._G = np.zeros((3, 2 * n))
-        self._G[:, np.ravel([2 * working, 2 * working + 1], order="F")] = G
-        self._Fhat = friction_cone_matrix(mu, n)
         self._columns = np.ravel([2 * working, 2 * working + 1], order="F")
+        self._G = np.zeros((3, 2 * n))
+        self._G[:, self._columns] = G
         Fhat = friction_cone_matrix(mu, len(working))
         rho, solver, lower = self._qp_args
         self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)

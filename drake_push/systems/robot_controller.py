@@ -303,9 +303,7 @@ class RobotController(LeafSystem):
     def commands(self, positions, pose, velocity, forces, phase, keep=None) -> np.ndarray:
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
         ``keep`` are the contact keeper's extra inward speeds (n,) [m/s]."""
-        return self._commands(self._geometry(positions, pose), velocity, forces, phase, keep)
-
-    def _commands(self, g: _Geometry, velocity, forces, phase, keep) -> np.ndarray:
+        g = self._geometry(positions, pose)
         return self._commands_and_pressing(g, velocity, forces, phase, keep)[0]
 
     def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep):

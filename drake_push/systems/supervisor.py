@@ -189,12 +189,15 @@ class PhaseSupervisor(LeafSystem):
         places[ok] = self._shape.contact(angles[ok], self._radius).p_BR
         return places
 
+    def _distances(self, context, places) -> np.ndarray:
+        """Each robot's distance from its place ``places`` (B) on the object [m], (n,)."""
+        p = self._positions.Eval(context).reshape(-1, 2)
+        return np.linalg.norm(contact_targets(self._pose.Eval(context), places) - p, axis=1)
+
     def _update(self, context, discrete_state):
         phase = self._state(context, self._phase_state)[0]
         if phase == PHASE_APPROACH:
-            p = self._positions.Eval(context).reshape(-1, 2)
-            error = contact_targets(self._pose.Eval(context), self._p_BR) - p
-            placed = np.all(np.linalg.norm(error, axis=1) < self._tolerance)
+            placed = np.all(self._distances(context, self._p_BR) < self._tolerance)
             if placed and self._n_B is not None:
                 want = start_headings(
                     self._pose.Eval(context), self._p_BR, self._n_B, self._start_velocity
@@ -204,15 +207,15 @@ class PhaseSupervisor(LeafSystem):
             if placed:
                 discrete_state.set_value(self._phase_state, [PHASE_PUSH])
                 discrete_state.set_value(self._start_state, [context.get_time()])
-        elif phase == PHASE_PUSH:
-            if self._loss is not None and self._detect(context, discrete_state):
-                return
+            return
+        # pushing or re-positioning (a robot can fail on its way too: re-plan from there,
+        # the clock stays paused)
+        if self._loss is not None and self._detect(context, discrete_state):
+            return
+        if phase == PHASE_PUSH:
             if self._schedule is not None:
                 self._follow_schedule(context, discrete_state)
         elif phase == PHASE_REPOSITION:
-            # a robot can fail on its way too: re-plan from here (the clock stays paused)
-            if self._loss is not None and self._detect(context, discrete_state):
-                return
             self._reposition(context, discrete_state)
 
     def _detect(self, context, discrete_state):
@@ -274,10 +277,9 @@ class PhaseSupervisor(LeafSystem):
         t = context.get_time()
         tau, paused_at = self._state(context, self._paused_state)
         discrete_state.set_value(self._start_state, [t - tau])  # the clock stands still
-        p = self._positions.Eval(context).reshape(-1, 2)
-        error = contact_targets(self._pose.Eval(context), self._places(context)) - p
+        distances = self._distances(context, self._places(context))
         working = self._state(context, self._working_state) > 0.5
-        if np.all(np.linalg.norm(error[working], axis=1) < self._tolerance):
+        if np.all(distances[working] < self._tolerance):
             report = self._state(context, self._events_state).copy()
             report[self._n + 1] += t - paused_at
             discrete_state.set_value(self._events_state, report)
@@ -285,7 +287,7 @@ class PhaseSupervisor(LeafSystem):
             discrete_state.set_value(self._phase_state, [PHASE_PUSH])
             discrete_state.set_value(self._suspect_state, np.zeros(self._n))
         elif t - paused_at > REPOSITION_TIMEOUT:
-            late = np.flatnonzero(working & (np.linalg.norm(error, axis=1) >= self._tolerance))
+            late = np.flatnonzero(working & (distances >= self._tolerance))
             raise SimulationError(
                 f"re-positioning did not end within {REPOSITION_TIMEOUT:g} s: robot(s) "
                 f"{late.tolist()} not at their new places"
