@@ -1,9 +1,16 @@
 import numpy as np
 import pytest
+from scipy.optimize import nnls
 
 from drake_push.errors import ConfigError, SolverError
 from drake_push.model.dynamics import step
-from drake_push.planning.clearance import angular_gaps, pairwise_clearances, safe_angular_gap
+from drake_push.planning.clearance import (
+    adjacent_distances_and_jacobian,
+    angular_gaps,
+    gap_matrix,
+    pairwise_clearances,
+    safe_angular_gap,
+)
 from drake_push.planning.contact_optimizer import ContactOptimizer, optimize_contacts
 from drake_push.planning.transcription import solve_transcription
 from drake_push.scenario import load_scenario, replace
@@ -72,15 +79,61 @@ def test_matches_plain_direct_transcription(small_scenario):
     np.testing.assert_allclose(ours.cost, ref.cost, rtol=0.05)
 
 
-def test_ipopt_is_selectable_and_agrees(small_scenario):
+def first_order_residual(opt: ContactOptimizer, theta, active_within: float = 1e-5):
+    """``min_{mu >= 0} |grad J - sum_j mu_j grad c_j|`` over the constraints ``c_j >= lb_j``
+    active at ``theta`` (within ``active_within``: metres for the clearances, radians for
+    the angular gaps): the KKT stationarity residual [cost/rad], by NNLS; and the cost."""
+    cost, gradient = opt.reduced_cost_and_gradient(theta)
+    rows = []
+    n, r = len(theta), opt.problem.robot_radius
+    if opt.config.gap_constraint == "clearance" and n >= 2:
+        need = 2 * r + opt.config.clearance_margin
+        d, J = adjacent_distances_and_jacobian(opt.problem.shape, theta, r)
+        rows += [J[k] for k in range(len(d)) if d[k] - need < active_within]
+    D, thetabar = gap_matrix(n)
+    slack = D @ theta + thetabar - opt.gap_lower_bound()
+    rows += [D[k] for k in range(n) if n >= 2 and slack[k] < active_within]
+    if not rows:
+        return float(np.linalg.norm(gradient)), cost
+    return float(nnls(np.array(rows).T, gradient)[1]), cost
+
+
+def test_ipopt_is_selectable_and_finds_a_local_optimum(small_scenario):
+    """Both solvers end at a KKT point of the program, feasible; IPOPT started at SNOPT's
+    optimum stays there; the two costs agree to 2 %.
+
+    What is asserted holds on any machine. The two solvers may land in different basins
+    from the same start (from the baseline, IPOPT was measured on two machines to end at
+    12.1626 against SNOPT's 12.0665, a different configuration): from 8 random starts
+    each, both found the same local optima, 12.0665 and 12.1626 (0.80 % apart) and
+    17.16-17.82 (42 % above); 2 % accepts either of the two good basins and refuses the
+    poor ones. Stationarity: the measured residuals were 1.9e-4 J (SNOPT) and 1.9e-5 J
+    (IPOPT) per radian; 1e-3 J per radian means a 1 mrad step changes J by less than
+    1e-6 of itself."""
     # on the paper's program (Lambda >= 0): with the loop's preload as the bound, IPOPT was
     # measured to stop with "Error in step computation" from this start (README)
     paper = replace(small_scenario, controller={"preload": 0.0, "min_preload": 0.0})
+    ipopt_scenario = replace(paper, optimizer={"solver": "ipopt"})
     snopt = ContactOptimizer(paper).solve()
-    ipopt = ContactOptimizer(replace(paper, optimizer={"solver": "ipopt"})).solve()
+    ipopt = ContactOptimizer(ipopt_scenario).solve()
+    assert snopt.success, snopt.status
     assert ipopt.success, ipopt.status
     assert ipopt.solver == "ipopt" and "IPOPT" in ipopt.status
-    np.testing.assert_allclose(ipopt.cost, snopt.cost, rtol=1e-3)
+    opt = ContactOptimizer(paper)
+    margin = paper.optimizer.clearance_margin
+    for r in (snopt, ipopt):
+        residual, cost = first_order_residual(opt, r.theta)
+        assert residual <= 1e-3 * cost, (r.solver, residual, cost)
+        assert r.min_robot_clearance_m >= margin - 1e-6
+        assert r.max_constraint_violation < 1e-6
+        assert np.all(angular_gaps(r.theta) >= -1e-9)
+        assert np.all(r.cone_coefficients >= 0)
+    # IPOPT from SNOPT's optimum: measured 1.2e-7 rad away and 1e-10 of J lower
+    again = ContactOptimizer(ipopt_scenario).solve(snopt.theta)
+    assert again.success, again.status
+    np.testing.assert_allclose(again.theta, snopt.theta, atol=1e-3)
+    assert abs(again.cost - snopt.cost) <= 1e-6 * snopt.cost
+    np.testing.assert_allclose(ipopt.cost, snopt.cost, rtol=0.02)
 
 
 def test_multistart_keeps_the_best(small_scenario):

@@ -287,6 +287,12 @@ class ContactOptimizer:
         gradient[:-1] -= w * step
         return 0.5 * w * float(np.sum(step**2)), gradient
 
+    def reduced_cost_and_gradient(self, theta) -> tuple[float, np.ndarray]:
+        """The program's cost ``J*(Theta) = min_{Lambda >= 0} J(Theta, Lambda)`` (plus the
+        schedule's travel cost) and its gradient w.r.t. the flat ``Theta`` (the envelope
+        theorem's partial gradient at ``Lambda*``): what the NLP solver sees."""
+        return self._reduced_cost(theta)
+
     def _reduced_cost(self, theta):
         self._evaluations += 1
         theta = self._shaped(theta)
