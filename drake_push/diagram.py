@@ -323,8 +323,12 @@ def build_diagram(
             place_tolerance=c.approach_tolerance,
             shape=shape if follow else None,
             reposition=(c.reposition_standoff, c.reposition_speed),
+            law=c.differential_law if differential else "centre",
+            control_point=scenario.robots.control_point,
         ),
     )
+    if differential:
+        builder.Connect(headings.get_output_port(), robots.get_robot_headings_input_port())
     if follow:
         for system in (robots, allocator):
             builder.Connect(

@@ -21,6 +21,8 @@ DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 
 SOLVERS = ("snopt", "ipopt")
 QP_SOLVERS = ("clarabel", "osqp", "nnls")  # the allocator's (systems/allocator.py)
+# differential robots' contact laws (systems/robot_controller.py)
+DIFFERENTIAL_LAWS = ("centre", "at_b", "heading")
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
 CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
@@ -144,6 +146,8 @@ class ControllerConfig:
     kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
     kv_robot: float = 0.0  # K_VR [m/(N s)]; 0 = 1 / plant.robot_damping (achieved = commanded)
     contact_keeping: float = 50.0  # rate of the robots' contact keeper [1/s]; 0 = off
+    # differential robots' contact law (systems/robot_controller.py): centre | at_b | heading
+    differential_law: str = "centre"
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
@@ -517,6 +521,7 @@ def validate(s: Scenario) -> None:
     _positive("controller.reposition_speed", c.reposition_speed, "m/s")
     _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
+    _choice("controller.differential_law", c.differential_law, DIFFERENTIAL_LAWS)
     _choice("controller.orientation_reference", c.orientation_reference, ("plan", "task"))
 
     _positive("plant.time_step", p.time_step, "s")

@@ -57,10 +57,11 @@ def campaign_file(tmp_path):
 
 
 def _comparable(record):
-    """A record without the wall-clock figures."""
+    """A record without the wall-clock figures (a re-plan's too). Equal records need one
+    machine: the same binary, inputs and one thread per worker (workers, not machines)."""
     r = json.loads(json.dumps(record))
     r.pop("wall_time_s")
-    for key in ("wall_time_s", "real_time_factor"):
+    for key in ("wall_time_s", "real_time_factor", "replan_wall_time_s"):
         (r.get("metrics") or {}).pop(key, None)
     return r
 

@@ -122,10 +122,15 @@ def test_the_travel_cost_and_its_gradient():
 def test_a_two_segment_plan_keeps_its_constraints_and_beats_fixed_contacts():
     s = replace(load_scenario("paper_bspline_3"), optimizer={"knots": 20})
     fixed = optimize_contacts(s, with_baseline=False)
-    two = optimize_contacts(replace(s, optimizer={"segments": 2}), with_baseline=False)
+    # started at the fixed contacts' optimum (both segments; no travel): a descent from
+    # there never ends higher (from the default warm start the two solves were measured
+    # to land in different basins, 0.8 % apart at worst: not a guarantee)
+    two = optimize_contacts(
+        replace(s, optimizer={"segments": 2}), initial_theta=fixed.theta, with_baseline=False
+    )
     assert two.success and two.segments == 2 and np.allclose(two.switch_times, [20.0])
     assert np.array_equal(two.theta, two.segment_theta[0])
-    assert two.cost <= fixed.cost + 1e-6  # warm-started at the fixed contacts' optimum
+    assert two.cost <= fixed.cost * (1 + 1e-6)
     shape = Ellipse(0.5, 0.2)
     need = s.optimizer.clearance_margin - 1e-6
     for row in two.segment_theta:  # the clearance in every segment

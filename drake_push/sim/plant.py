@@ -108,6 +108,7 @@ import itertools
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.geometry import (
@@ -352,90 +353,19 @@ def add_pushing_plant(
     )
 
     # Robots.
-    robot_height = ROBOT_HEIGHT_FRACTION * obj.height
-    robot_inertia = SpatialInertia(
-        cfg.robot_mass,
-        np.zeros(3),
-        UnitInertia.SolidCylinder(robots.radius, robot_height, [0.0, 0.0, 1.0]),
-    )
-    carriage_inertia = SpatialInertia(CARRIAGE_MASS, np.zeros(3), UnitInertia.SolidSphere(0.01))
-    # Joint frames at the object's mid-height, so a robot's body origin is its cylinder centre.
     base_frame = plant.AddFrame(
         FixedOffsetFrame("robot_base", world.body_frame(), RigidTransform([0, 0, 0.5 * obj.height]))
     )
     robot_instances, robot_bodies, robot_geometries, robot_joints = [], [], [], []
-    differential, robot_yaw_joints = robots.drive == "differential", []
+    robot_yaw_joints = []
     for i in range(robots.count):
-        name = f"robot_{i}"
-        instance = plant.AddModelInstance(name)
-        carriage = plant.AddRigidBody(f"{name}_carriage", instance, carriage_inertia)
-        body = plant.AddRigidBody(name, instance, robot_inertia)
-        joint_x = plant.AddJoint(
-            PrismaticJoint(f"{name}_x", base_frame, carriage.body_frame(), [1.0, 0.0, 0.0])
-        )
-        if differential:
-            # x, y, then the heading: the servo layout is [x, y, yaw, v_x, v_y, omega]
-            turntable = plant.AddRigidBody(f"{name}_turntable", instance, carriage_inertia)
-            joint_y = plant.AddJoint(
-                PrismaticJoint(
-                    f"{name}_y", carriage.body_frame(), turntable.body_frame(), [0.0, 1.0, 0.0]
-                )
-            )
-            joint_yaw = plant.AddJoint(
-                RevoluteJoint(
-                    f"{name}_yaw", turntable.body_frame(), body.body_frame(), [0.0, 0.0, 1.0]
-                )
-            )
-            robot_yaw_joints.append(joint_yaw)
-            gains = differential_servo_gains(scenario)
-            # force limits per world axis [N]; the two wheels' torque limit [N m]
-            limits = (cfg.robot_effort_limit,) * 2 + (
-                cfg.robot_effort_limit * 0.5 * robots.axle_length,
-            )
-            for joint, (kp, kd), limit in zip(
-                (joint_x, joint_y, joint_yaw), gains, limits, strict=True
-            ):
-                actuator = plant.AddJointActuator(joint.name(), joint, limit)
-                actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
-        else:
-            joint_y = plant.AddJoint(
-                PrismaticJoint(
-                    f"{name}_y", carriage.body_frame(), body.body_frame(), [0.0, 1.0, 0.0]
-                )
-            )
-            for joint in (joint_x, joint_y):
-                actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
-                actuator.set_controller_gains(PdControllerGains(p=0.0, d=cfg.robot_damping))
-        props = ProximityProperties()
-        if cfg.contact_model == "hydroelastic":
-            AddCompliantHydroelasticProperties(
-                0.5 * robots.radius, ROBOT_HYDROELASTIC_MODULUS, props
-            )
-        AddContactMaterial(
-            dissipation=cfg.floor_dissipation,
-            point_stiffness=POINT_STIFFNESS_ROBOT,
-            friction=CoulombFriction(mu_robot, mu_robot),
-            properties=props,
-        )
-        cylinder = Cylinder(robots.radius, robot_height)
-        geometry = plant.RegisterCollisionGeometry(
-            body, RigidTransform(), cylinder, f"{name}_collision", props
-        )
-        plant.RegisterVisualGeometry(
-            body, RigidTransform(), cylinder, f"{name}_visual", np.array([0.2, 0.4, 0.9, 1.0])
-        )
-        if differential:  # a nose on the bumper ring shows the heading (body +x)
-            plant.RegisterVisualGeometry(
-                body,
-                RigidTransform([0.8 * robots.radius, 0.0, 0.5 * robot_height]),
-                Box(0.4 * robots.radius, 0.2 * robots.radius, 0.1 * robot_height),
-                f"{name}_heading",
-                np.array([0.9, 0.9, 0.9, 1.0]),
-            )
-        robot_instances.append(instance)
-        robot_bodies.append(body)
-        robot_geometries.append(geometry)
-        robot_joints.append((joint_x, joint_y))
+        robot = add_robot(plant, scenario, i, base_frame, mu_robot)
+        robot_instances.append(robot.instance)
+        robot_bodies.append(robot.body)
+        robot_geometries.append(robot.geometry)
+        robot_joints.append(robot.joints)
+        if robot.yaw_joint is not None:
+            robot_yaw_joints.append(robot.yaw_joint)
 
     # Robots never touch the floor; filtering the pair also keeps it out of the narrow phase.
     filters = CollisionFilterDeclaration()
@@ -468,6 +398,95 @@ def add_pushing_plant(
         floor_geometries=floor_geometries,
         floor_patch_index=patch_index,
         floor_patch_friction=patch_mu,
+    )
+
+
+class RobotHandles(NamedTuple):
+    """One robot's parts in the plant (:func:`add_robot`)."""
+
+    instance: object  # ModelInstanceIndex
+    body: object  # the bumper's RigidBody (its origin the axle centre, mid-height)
+    geometry: object  # its collision GeometryId
+    joints: tuple  # (x, y) PrismaticJoints
+    yaw_joint: object | None  # the heading RevoluteJoint (differential robots)
+
+
+def add_robot(plant: MultibodyPlant, scenario: Scenario, i: int, base_frame, mu_robot: float):
+    """Adds robot ``i`` (``robots.drive``: an x-y joint chain, plus the heading for
+    differential robots, with their servos) to an unfinalised ``plant``: a cylinder of
+    ``robots.radius`` on ``base_frame`` (at the object's mid-height), friction
+    coefficient ``mu_robot`` (per geometry). The loop's plant and the contact bench
+    (:mod:`drake_push.sim.contact_bench`) build their robots with it."""
+    cfg, robots, obj = scenario.plant, scenario.robots, scenario.object
+    robot_height = ROBOT_HEIGHT_FRACTION * obj.height
+    robot_inertia = SpatialInertia(
+        cfg.robot_mass,
+        np.zeros(3),
+        UnitInertia.SolidCylinder(robots.radius, robot_height, [0.0, 0.0, 1.0]),
+    )
+    carriage_inertia = SpatialInertia(CARRIAGE_MASS, np.zeros(3), UnitInertia.SolidSphere(0.01))
+    differential = robots.drive == "differential"
+    name = f"robot_{i}"
+    instance = plant.AddModelInstance(name)
+    carriage = plant.AddRigidBody(f"{name}_carriage", instance, carriage_inertia)
+    body = plant.AddRigidBody(name, instance, robot_inertia)
+    joint_x = plant.AddJoint(
+        PrismaticJoint(f"{name}_x", base_frame, carriage.body_frame(), [1.0, 0.0, 0.0])
+    )
+    if differential:
+        # x, y, then the heading: the servo layout is [x, y, yaw, v_x, v_y, omega]
+        turntable = plant.AddRigidBody(f"{name}_turntable", instance, carriage_inertia)
+        joint_y = plant.AddJoint(
+            PrismaticJoint(
+                f"{name}_y", carriage.body_frame(), turntable.body_frame(), [0.0, 1.0, 0.0]
+            )
+        )
+        joint_yaw = plant.AddJoint(
+            RevoluteJoint(f"{name}_yaw", turntable.body_frame(), body.body_frame(), [0.0, 0.0, 1.0])
+        )
+        gains = differential_servo_gains(scenario)
+        # force limits per world axis [N]; the two wheels' torque limit [N m]
+        limits = (cfg.robot_effort_limit,) * 2 + (
+            cfg.robot_effort_limit * 0.5 * robots.axle_length,
+        )
+        for joint, (kp, kd), limit in zip(
+            (joint_x, joint_y, joint_yaw), gains, limits, strict=True
+        ):
+            actuator = plant.AddJointActuator(joint.name(), joint, limit)
+            actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+    else:
+        joint_y = plant.AddJoint(
+            PrismaticJoint(f"{name}_y", carriage.body_frame(), body.body_frame(), [0.0, 1.0, 0.0])
+        )
+        for joint in (joint_x, joint_y):
+            actuator = plant.AddJointActuator(joint.name(), joint, cfg.robot_effort_limit)
+            actuator.set_controller_gains(PdControllerGains(p=0.0, d=cfg.robot_damping))
+    props = ProximityProperties()
+    if cfg.contact_model == "hydroelastic":
+        AddCompliantHydroelasticProperties(0.5 * robots.radius, ROBOT_HYDROELASTIC_MODULUS, props)
+    AddContactMaterial(
+        dissipation=cfg.floor_dissipation,
+        point_stiffness=POINT_STIFFNESS_ROBOT,
+        friction=CoulombFriction(mu_robot, mu_robot),
+        properties=props,
+    )
+    cylinder = Cylinder(robots.radius, robot_height)
+    geometry = plant.RegisterCollisionGeometry(
+        body, RigidTransform(), cylinder, f"{name}_collision", props
+    )
+    plant.RegisterVisualGeometry(
+        body, RigidTransform(), cylinder, f"{name}_visual", np.array([0.2, 0.4, 0.9, 1.0])
+    )
+    if differential:  # a nose on the bumper ring shows the heading (body +x)
+        plant.RegisterVisualGeometry(
+            body,
+            RigidTransform([0.8 * robots.radius, 0.0, 0.5 * robot_height]),
+            Box(0.4 * robots.radius, 0.2 * robots.radius, 0.1 * robot_height),
+            f"{name}_heading",
+            np.array([0.9, 0.9, 0.9, 1.0]),
+        )
+    return RobotHandles(
+        instance, body, geometry, (joint_x, joint_y), joint_yaw if differential else None
     )
 
 

@@ -10,6 +10,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_push.model.dynamics import rotation
 from drake_push.model.shapes import ContactGeometry, Shape
 from drake_push.planning.repositioning import RepositioningPath
+from drake_push.scenario import DIFFERENTIAL_LAWS
 
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
@@ -19,6 +20,7 @@ KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
 REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at this rate [1/s]
+HEADING_GAIN = 0.5  # law "heading": tangential place error to heading correction [1/s]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -159,7 +161,20 @@ class RobotController(LeafSystem):
     Differential robots (``headings``): in contact the position term keeps only its
     normal part. A differential robot can correct a lag along the object only by
     turning, which tilts its motors' force off the normal and out of the friction cone
-    (measured: README, "Differential-drive robots").
+    (measured: README, "Differential-drive robots"). ``law`` (``controller.differential_law``)
+    chooses where their command is evaluated (SPEC 11.1; measured on the one-robot bench,
+    :mod:`drake_push.sim.contact_bench`, ``benchmarks/bench_contact_law.py``):
+
+    - ``centre`` (the default): ``u_i`` as above, for the robot's centre, applied to the
+      linearised point ``B = p + d h`` (``d = control_point``, ``h`` the heading from the
+      ``robot_headings`` input);
+    - ``at_b``: the same, with the object's velocity taken at ``B``,
+      ``V(B) = v_d + omega_d x (B - p_o)``, so that a robot whose heading is parallel to
+      the object's velocity at its centre turns with the object (SPEC 11.1, candidate B);
+    - ``heading``: in contact, ``u_i = V(B) + HEADING_GAIN e_t t_i + P_i h`` with the
+      pressing speed along the heading (:meth:`_heading_law`), so the heading follows the
+      object's velocity at the centre corrected by the place error ``e_t`` along the
+      tangent and pressing only changes the forward speed.
 
     ``desired_headings`` [rad] are for differential robots
     (:class:`~drake_push.systems.differential_drive.FeedbackLinearization`, which turns a
@@ -209,6 +224,9 @@ class RobotController(LeafSystem):
         place_tolerance: float = 0.005,
         shape: Shape | None = None,
         reposition: tuple[float, float] = (0.03, 0.08),
+        law: str = "centre",
+        control_point: float = 0.0,
+        friction: float = 0.2,
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
@@ -232,6 +250,9 @@ class RobotController(LeafSystem):
         self._keep_rate, self._keep_force, self._period = keep_rate, keep_force, period
         self._start_velocity = np.asarray(start_velocity, dtype=float)
         self._headings, self._place_tolerance = headings, place_tolerance
+        if law not in DIFFERENTIAL_LAWS:
+            raise ValueError(f"law must be one of {DIFFERENTIAL_LAWS}, got {law!r}")
+        self._law, self._d, self._mu = law, control_point, friction
         n = self._n
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._robot_velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
@@ -241,6 +262,8 @@ class RobotController(LeafSystem):
         self._phase = self.DeclareVectorInputPort("phase", 1)
         self._angles = self.DeclareVectorInputPort("contact_angles", n)
         self._working = self.DeclareVectorInputPort("working_robots", n)
+        # differential robots' headings [rad] (read by the laws "at_b" and "heading")
+        self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
         self._expected_state = self.DeclareDiscreteState(2 * n)  # u less its pressing part
         # [start time of the move (NaN: none), the angles it goes from (n) and to (n)]
@@ -280,6 +303,9 @@ class RobotController(LeafSystem):
     def get_working_robots_input_port(self):
         return self._working
 
+    def get_robot_headings_input_port(self):
+        return self._robot_headings
+
     def get_velocity_commands_output_port(self):
         return self._commands_output
 
@@ -300,13 +326,16 @@ class RobotController(LeafSystem):
         off_ray = np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0])
         return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE)
 
-    def commands(self, positions, pose, velocity, forces, phase, keep=None) -> np.ndarray:
+    def commands(
+        self, positions, pose, velocity, forces, phase, keep=None, headings=None
+    ) -> np.ndarray:
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
-        ``keep`` are the contact keeper's extra inward speeds (n,) [m/s]."""
+        ``keep`` are the contact keeper's extra inward speeds (n,) [m/s], ``headings``
+        the differential robots' (n,) [rad] (the laws "at_b" and "heading")."""
         g = self._geometry(positions, pose)
-        return self._commands_and_pressing(g, velocity, forces, phase, keep)[0]
+        return self._commands_and_pressing(g, velocity, forces, phase, keep, headings)[0]
 
-    def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep):
+    def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep, headings=None):
         """The saturated commands (n, 2) and the part of them that presses rather than
         moves, ``K_VR R_o R_ci f_ci - w_i n_i`` (n, 2): a robot in sticking contact that
         presses as commanded moves at ``u_i`` less that (its *expected velocity*)."""
@@ -326,13 +355,47 @@ class RobotController(LeafSystem):
                 u = u - (u - normal[:, None] * n_W) * near[:, None]
             if keep is not None:
                 outward = outward + keep  # the keeper's extra inward speed
-            v_c = contact_velocities(velocity, r_W)
             f = np.reshape(forces, (self._n, 2))
+            if self._law == "centre":
+                v_c = contact_velocities(velocity, r_W)
+            else:  # the object's velocity at the linearised point B = p + d h
+                h = np.stack([np.cos(headings), np.sin(headings)], axis=1)
+                v_c = contact_velocities(velocity, p - target + r_W + self._d * h)
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
-            u = u - outward[:, None] * n_W + v_c + self._kv * f_W
+            pushed = u - outward[:, None] * n_W + v_c + self._kv * f_W
             pressing = self._kv * f_W - (0.0 if keep is None else keep[:, None]) * n_W
+            if self._law == "heading":  # in contact; off it, as the others
+                u, pressing = self._heading_law(g, pushed, pressing, v_c, f, keep, h, normal)
+            else:
+                u = pushed
         u, scale = self._separate_and_saturate(p, u, with_scale=True)
         return u, pressing * scale[:, None]  # the pressing part is saturated with u
+
+    def _heading_law(self, g: _Geometry, u, pressing, v_B, f, keep, h, normal):
+        """Law "heading" for differential robots in contact (class docstring): the motion
+        part ``m = V(B) + HEADING_GAIN e_t t`` sets the heading (feedback linearisation
+        turns ``B``'s motion, hence the robot, along it), and the pressing speed is added
+        along the heading, ``P h``, so it changes only the forward speed: a jammed robot
+        turns it into motor force ``F = k_d P`` along ``h``. With the tyres holding the
+        motors' tangential part and the contact at its friction limit ``mu``, the normal
+        force is ``F / (cos g + mu sin g)`` (``g`` the heading's angle from the inward
+        normal), so ``P = (K_VR f_n + w + gap K_PR) (cos g + mu |sin g|)``.
+        """
+        p, R_o, target, n_W, near = g.p, g.R_o, g.target, g.n_W, g.near
+        t_W = self._t_B @ R_o.T
+        z_W = -n_W
+        e = target - p
+        e_t = np.sum(e * t_W, axis=1)
+        motion = v_B + HEADING_GAIN * e_t[:, None] * t_W
+        cos = np.sum(h * z_W, axis=1)
+        sin = np.abs(np.sum(h * t_W, axis=1))
+        gap = np.maximum(-normal, 0.0)  # the robot outside its place along the normal [m/s]
+        w = 0.0 if keep is None else keep
+        # the tyres take the motors' tangential part, the contact at its friction limit
+        factor = cos + self._mu * sin
+        press = (self._kv * np.maximum(f[:, 1], 0.0) + w + gap) * factor
+        along = press[:, None] * h
+        return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
 
     def _separate_and_saturate(self, p, u, with_scale: bool = False):
         if self._separation > 0:
@@ -430,7 +493,8 @@ class RobotController(LeafSystem):
                 active=g.near & (phase >= PHASE_PUSH),
             )
         velocity = self._velocity.Eval(context)
-        u, pressing = self._commands_and_pressing(g, velocity, forces, phase, keep)
+        headings = self._robot_headings.Eval(context) if self._law != "centre" else None
+        u, pressing = self._commands_and_pressing(g, velocity, forces, phase, keep, headings)
         if working is not None:  # lost robots get nothing (their actuators are dead)
             u = u * working[:, None]
             pressing = pressing * working[:, None]

@@ -1,0 +1,423 @@
+"""The one-robot contact bench (SPEC 11.2): one robot against an object whose motion is
+prescribed, to design and check a robot's contact law apart from the team.
+
+The object is the scenario's elliptic prism (the loop's mesh and friction) on an x, y,
+heading joint chain whose stiff servos follow a prescribed motion, so only the robot is
+free. The robot is the loop's (:func:`~drake_push.sim.plant.add_robot`: bumper, wheels,
+tyres and servo gains of ``robots.drive``), driven by the loop's
+:class:`~drake_push.systems.robot_controller.RobotController` (one robot, the pushing
+phase, the allocated force ``[0, f_d]`` fixed) through
+:class:`~drake_push.systems.differential_drive.FeedbackLinearization` and
+:class:`~drake_push.sim.wheels.WheelDrive`. Sensing is exact: the law reads the object's
+true pose and velocity and the robot's true state.
+
+The contact is at the object's polar angle ``3 pi / 2`` (the middle of the long side,
+inward normal ``z = +y`` of B, tangent ``t = +x``). A case (:class:`BenchCase`) moves
+the object, in B, at ``speed`` along ``cos(angle) z + sin(angle) t`` (ramped up over
+1 s from rest after 1 s of standing), plus a spin ``Omega`` ramped from 0 to ``omega``
+over 2 s at 6 s, held to 14 s and ramped back to 0 by 16 s, about a point of B on the
+contact's tangent line ``lever`` from the contact (so the spin moves the contact along
+its normal by ``Omega lever``; the robot's centre, ``r`` out along the normal, also
+moves along the tangent by ``-Omega r``).
+
+Logged, every ``log_period`` (:class:`BenchLog`): the robot's place along the object
+``s - s_d`` (the robot centre's tangential offset from its place, in B; on the 1.25 m
+radius of curvature there the arc length differs by less than 1 % at 1 cm), the normal
+force ``f_n`` (plant contact results), the slip speed (the robot centre's velocity
+relative to the object's material point under it, along the tangent), the heading error
+(the heading against the object's velocity at the robot's centre, SPEC 11.1) and the
+commanded against the measured ``(v, omega)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import (
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
+    Mesh,
+    ProximityProperties,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    PdControllerGains,
+    PrismaticJoint,
+    RevoluteJoint,
+    RotationalInertia,
+    SpatialInertia,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_push.model.dynamics import rotation, wrap_angle
+from drake_push.model.shapes import Ellipse
+from drake_push.scenario import Scenario, contact_preload, max_wheel_speed, replace
+from drake_push.sim.mesh import elliptic_prism_mesh_path
+from drake_push.sim.plant import (
+    DISCRETE_CONTACT_APPROXIMATION,
+    MESH_SECTORS,
+    POINT_STIFFNESS_OBJECT,
+    add_robot,
+    geometry_friction,
+)
+from drake_push.sim.wheels import WheelDrive
+from drake_push.systems.contact_meter import ContactForceMeter
+from drake_push.systems.differential_drive import FeedbackLinearization, unicycle
+from drake_push.systems.robot_controller import RobotController, desired_headings
+
+CONTACT_ANGLE = 1.5 * np.pi  # the contact's polar angle on the object [rad]
+OBJECT_SERVO = ((1e5, 2e3), (1e3, 20.0))  # (kp, kd) of the object's x-y and heading joints
+START, RAMP = 1.0, 1.0  # the object stands for START, then speeds up over RAMP [s]
+SPIN = (6.0, 2.0, 14.0, 16.0)  # spin: starts, ramp length, held until, back to 0 by [s]
+
+
+@dataclass(frozen=True)
+class BenchCase:
+    """One prescribed motion of the object (module docstring)."""
+
+    name: str
+    angle: float = 0.0  # of the translation from the inward normal [rad]
+    speed: float = 0.05  # [m/s]
+    omega: float = 0.0  # peak spin [rad/s]
+    lever: float = 0.0  # the centre of rotation's distance from the contact along t [m]
+    duration: float = 20.0  # [s]
+
+    def speed_scale(self, t):
+        """0 until START, a smooth ramp to 1 over RAMP."""
+        x = np.clip((np.asarray(t) - START) / RAMP, 0.0, 1.0)
+        return x * x * (3 - 2 * x)
+
+    def spin(self, t):
+        """``Omega(t)`` [rad/s]."""
+        t0, ramp, _, end = SPIN
+        up = np.clip((np.asarray(t) - t0) / ramp, 0.0, 1.0)
+        down = np.clip((end - np.asarray(t)) / ramp, 0.0, 1.0)
+        x = np.minimum(up, down)
+        return self.omega * x * x * (3 - 2 * x)
+
+
+def spec_cases(duration: float = 20.0) -> list[BenchCase]:
+    """SPEC 11.2's cases: translation at 5 cm/s at 0, 30, 60, 80, 100 deg from the inward
+    normal; a push along the normal at 5 cm/s with the spin ramped to +-0.24 rad/s, the
+    contact 0.1 m and 0.3 m from the centre of rotation."""
+    cases = [
+        BenchCase(f"translate {a:g} deg", angle=np.radians(a), duration=duration)
+        for a in (0, 30, 60, 80, 100)
+    ]
+    for lever in (0.1, 0.3):
+        for omega in (0.24, -0.24):
+            cases.append(
+                BenchCase(
+                    f"spin {omega:+g} lever {lever:g}", omega=omega, lever=lever, duration=duration
+                )
+            )
+    return cases
+
+
+def _object_motion(case: BenchCase, contact_B, t_B, z_B, dt: float = 1.0 / 512):
+    """World pose ``[x, y, theta]`` and velocity samples (RK4 of the body twist) as a
+    cubic Hermite trajectory."""
+    centre = contact_B - case.lever * t_B  # centre of rotation in B
+    direction = np.cos(case.angle) * z_B + np.sin(case.angle) * t_B
+
+    def rate(t, x):
+        omega = float(case.spin(t))
+        v_B = case.speed * float(case.speed_scale(t)) * direction
+        v_B = v_B + omega * np.array([centre[1], -centre[0]])  # Omega J (0 - centre)
+        return np.array([*(rotation(x[2]) @ v_B), omega])
+
+    times = np.arange(0.0, case.duration + 1.0 + dt / 2, dt)
+    poses = np.zeros((len(times), 3))
+    for k in range(len(times) - 1):
+        t, x = times[k], poses[k]
+        k1 = rate(t, x)
+        k2 = rate(t + dt / 2, x + dt / 2 * k1)
+        k3 = rate(t + dt / 2, x + dt / 2 * k2)
+        k4 = rate(t + dt, x + dt * k3)
+        poses[k + 1] = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    velocities = np.array([rate(t, x) for t, x in zip(times, poses, strict=True)])
+    return PiecewisePolynomial.CubicHermite(times, poses.T, velocities.T)
+
+
+@dataclass
+class BenchLog:
+    """Time series of one bench run (module docstring); lengths in m, angles in rad."""
+
+    t: np.ndarray
+    place_error: np.ndarray  # s - s_d
+    normal_force: np.ndarray  # f_n [N]
+    desired_force: float  # f_d [N]
+    slip: np.ndarray  # the centre's tangential speed relative to the object [m/s]
+    heading_error: np.ndarray  # heading - angle of V(p)
+    v_cmd: np.ndarray
+    v_meas: np.ndarray
+    omega_cmd: np.ndarray
+    omega_meas: np.ndarray
+
+
+@dataclass
+class BenchFigures:
+    """A run's figures against SPEC 11.2's pass marks (the window: the last 4 s, after
+    every ramp; "after the ramp": from 1 s after the object reached its speed)."""
+
+    steady: float  # max |s - s_d| over the window [m]
+    drift: float  # |slope| of s - s_d over the window [m/s]
+    peak: float  # max |s - s_d| after the start [m]
+    force_error: float  # max |f_n - f_d| / f_d after the ramp [-]
+    min_force: float  # min f_n after the ramp [N]
+    slip: float  # RMS slip speed after the ramp [m/s]
+    heading: float  # RMS heading error over the window [rad]
+    v_error: float  # median |v_meas - v_cmd| / max(|v_cmd|, 1 cm/s) after the ramp [-]
+    omega_error: float  # median |w_meas - w_cmd| / max(|w_cmd|, 0.1 rad/s) after the ramp
+
+    def passes(self) -> bool:
+        return (
+            self.steady < 2e-3
+            and self.drift < 1e-4
+            and self.peak < 5e-3
+            and self.force_error <= 0.3
+            and self.min_force > 0.0
+        )
+
+
+def figures(log: BenchLog) -> BenchFigures:
+    t, e = log.t, log.place_error
+    window = t >= t[-1] - 4.0
+    after = t >= START + RAMP + 1.0
+    slope = np.polyfit(t[window], e[window], 1)[0]
+    f = log.normal_force[after]
+    v_ref = np.maximum(np.abs(log.v_cmd), 0.01)
+    w_ref = np.maximum(np.abs(log.omega_cmd), 0.1)
+    return BenchFigures(
+        steady=float(np.max(np.abs(e[window]))),
+        drift=float(abs(slope)),
+        peak=float(np.max(np.abs(e[t >= START]))),
+        force_error=float(np.max(np.abs(f - log.desired_force)) / log.desired_force),
+        min_force=float(np.min(f)),
+        slip=float(np.sqrt(np.mean(log.slip[after] ** 2))),
+        heading=float(np.sqrt(np.mean(log.heading_error[window] ** 2))),
+        v_error=float(np.median((np.abs(log.v_meas - log.v_cmd) / v_ref)[after])),
+        omega_error=float(np.median((np.abs(log.omega_meas - log.omega_cmd) / w_ref)[after])),
+    )
+
+
+def run_bench(
+    scenario: Scenario,
+    case: BenchCase,
+    *,
+    law: str = "centre",
+    desired_force: float | None = None,
+    log_period: float = 1.0 / 64,
+) -> BenchLog:
+    """Runs one case with one robot of the scenario's drive (its plant and controller
+    settings) under ``law`` (:data:`~drake_push.systems.robot_controller.DIFFERENTIAL_LAWS`),
+    pressing with ``desired_force`` [N] (default: the scenario's contact preload x 3)."""
+    scenario = replace(scenario, robots={"count": 1}, baseline_theta=[], paper_theta=[])
+    obj, robots, cfg, c = scenario.object, scenario.robots, scenario.plant, scenario.controller
+    if robots.drive != "differential":
+        raise ValueError("the contact bench is for robots.drive: differential")
+    f_d = 3.0 * contact_preload(scenario) if desired_force is None else desired_force
+    shape = Ellipse(obj.semi_axis_a, obj.semi_axis_b)
+    contacts = shape.contact(np.array([CONTACT_ANGLE]), robots.radius)
+    contact_B, t_B, z_B = contacts.p_BC[0], contacts.t[0], contacts.z[0]
+    place_B = contacts.p_BR[0]
+    motion = _object_motion(case, contact_B, t_B, z_B)
+
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(
+            time_step=cfg.time_step,
+            contact_model=cfg.contact_model,
+            discrete_contact_approximation=DISCRETE_CONTACT_APPROXIMATION,
+        ),
+        builder,
+    )
+    _, mu_object, mu_robot = geometry_friction(
+        scenario.friction.object_floor, scenario.friction.robot_object
+    )
+    base = plant.AddFrame(
+        FixedOffsetFrame(
+            "base", plant.world_body().body_frame(), RigidTransform([0, 0, 0.5 * obj.height])
+        )
+    )
+    # the object on an x, y, heading chain with stiff servos
+    instance = plant.AddModelInstance("object")
+    small = SpatialInertia.SolidSphereWithMass(1e-3, 0.01)
+    bodies = [plant.AddRigidBody(f"object_{k}", instance, small) for k in "xy"]
+    body = plant.AddRigidBody(
+        "object",
+        instance,
+        SpatialInertia.MakeFromCentralInertia(
+            obj.mass, np.zeros(3), RotationalInertia(obj.inertia, obj.inertia, obj.inertia)
+        ),
+    )
+    joints = [
+        plant.AddJoint(PrismaticJoint("object_x", base, bodies[0].body_frame(), [1, 0, 0])),
+        plant.AddJoint(
+            PrismaticJoint("object_y", bodies[0].body_frame(), bodies[1].body_frame(), [0, 1, 0])
+        ),
+        plant.AddJoint(
+            RevoluteJoint("object_yaw", bodies[1].body_frame(), body.body_frame(), [0, 0, 1])
+        ),
+    ]
+    for joint, (kp, kd) in zip(
+        joints, (OBJECT_SERVO[0], OBJECT_SERVO[0], OBJECT_SERVO[1]), strict=True
+    ):
+        actuator = plant.AddJointActuator(joint.name(), joint, 1e4)
+        actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+    props = ProximityProperties()
+    AddRigidHydroelasticProperties(props)
+    AddContactMaterial(
+        dissipation=cfg.floor_dissipation,
+        point_stiffness=POINT_STIFFNESS_OBJECT,
+        friction=CoulombFriction(mu_object, mu_object),
+        properties=props,
+    )
+    mesh = elliptic_prism_mesh_path(
+        obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
+    )
+    plant.RegisterCollisionGeometry(body, RigidTransform(), Mesh(str(mesh)), "object", props)
+    robot = add_robot(plant, scenario, 0, base, mu_robot)
+    plant.Finalize()
+
+    source = builder.AddSystem(TrajectorySource(motion, output_derivative_order=1))
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
+
+    law_system = builder.AddSystem(
+        RobotController(
+            contacts,
+            period=c.period,
+            kp=c.kp_robot,
+            kv=c.kv_robot if c.kv_robot > 0 else 1.0 / cfg.robot_damping,
+            max_speed=robots.max_speed,
+            standoff=c.approach_standoff,
+            keep_rate=c.contact_keeping,
+            keep_force=contact_preload(scenario),
+            radius=robots.radius,
+            headings=True,
+            law=law,
+            control_point=robots.control_point,
+            friction=scenario.friction.robot_object,
+        )
+    )
+    state = plant.get_state_output_port(robot.instance)  # [x, y, phi, vx, vy, omega]
+    robot_split = builder.AddSystem(Demultiplexer([2, 1, 2, 1]))
+    builder.Connect(state, robot_split.get_input_port())
+    object_split = builder.AddSystem(Demultiplexer([3, 3]))
+    builder.Connect(plant.get_state_output_port(instance), object_split.get_input_port())
+    builder.Connect(robot_split.get_output_port(0), law_system.get_robot_positions_input_port())
+    builder.Connect(robot_split.get_output_port(2), law_system.get_robot_velocities_input_port())
+    builder.Connect(robot_split.get_output_port(1), law_system.get_robot_headings_input_port())
+    builder.Connect(object_split.get_output_port(0), law_system.get_estimated_pose_input_port())
+    builder.Connect(object_split.get_output_port(1), law_system.get_desired_velocity_input_port())
+    for port, value in (
+        (law_system.get_contact_forces_input_port(), [0.0, f_d]),
+        (law_system.get_phase_input_port(), [1.0]),
+        (law_system.get_contact_angles_input_port(), [CONTACT_ANGLE]),
+        (law_system.get_working_robots_input_port(), [1.0]),
+    ):
+        builder.Connect(builder.AddSystem(ConstantVectorSource(value)).get_output_port(), port)
+    linearization = builder.AddSystem(
+        FeedbackLinearization(
+            1,
+            control_point=robots.control_point,
+            wheel_radius=robots.wheel_radius,
+            axle_length=robots.axle_length,
+            max_wheel_speed=max_wheel_speed(scenario),
+        )
+    )
+    builder.Connect(
+        law_system.get_velocity_commands_output_port(),
+        linearization.get_velocity_commands_input_port(),
+    )
+    builder.Connect(
+        law_system.get_desired_headings_output_port(),
+        linearization.get_desired_headings_input_port(),
+    )
+    builder.Connect(robot_split.get_output_port(1), linearization.get_robot_headings_input_port())
+    wheels = builder.AddSystem(
+        WheelDrive(
+            1,
+            time_step=cfg.time_step,
+            wheel_radius=robots.wheel_radius,
+            axle_length=robots.axle_length,
+        )
+    )
+    builder.Connect(
+        linearization.get_wheel_speeds_output_port(), wheels.get_wheel_speeds_input_port()
+    )
+    builder.Connect(state, wheels.get_robot_states_input_port())
+    builder.Connect(
+        wheels.get_desired_states_output_port(), plant.get_desired_state_input_port(robot.instance)
+    )
+    meter = builder.AddSystem(ContactForceMeter(plant, body, [robot.body]))
+    builder.Connect(plant.get_contact_results_output_port(), meter.get_input_port())
+    diagram = builder.Build()
+
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    # the robot at its place, turned along the object's velocity at its centre at full speed
+    v_full = motion.EvalDerivative(START + RAMP + 0.5, 1).ravel()
+    heading = desired_headings(np.array([v_full[:2]]), -np.array([z_B]))[0]
+    robot.joints[0].set_translation(plant_context, place_B[0])
+    robot.joints[1].set_translation(plant_context, place_B[1])
+    robot.yaw_joint.set_angle(plant_context, heading)
+    simulator.Initialize()
+    wheels_port = linearization.get_wheel_speeds_output_port()
+
+    rows = []
+    lin_context = linearization.GetMyContextFromRoot(context)
+    meter_context = meter.GetMyContextFromRoot(context)
+    times = np.arange(0.0, case.duration + 1e-9, log_period)
+    for t in times:
+        simulator.AdvanceTo(t)
+        x = plant.GetPositions(plant_context, robot.instance)
+        v = plant.GetVelocities(plant_context, robot.instance)
+        pose = plant.GetPositions(plant_context, instance)
+        twist = plant.GetVelocities(plant_context, instance)
+        f_W = meter.get_output_port(0).Eval(meter_context)
+        w = wheels_port.Eval(lin_context).reshape(1, 2)
+        v_cmd, omega_cmd = unicycle(
+            w, wheel_radius=robots.wheel_radius, axle_length=robots.axle_length
+        )
+        rows.append((t, x, v, pose, twist, f_W, v_cmd[0], omega_cmd[0]))
+    return _log(rows, place_B, t_B, z_B, f_d)
+
+
+def _log(rows, place_B, t_B, z_B, f_d) -> BenchLog:
+    t = np.array([r[0] for r in rows])
+    x = np.array([r[1] for r in rows])
+    v = np.array([r[2] for r in rows])
+    pose = np.array([r[3] for r in rows])
+    twist = np.array([r[4] for r in rows])
+    f_W = np.array([r[5] for r in rows])
+    place, normal, slip, heading = (np.zeros(len(t)) for _ in range(4))
+    for k in range(len(t)):
+        R = rotation(pose[k, 2])
+        rel = x[k, :2] - pose[k, :2]
+        place[k] = t_B @ (R.T @ rel - place_B)
+        normal[k] = f_W[k] @ (R @ z_B)
+        V_p = twist[k, :2] + twist[k, 2] * np.array([-rel[1], rel[0]])
+        slip[k] = (v[k, :2] - V_p) @ (R @ t_B)
+        if np.hypot(*V_p) > 1e-3:
+            heading[k] = wrap_angle(x[k, 2] - np.arctan2(V_p[1], V_p[0]))
+    h = np.stack([np.cos(x[:, 2]), np.sin(x[:, 2])], axis=1)
+    return BenchLog(
+        t=t,
+        place_error=place,
+        normal_force=normal,
+        desired_force=f_d,
+        slip=slip,
+        heading_error=heading,
+        v_cmd=np.array([r[6] for r in rows]),
+        v_meas=np.sum(h * v[:, :2], axis=1),
+        omega_cmd=np.array([r[7] for r in rows]),
+        omega_meas=v[:, 2],
+    )
