@@ -1,7 +1,8 @@
 """The one-robot contact bench (SPEC 11.2): one row per case, law and wheel-servo gain.
 
-    python benchmarks/bench_contact_law.py [--laws centre,at_b,heading] [--damping 50,500]
-        [--cases translate,spin] [--duration 20] [--scenario paper_bspline_3_differential]
+    python benchmarks/bench_contact_law.py [--laws centre,at_b,heading]
+        [--servos 50:0,50:500,500:0] [--cases translate,spin] [--duration 20]
+        [--scenario paper_bspline_3_differential]
 
 Each row is one :func:`drake_push.sim.contact_bench.run_bench` run (one differential
 robot against the prescribed object, the loop's plant, wheels and law): the steady place
@@ -9,8 +10,9 @@ error ``|s - s_d|`` and its drift over the last 4 s, the peak after the start, t
 force's worst relative error and minimum, the RMS slip and heading error, and the median
 relative errors of the measured forward speed and turn rate against the commanded ones.
 ``pass`` marks SPEC 11.2's marks (steady < 2 mm, drift < 0.1 mm/s, peak < 5 mm, f_n within
-30 % of f_d and never zero). ``--damping`` sets ``plant.robot_damping`` (the wheel
-motors' velocity-servo gain k_d; the law's K_VR = 1 / k_d follows).
+30 % of f_d and never zero). ``--servos`` lists ``k_d:k_t`` pairs: ``plant.robot_damping``
+(the wheel motors' velocity-servo gain k_d; the law's K_VR = 1 / k_d follows) and
+``plant.wheel_turn_damping`` (the same for turning; 0 = k_d).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from drake_push.sim.contact_bench import figures, run_bench, spec_cases
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--laws", default="centre,at_b,heading")
-    parser.add_argument("--damping", default="50,500", help="k_d values [N s/m]")
+    parser.add_argument("--servos", default="50:0,50:500,500:0", help="k_d:k_t pairs [N s/m]")
     parser.add_argument("--cases", default="", help="comma-separated name filters")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--scenario", default="paper_bspline_3_differential")
@@ -36,19 +38,20 @@ def main() -> None:
         c for c in spec_cases(args.duration) if not filters or any(f in c.name for f in filters)
     ]
     print(
-        "| case | law | k_d [N s/m] | steady [mm] | drift [mm/s] | peak [mm] | f_n error | "
+        "| case | law | k_d:k_t [N s/m] | steady [mm] | drift [mm/s] | peak [mm] | f_n error | "
         "min f_n [N] | slip [mm/s] | heading [deg] | v error | omega error | pass | wall [s] |"
     )
     print("|" + "---|" * 14)
     for case in cases:
-        for damping in (float(d) for d in args.damping.split(",")):
-            scenario = replace(base, plant={"robot_damping": damping})
+        for servo in args.servos.split(","):
+            damping, turn = (float(x) for x in servo.split(":"))
+            scenario = replace(base, plant={"robot_damping": damping, "wheel_turn_damping": turn})
             for law in args.laws.split(","):
                 start = time.perf_counter()
                 f = figures(run_bench(scenario, case, law=law))
                 wall = time.perf_counter() - start
                 print(
-                    f"| {case.name} | {law} | {damping:g} | {f.steady * 1e3:.2f} | "
+                    f"| {case.name} | {law} | {servo} | {f.steady * 1e3:.2f} | "
                     f"{f.drift * 1e3:.3f} | {f.peak * 1e3:.2f} | {f.force_error:.2f} | "
                     f"{f.min_force:.2f} | {f.slip * 1e3:.2f} | {f.heading * 57.2958:.1f} | "
                     f"{f.v_error:.2f} | {f.omega_error:.2f} | {'yes' if f.passes() else 'no'} | "

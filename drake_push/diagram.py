@@ -51,7 +51,7 @@ from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface, switch_times
 from drake_push.planning.replan import Replanner
-from drake_push.scenario import Scenario, max_wheel_speed
+from drake_push.scenario import Scenario, approach_tolerance, max_wheel_speed
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.sim.wheels import WheelDrive
 from drake_push.systems.allocator import ContactForceAllocator
@@ -245,7 +245,7 @@ def build_diagram(
             theta,
             contacts.p_BR,
             period=period,
-            tolerance=c.approach_tolerance,
+            tolerance=approach_tolerance(scenario),
             n_B=contacts.n if differential else None,
             start_velocity=task.velocity_at(0.0) if differential else None,
             loss=loss,
@@ -320,7 +320,7 @@ def build_diagram(
             radius=scenario.robots.radius,
             start_velocity=task.velocity_at(0.0),
             headings=differential,
-            place_tolerance=c.approach_tolerance,
+            place_tolerance=approach_tolerance(scenario),
             shape=shape if follow else None,
             reposition=(c.reposition_standoff, c.reposition_speed),
             law=c.differential_law if differential else "centre",
@@ -329,6 +329,7 @@ def build_diagram(
     )
     if differential:
         builder.Connect(headings.get_output_port(), robots.get_robot_headings_input_port())
+
     if follow:
         for system in (robots, allocator):
             builder.Connect(

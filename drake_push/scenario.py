@@ -158,6 +158,9 @@ class ControllerConfig:
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
     orientation_reference: str = "plan"  # plan (optimiser's theta_o(k)) | task (held, as the paper)
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
+    # ... differential robots: within this, so they touch before turning to their start
+    # heading (turned along the object, a no-slip robot closes a gap only slowly) [m]
+    differential_approach_tolerance: float = 0.001
     # robot loss (systems/robot_loss.py; holonomic robots): a robot that moves at most a
     # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection
     loss_time: float = 0.25  # [s]
@@ -183,6 +186,9 @@ class PlantConfig:
     # differential robots: the wheels' lateral (tyre) stiffness that holds each robot on
     # its no-slip line, a 1 N side push moves it 1 / stiffness sideways [N/m]
     wheel_lateral_stiffness: float = 2000.0
+    # differential robots: the wheel motors' velocity-servo gain for turning, as a force
+    # gain at each wheel (the heading servo is this x axle^2 / 4) [N s/m]; 0 = robot_damping
+    wheel_turn_damping: float = 0.0
 
 
 @dataclass
@@ -522,6 +528,7 @@ def validate(s: Scenario) -> None:
     _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
     _choice("controller.differential_law", c.differential_law, DIFFERENTIAL_LAWS)
+    _positive("controller.differential_approach_tolerance", c.differential_approach_tolerance, "m")
     _choice("controller.orientation_reference", c.orientation_reference, ("plan", "task"))
 
     _positive("plant.time_step", p.time_step, "s")
@@ -534,6 +541,7 @@ def validate(s: Scenario) -> None:
     _positive("plant.robot_effort_limit", p.robot_effort_limit, "N")
     _positive("plant.robot_mass", p.robot_mass, "kg")
     _positive("plant.wheel_lateral_stiffness", p.wheel_lateral_stiffness, "N/m")
+    _non_negative("plant.wheel_turn_damping", p.wheel_turn_damping, "N s/m")
     if r.drive == "differential" and p.wheel_lateral_stiffness * p.time_step >= p.robot_damping:
         raise ConfigError(
             "plant.wheel_lateral_stiffness",
@@ -560,6 +568,16 @@ def max_wheel_speed(s: Scenario) -> float:
     one that gives the top speed ``robots.max_speed / robots.wheel_radius`` if 0."""
     r = s.robots
     return r.max_wheel_speed if r.max_wheel_speed > 0 else r.max_speed / r.wheel_radius
+
+
+def approach_tolerance(s: Scenario) -> float:
+    """The distance [m] within which robots are in place at the end of the approach:
+    ``controller.approach_tolerance``, or ``controller.differential_approach_tolerance``
+    for differential robots."""
+    c = s.controller
+    if s.robots.drive == "differential":
+        return c.differential_approach_tolerance
+    return c.approach_tolerance
 
 
 def contact_preload(s: Scenario) -> float:

@@ -94,12 +94,52 @@ def test_a_normal_push_holds_its_place_and_force(epuck):
 
 
 @pytest.mark.slow
-def test_stiff_wheels_are_a_velocity_source_and_the_heading_law_holds_30_degrees(epuck):
-    """With k_d = 500 N s/m the measured (v, omega) are within 5 % of the commanded ones
-    in contact, and law "heading" keeps the marks on the 30-degree translation (the
-    bench's table: the shipped law ends 8.6 mm off its place there)."""
-    stiff = replace(epuck, plant={"robot_damping": 500.0})
+def test_stiff_turning_wheels_follow_their_turn_rate_and_the_heading_law_holds_30_degrees(epuck):
+    """With the wheels' turning servo at 500 N s/m the measured turn rate is within 5 % of
+    the command in contact (at the loop's 50 N s/m a robot pressed against the object
+    turns at a fraction of it: the bench's table), and law "heading" keeps SPEC 11.2's
+    marks on the 30-degree translation, where the shipped law ends 10 mm off its place."""
+    stiff = replace(epuck, plant={"wheel_turn_damping": 500.0})
     case = next(c for c in spec_cases() if c.name == "translate 30 deg")
     f = figures(run_bench(stiff, case, law="heading"))
-    assert f.v_error < 0.05 and f.omega_error < 0.05, f
+    assert f.omega_error < 0.05, f
     assert f.passes(), f
+    shipped = figures(run_bench(epuck, case, law="centre"))
+    assert shipped.steady > 5e-3  # the bench tells the laws apart
+
+
+@pytest.mark.slow
+def test_a_stiff_drive_servo_is_a_velocity_source(epuck):
+    """At k_d = 500 N s/m the robot in contact moves within 5 % of its commanded forward
+    speed (at 50 N s/m, 17 % slower: the pressing speed f_d / k_d)."""
+    stiff = replace(epuck, plant={"robot_damping": 500.0})
+    f = figures(run_bench(stiff, BenchCase("normal", duration=8.0)))
+    assert f.v_error < 0.05, f
+
+
+def test_the_heading_law_closes_a_gap_along_the_normal():
+    """A robot more than CONTACT_SLACK outside its place moves and presses along the inward
+    normal, whatever its heading (turned along the object, pressing along the heading
+    would close the gap at only cos g of the pressing speed)."""
+    from drake_push.systems.robot_controller import CONTACT_SLACK
+
+    pose, velocity = np.zeros(3), np.zeros(3)
+    kv, f_n, kp = 0.02, 0.4, 0.5
+    c, contacts = _controller("heading", kv=kv)
+    z = contacts.z[0]
+    gap = 2 * CONTACT_SLACK
+    p = contacts.p_BR[0] - gap * z  # outside, on the normal ray
+    phi = np.arctan2(z[1], z[0]) + 1.2  # turned 69 deg away from the normal
+    u = c.commands(p, pose, velocity, np.array([0.0, f_n]), PHASE_PUSH, headings=np.array([phi]))
+    np.testing.assert_allclose(u[0], (kp * gap + kv * f_n) * z, atol=1e-12)
+
+
+def test_differential_robots_touch_before_the_task_starts():
+    """The approach ends within controller.differential_approach_tolerance for
+    differential robots, controller.approach_tolerance for holonomic ones."""
+    from drake_push.scenario import approach_tolerance
+
+    diff = load_scenario("paper_bspline_3_differential")
+    assert approach_tolerance(diff) == diff.controller.differential_approach_tolerance == 0.001
+    holo = load_scenario("paper_bspline_3")
+    assert approach_tolerance(holo) == holo.controller.approach_tolerance == 0.005

@@ -45,6 +45,13 @@ def test_wrong_type_is_named():
         ("optimizer", {"solver": "cplex"}, "optimizer.solver"),
         ("optimizer", {"knots": 1}, "optimizer.knots"),
         ("optimizer", {"gap_constraint": "none"}, "optimizer.gap_constraint"),
+        ("controller", {"differential_law": "magic"}, "controller.differential_law"),
+        (
+            "controller",
+            {"differential_approach_tolerance": 0.0},
+            "controller.differential_approach_tolerance",
+        ),
+        ("plant", {"wheel_turn_damping": -1.0}, "plant.wheel_turn_damping"),
     ],
 )
 def test_out_of_range_values_name_the_field(section, values, field):

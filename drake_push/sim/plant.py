@@ -633,7 +633,8 @@ def differential_servo_gains(scenario: Scenario) -> tuple[tuple[float, float], .
     Drake's implicit servo force is ``k_d (v_d - v)`` along the heading (the wheel motors,
     as for a holonomic robot) and ``k_lat`` (no-slip line) ``+ k_d`` (velocity) across
     it (the tyres). The heading servo is the two wheel motors' torque: ``kp = 0``, ``kd =
-    k_d a^2 / 4`` for axle length ``a`` (each wheel a ``k_d / 2`` servo at ``a / 2``).
+    k_t a^2 / 4`` for axle length ``a`` (each wheel a ``k_t / 2`` servo at ``a / 2``),
+    ``k_t = plant.wheel_turn_damping`` (default ``k_d``).
     Effort limits: ``plant.robot_effort_limit`` on each world axis (motors and tyres
     share it) and ``robot_effort_limit x a / 2`` on the heading (each wheel at half the
     force limit, ``a / 2`` from the centre).
@@ -641,4 +642,5 @@ def differential_servo_gains(scenario: Scenario) -> tuple[tuple[float, float], .
     cfg, robots = scenario.plant, scenario.robots
     k_lat, k_d = cfg.wheel_lateral_stiffness, cfg.robot_damping
     translation = (k_lat, k_d - k_lat * cfg.time_step)
-    return translation, translation, (0.0, k_d * robots.axle_length**2 / 4.0)
+    k_turn = cfg.wheel_turn_damping if cfg.wheel_turn_damping > 0 else k_d
+    return translation, translation, (0.0, k_turn * robots.axle_length**2 / 4.0)

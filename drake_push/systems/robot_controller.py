@@ -20,7 +20,12 @@ KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
 REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at this rate [1/s]
-HEADING_GAIN = 0.5  # law "heading": tangential place error to heading correction [1/s]
+# law "heading": a robot this far outside its place presses along the normal [m]
+CONTACT_SLACK = 0.002
+# law "heading": the place error along the object turned into heading [1/s]; 0 = none.
+# 0.5 holds the bench's cases better (benchmarks/bench_contact_law.py) but sets the robots
+# of a team against each other in the loop (paper_bspline_3 27 cm RMS; README)
+HEADING_GAIN = 0.0
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -171,10 +176,11 @@ class RobotController(LeafSystem):
     - ``at_b``: the same, with the object's velocity taken at ``B``,
       ``V(B) = v_d + omega_d x (B - p_o)``, so that a robot whose heading is parallel to
       the object's velocity at its centre turns with the object (SPEC 11.1, candidate B);
-    - ``heading``: in contact, ``u_i = V(B) + HEADING_GAIN e_t t_i + P_i h`` with the
-      pressing speed along the heading (:meth:`_heading_law`), so the heading follows the
-      object's velocity at the centre corrected by the place error ``e_t`` along the
-      tangent and pressing only changes the forward speed.
+    - ``heading``: in contact, ``u_i = V(B) + HEADING_GAIN e_t (t_i . h_perp) h_perp +
+      P_i h`` with the pressing speed along the heading (:meth:`_heading_law`), so the
+      heading follows the object's velocity at the centre (corrected by the place error
+      ``e_t`` along the tangent, if ``HEADING_GAIN`` > 0) and pressing changes only the
+      forward speed.
 
     ``desired_headings`` [rad] are for differential robots
     (:class:`~drake_push.systems.differential_drive.FeedbackLinearization`, which turns a
@@ -373,28 +379,41 @@ class RobotController(LeafSystem):
 
     def _heading_law(self, g: _Geometry, u, pressing, v_B, f, keep, h, normal):
         """Law "heading" for differential robots in contact (class docstring): the motion
-        part ``m = V(B) + HEADING_GAIN e_t t`` sets the heading (feedback linearisation
+        part ``m = V(B) + HEADING_GAIN e_t (t . h_perp) h_perp`` sets the heading (feedback
+        linearisation
         turns ``B``'s motion, hence the robot, along it), and the pressing speed is added
         along the heading, ``P h``, so it changes only the forward speed: a jammed robot
         turns it into motor force ``F = k_d P`` along ``h``. With the tyres holding the
         motors' tangential part and the contact at its friction limit ``mu``, the normal
         force is ``F / (cos g + mu sin g)`` (``g`` the heading's angle from the inward
-        normal), so ``P = (K_VR f_n + w + gap K_PR) (cos g + mu |sin g|)``.
+        normal), so ``P = (K_VR f_n + w) (cos g + mu |sin g|)`` (with ``cos g < 0``, the
+        object coming at the robot, it brakes: ``cos g - mu |sin g|``). A robot outside its
+        place adds ``K_PR`` times the gap along the normal and, from ``CONTACT_SLACK`` out,
+        presses along the normal too.
         """
         p, R_o, target, n_W, near = g.p, g.R_o, g.target, g.n_W, g.near
         t_W = self._t_B @ R_o.T
         z_W = -n_W
         e = target - p
         e_t = np.sum(e * t_W, axis=1)
-        motion = v_B + HEADING_GAIN * e_t[:, None] * t_W
+        # the place correction turns the robot only (its part across the heading): along
+        # the heading it would change the forward speed, i.e. the motors' force
+        h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
+        across = np.sum(t_W * h_perp, axis=1)
+        motion = v_B + (HEADING_GAIN * e_t * across)[:, None] * h_perp
         cos = np.sum(h * z_W, axis=1)
         sin = np.abs(np.sum(h * t_W, axis=1))
         gap = np.maximum(-normal, 0.0)  # the robot outside its place along the normal [m/s]
         w = 0.0 if keep is None else keep
         # the tyres take the motors' tangential part, the contact at its friction limit
-        factor = cos + self._mu * sin
-        press = (self._kv * np.maximum(f[:, 1], 0.0) + w + gap) * factor
-        along = press[:, None] * h
+        factor = cos + np.where(cos >= 0.0, 1.0, -1.0) * self._mu * sin
+        force = self._kv * np.maximum(f[:, 1], 0.0) + w
+        # a robot outside its place closes the gap along the normal, and presses along the
+        # normal too once it is CONTACT_SLACK out (turned along the object, it would
+        # otherwise close the gap only at cos g of its speed)
+        out = np.clip(gap / (self._kp * CONTACT_SLACK), 0.0, 1.0)[:, None]
+        along = (1.0 - out) * (force * factor)[:, None] * h + out * force[:, None] * z_W
+        motion = motion + gap[:, None] * z_W
         return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
 
     def _separate_and_saturate(self, p, u, with_scale: bool = False):
