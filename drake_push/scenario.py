@@ -158,9 +158,10 @@ class ControllerConfig:
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
     orientation_reference: str = "plan"  # plan (optimiser's theta_o(k)) | task (held, as the paper)
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
-    # ... differential robots: within this, so they touch before turning to their start
-    # heading (turned along the object, a no-slip robot closes a gap only slowly) [m]
-    differential_approach_tolerance: float = 0.001
+    # ... differential robots [m]. Law "heading" needs 0.001 (the robots touch before they
+    # turn to their start heading: turned along the object, a no-slip robot closes a gap
+    # only slowly); with law "centre" 0.001 was measured no better (README)
+    differential_approach_tolerance: float = 0.005
     # robot loss (systems/robot_loss.py; holonomic robots): a robot that moves at most a
     # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection
     loss_time: float = 0.25  # [s]

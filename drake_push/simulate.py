@@ -208,7 +208,12 @@ def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None
     if not (np.isfinite(tau) and 0.0 <= tau <= T):
         raise ConfigError("--drop-robot", f"time must be in [0, {T:g}] s of the task, got {tau}")
     if scenario.robots.drive != "holonomic":
-        raise ConfigError("--drop-robot", "robot loss is handled for holonomic robots only")
+        raise ConfigError(
+            "--drop-robot",
+            "robot loss is handled for holonomic robots only (robots.drive: holonomic): the "
+            "loss detection is off for differential robots, whose contact law does not yet "
+            "keep every robot in contact (README, Differential-drive robots)",
+        )
     if scenario.controller.loss_time <= 0:
         raise ConfigError(
             "--drop-robot", "needs controller.loss_time > 0 (the loss detection is off)"

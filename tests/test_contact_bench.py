@@ -134,12 +134,13 @@ def test_the_heading_law_closes_a_gap_along_the_normal():
     np.testing.assert_allclose(u[0], (kp * gap + kv * f_n) * z, atol=1e-12)
 
 
-def test_differential_robots_touch_before_the_task_starts():
+def test_the_approach_tolerance_is_the_drives():
     """The approach ends within controller.differential_approach_tolerance for
     differential robots, controller.approach_tolerance for holonomic ones."""
     from drake_push.scenario import approach_tolerance
 
     diff = load_scenario("paper_bspline_3_differential")
-    assert approach_tolerance(diff) == diff.controller.differential_approach_tolerance == 0.001
+    diff = replace(diff, controller={"differential_approach_tolerance": 0.001})
+    assert approach_tolerance(diff) == 0.001
     holo = load_scenario("paper_bspline_3")
     assert approach_tolerance(holo) == holo.controller.approach_tolerance == 0.005
