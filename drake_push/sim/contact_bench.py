@@ -55,6 +55,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_push.errors import ConfigError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import Ellipse
 from drake_push.scenario import Scenario, contact_preload, max_wheel_speed, replace
@@ -216,12 +217,14 @@ def run_bench(
     log_period: float = 1.0 / 64,
 ) -> BenchLog:
     """Runs one case with one robot of the scenario's drive (its plant and controller
-    settings) under ``law`` (:data:`~drake_push.systems.robot_controller.DIFFERENTIAL_LAWS`),
+    settings) under ``law`` (one of :data:`~drake_push.scenario.DIFFERENTIAL_LAWS`),
     pressing with ``desired_force`` [N] (default: the scenario's contact preload x 3)."""
     scenario = replace(scenario, robots={"count": 1}, baseline_theta=[], paper_theta=[])
     obj, robots, cfg, c = scenario.object, scenario.robots, scenario.plant, scenario.controller
     if robots.drive != "differential":
-        raise ValueError("the contact bench is for robots.drive: differential")
+        raise ConfigError(
+            "robots.drive", f"the contact bench needs differential, got {robots.drive}"
+        )
     f_d = 3.0 * contact_preload(scenario) if desired_force is None else desired_force
     shape = Ellipse(obj.semi_axis_a, obj.semi_axis_b)
     contacts = shape.contact(np.array([CONTACT_ANGLE]), robots.radius)
@@ -363,7 +366,8 @@ def run_bench(
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    # the robot at its place, turned along the object's velocity at its centre at full speed
+    # the robot at its place, turned as the loop's approach turns it (desired_headings: the
+    # object's velocity at full speed, before any spin, leaning inwards)
     v_full = motion.EvalDerivative(START + RAMP + 0.5, 1).ravel()
     heading = desired_headings(np.array([v_full[:2]]), -np.array([z_B]))[0]
     robot.joints[0].set_translation(plant_context, place_B[0])
