@@ -267,6 +267,23 @@ def resolve_scenario_path(name_or_path: str) -> Path:
     return resolve_yaml_path("scenario", DIAGRAMS_DIR, name_or_path)
 
 
+def _finite_text(text: str) -> bool:
+    try:
+        return math.isfinite(float(text))
+    except ValueError:
+        return False
+
+
+def _signed(text: str) -> str:
+    """``1.0e7`` as YAML 1.1 reads a float: ``1.0e+7`` (and ``1e7`` as ``1.0e+7``)."""
+    mantissa, _, exponent = text.lower().partition("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    if exponent and exponent[0] not in "+-":
+        exponent = "+" + exponent
+    return f"{mantissa}e{exponent}" if exponent else mantissa
+
+
 def _check_yaml_types(node, schema, path: str) -> None:
     """Walks raw YAML against the dataclass schema so that unknown keys and wrong types
     are reported with their dotted key (the typed loader's messages do not name it)."""
@@ -299,7 +316,11 @@ def _check_yaml_types(node, schema, path: str) -> None:
             raise ConfigError(path, f"must be true or false, got {node!r}")
     elif schema is float:
         if isinstance(node, bool) or not isinstance(node, (int, float)):
-            raise ConfigError(path, f"must be a number, got {node!r}")
+            hint = ""
+            if isinstance(node, str) and _finite_text(node):
+                # YAML 1.1 (PyYAML, Drake's loader) reads 1.0e7 as text: it wants a sign
+                hint = f" (YAML reads an exponent without a sign as text: write {_signed(node)})"
+            raise ConfigError(path, f"must be a number, got {node!r}{hint}")
     elif schema is int:
         if isinstance(node, bool) or not isinstance(node, int):
             raise ConfigError(path, f"must be an integer, got {node!r}")
@@ -316,9 +337,13 @@ def load_typed(schema, data: str, kind: str):
         raw = yaml.safe_load(data)
     except yaml.YAMLError as error:
         raise ConfigError(kind, f"is not valid YAML: {error}") from None
-    if raw is not None and not isinstance(raw, dict):
+    if raw is None:
+        raise ConfigError(
+            kind, f"is empty: a {kind} file is a mapping of {kind} keys (examples in diagrams/)"
+        )
+    if not isinstance(raw, dict):
         raise ConfigError(kind, f"must be a mapping of {kind} keys, got {raw!r}")
-    _check_yaml_types(raw if raw is not None else {}, schema, "")
+    _check_yaml_types(raw, schema, "")
     try:
         return yaml_load_typed(schema=schema, data=data)
     except Exception as error:  # anything the walk above did not catch
@@ -639,11 +664,4 @@ def _validate_truth(s: Scenario) -> None:
     if p.size > 0 and p.size < 0.02:
         raise ConfigError(
             "truth.floor_patches.size", f"must be 0 (uniform) or >= 0.02 m, got {p.size}"
-        )
-    true = true_parameters(s)
-    if true.robot_object >= 2 * true.object_floor:  # the object's geometry carries mu_f
-        raise ConfigError(
-            "truth.robot_object",
-            f"must be < 2 x truth.object_floor ({2 * true.object_floor:.3f}) for Drake's "
-            f"friction combination rule, got {true.robot_object}",
         )

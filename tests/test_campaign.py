@@ -393,3 +393,17 @@ def test_a_campaign_file_that_is_not_a_mapping_names_the_campaign():
     with pytest.raises(ConfigError) as info:
         load_campaign(data="[1, 2]")
     assert info.value.field == "campaign"
+
+
+def test_friction_ranges_need_not_respect_a_combination_rule():
+    """Robot-object friction up to 0.6 with object-floor friction from 0.2: every pair of
+    coefficients is reachable (drake_push.sim.plant.geometry_friction), so it is accepted."""
+    import dataclasses
+
+    from drake_push.campaign.config import Range, validate_campaign
+
+    c = load_campaign("random_tasks")
+    g = dataclasses.replace(
+        c.generator, object_floor=Range(low=0.2, high=0.3), robot_object=Range(low=0.3, high=0.6)
+    )
+    validate_campaign(dataclasses.replace(c, generator=g))

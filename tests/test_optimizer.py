@@ -185,3 +185,26 @@ def test_solver_failure_carries_the_status(small_scenario):
     s = replace(small_scenario, optimizer={"max_iterations": 1})
     with pytest.raises(SolverError, match="kIterationLimit"):
         optimize_contacts(s, with_baseline=False)
+
+
+@pytest.mark.parametrize("R", [0.051, 0.06, 0.1, 0.15, 0.2, 0.25, 0.3])
+def test_robots_that_fit_round_a_circle_against_the_closed_form(R):
+    """Robots of radius 5 cm spaced 10.5 cm round a disc of radius R - 5 cm: the closed
+    form is the largest n with 2 R sin(pi / n) >= spacing; the count may err by one
+    towards more (a refusal is never a sampling artefact)."""
+    from drake_push.model.shapes import Ellipse
+    from drake_push.planning.clearance import robots_that_fit
+
+    spacing = 0.105
+    exact = 1 if spacing > 2 * R else int(np.floor(np.pi / np.arcsin(spacing / (2 * R))))
+    fit = robots_that_fit(Ellipse(R - 0.05, R - 0.05), 0.05, spacing)
+    assert exact <= fit <= exact + 1
+
+
+def test_robots_that_cannot_be_spaced_round_a_tiny_object_are_refused(small_scenario):
+    """Three 5 cm robots round a 1 mm object: the centre curve is long enough (0.32 m for
+    0.31 m of spacing) but its chords are 0.088 m: refused, not an infeasible solve."""
+    tiny = replace(small_scenario, object={"semi_axis_a": 0.001, "semi_axis_b": 0.001})
+    with pytest.raises(ConfigError) as info:
+        ContactOptimizer(tiny)
+    assert info.value.field == "robots.count" and "at most 1 fit" in str(info.value)

@@ -127,9 +127,19 @@ def test_geometry_friction_reproduces_the_pairs_under_drakes_rule(mu_f, mu):
     assert geometry_friction(0.6, 0.2)[2] == pytest.approx(0.12)  # SPEC's example
 
 
-def test_geometry_friction_rejects_unreachable_pairs():
+@pytest.mark.parametrize(("mu_f", "mu"), [(0.2, 0.4), (0.2, 0.6), (0.05, 1.5), (0.3, 0.6)])
+def test_every_pair_is_reachable_with_a_larger_object_coefficient(mu_f, mu):
+    """A robot pair at or beyond twice the floor pair: the object's own coefficient is
+    raised to the larger pair, and both pairs still combine to what was asked."""
+    floor, obj, robot = geometry_friction(mu_f, mu)
+    assert obj == max(mu_f, mu) and floor > 0 and robot > 0
+    assert _combine(floor, obj) == pytest.approx(mu_f, rel=1e-12)
+    assert _combine(robot, obj) == pytest.approx(mu, rel=1e-12)
+
+
+def test_geometry_friction_rejects_impossible_values():
     with pytest.raises(ConfigError, match=r"friction\.robot_object") as info:
-        geometry_friction(0.2, 0.4)
+        geometry_friction(0.2, -0.4)
     assert isinstance(info.value, ValueError) and info.value.field == "friction.robot_object"
     with pytest.raises(ConfigError, match=r"friction\.object_floor"):
         geometry_friction(0.0, 0.1)

@@ -79,3 +79,23 @@ def test_tasks_are_finite_and_start_along_plus_y(name):
     assert abs(V[1, 0]) < 0.3 * abs(V[1, 1]) and V[1, 1] > 0  # leaves along +y
     assert 0.02 < task.mean_speed() < 0.06  # well below the e-puck's 0.13 m/s
     assert task.path_length() > 1.0
+
+
+def test_an_empty_scenario_file_says_so(tmp_path):
+    path = tmp_path / "empty.yaml"
+    path.write_text("")
+    with pytest.raises(ConfigError, match="is empty") as info:
+        load_scenario(str(path))
+    assert info.value.field == "scenario"
+
+
+@pytest.mark.parametrize(("text", "fix"), [("1.0e7", "1.0e+7"), ("1e7", "1.0e+7"), ("2.5E-3", "")])
+def test_an_unsigned_exponent_is_explained(text, fix):
+    """YAML 1.1 reads 1.0e7 as text; the message says what to type. 2.5E-3 is a number."""
+    data = f"task: {{kind: piecewise_linear, duration: {text}, points: [[0, 0], [0, 1]]}}"
+    if not fix:
+        assert load_scenario(data=data).task.duration == pytest.approx(2.5e-3)
+        return
+    with pytest.raises(ConfigError, match=r"task\.duration") as info:
+        load_scenario(data=data)
+    assert f"write {fix}" in str(info.value)

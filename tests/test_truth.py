@@ -212,6 +212,36 @@ def test_true_friction_sets_the_floor_and_robot_pairs():
     assert geometry_friction(0.45, 0.3) == pytest.approx((0.45, 0.45, m_r))
 
 
+@pytest.mark.parametrize("patches", [False, True])
+def test_a_robot_pair_beyond_twice_the_floor_pair_is_reached(patches):
+    """robot-object 0.5 on an object-floor 0.2 (past twice it), uniform or on a patch
+    floor: every pair the plant makes combines to the scenario's coefficient."""
+    truth = {"object_floor": 0.2, "robot_object": 0.5}
+    if patches:
+        truth["floor_patches"] = _patches(size=0.5, spread=0.25, seed=3)
+    scenario = _one_robot(truth=truth)
+    rig = _Rig(scenario)
+    inspector = rig.h.scene_graph.model_inspector()
+
+    def mu(gid):
+        return (
+            inspector.GetProximityProperties(gid)
+            .GetProperty("material", "coulomb_friction")
+            .static_friction()
+        )
+
+    def pair(g1, g2):
+        return 2 * mu(g1) * mu(g2) / (mu(g1) + mu(g2))
+
+    obj = rig.h.object_geometry
+    assert pair(rig.h.robot_geometries[0], obj) == pytest.approx(0.5, rel=1e-12)
+    for gid in rig.h.floor_geometries:
+        want = rig.h.floor_patch_friction.get(gid, 0.2)
+        assert pair(gid, obj) == pytest.approx(want, rel=1e-12)
+    if patches:
+        assert len(rig.h.floor_patch_friction) > 1
+
+
 # ------------------------------------------------------------------------ CoM offset
 
 

@@ -184,12 +184,6 @@ def validate_campaign(c: CampaignConfig, base_dir: Path | None = None) -> None:
         _range("generator.mass", g.mass, 1e-3, 100.0, "kg")
         _range("generator.object_floor", g.object_floor, 0.01, 2.0, "")
         _range("generator.robot_object", g.robot_object, 0.0, 2.0, "")
-        if g.robot_object.high >= 2 * g.object_floor.low:
-            raise ConfigError(
-                "generator.robot_object",
-                f"high must be < 2 x generator.object_floor.low = {2 * g.object_floor.low:g} "
-                f"(Drake's friction combination rule), got {g.robot_object.high}",
-            )
         if not (_finite(g.min_turn_radius) and g.min_turn_radius > 0):
             raise ConfigError(
                 "generator.min_turn_radius", f"must be > 0 m, got {g.min_turn_radius}"

@@ -101,3 +101,38 @@ def centre_curve_perimeter(shape: Shape, radius: float, samples: int = 2000) -> 
     theta = np.linspace(0.0, 2 * np.pi, samples + 1)
     c = robot_centres(shape, theta, radius)
     return float(np.sum(np.linalg.norm(np.diff(c, axis=0), axis=1)))
+
+
+def robots_that_fit(shape: Shape, radius: float, spacing: float, samples: int = 360) -> int:
+    """How many robots of ``radius`` fit round ``shape`` with every two adjacent centres
+    at least ``spacing`` apart (``2 r + margin``) [-]: from each of 64 starts on the
+    robots' centre curve (``samples`` points), the greedy walk that puts each next robot
+    at the first point ``spacing`` (straight, not along the curve) from the last, and
+    counts the last one only if it is ``spacing`` from the first; the most over the
+    starts. On a convex curve the distance from a point grows along the curve up to the
+    farthest point, so the walk is as tight as the sampling; the spacing is lowered by the
+    longest step between samples, so the count errs towards more robots (a refusal is
+    never a sampling artefact): on circles of radius up to 0.3 m it finds the closed
+    form ``floor(pi / asin(spacing / 2R))`` or one more (tests). The
+    arc-length count (perimeter / spacing) over-counts where the curve is tight: three 5 cm
+    robots round a 1 mm object have 0.32 m of arc for 0.31 m of spacing but 0.088 m
+    chords."""
+    theta = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+    c = robot_centres(shape, theta, radius)
+    spacing = spacing - np.max(np.linalg.norm(c - np.roll(c, 1, axis=0), axis=1))
+    ahead = (np.arange(samples)[:, None] + np.arange(1, samples)[None, :]) % samples
+    far = np.linalg.norm(c[ahead] - c[:, None, :], axis=2) >= spacing  # (S, S - 1)
+    step = np.where(far.any(axis=1), np.argmax(far, axis=1) + 1, samples)  # to the next
+    best = 0
+    for start in range(0, samples, max(1, samples // 64)):
+        placed, travelled, i = [start], 0, start
+        while True:
+            travelled += step[i]
+            if travelled >= samples:
+                break
+            i = (i + step[i]) % samples
+            placed.append(i)
+        while len(placed) > 1 and np.linalg.norm(c[placed[-1]] - c[placed[0]]) < spacing:
+            placed.pop()
+        best = max(best, len(placed))
+    return best

@@ -48,6 +48,7 @@ from drake_push.planning.clearance import (
     centre_curve_perimeter,
     gap_matrix,
     min_robot_clearance,
+    robots_that_fit,
     safe_angular_gap,
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
@@ -234,6 +235,15 @@ class ContactOptimizer:
                 "(lower robots.count or optimizer.min_angular_gap)",
             )
         if n >= 2:
+            spacing = 2 * r + self.config.clearance_margin
+            fit = robots_that_fit(self.problem.shape, r, spacing)
+            if n > fit:
+                raise ConfigError(
+                    "robots.count",
+                    f"{n} robots of radius {r} m cannot all be {spacing:.3f} m apart (centre "
+                    f"to centre, optimizer.clearance_margin included) around this object; "
+                    f"at most {fit} fit",
+                )
             need = n * (2 * r + self.config.clearance_margin) if n > 2 else 0.0
             perimeter = self._perimeter
             if need > perimeter:

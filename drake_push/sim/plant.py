@@ -217,14 +217,21 @@ def geometry_friction(
 ) -> tuple[float, float, float]:
     """Per-geometry friction coefficients ``(floor, object, robot)`` for the wanted pairs.
 
-    Drake combines two geometries' coefficients as ``mu = 2 mu1 mu2 / (mu1 + mu2)``. With
-    floor = object = ``mu_floor_pair`` the object-floor pair gets ``mu_floor_pair``; the
-    robot's value ``mu_r`` then solves ``2 mu_f mu_r / (mu_f + mu_r) = mu_robot_pair``,
-    i.e. ``mu_r = mu_robot_pair mu_f / (2 mu_f - mu_robot_pair)``. A non-negative solution
-    exists only for ``mu_robot_pair < 2 mu_floor_pair``.
+    Drake combines two geometries' coefficients as ``mu = 2 mu1 mu2 / (mu1 + mu2)``, which
+    reaches a pair value ``p`` from a geometry of coefficient ``mu_o`` iff ``p < 2 mu_o``,
+    with the other geometry's ``p mu_o / (2 mu_o - p)``. The object's coefficient is shared
+    by both pairs:
 
-    Raises :class:`~drake_push.errors.ConfigError` (a ``ValueError``) naming the scenario
-    field (``fields``: the floor pair's, the robot pair's) otherwise.
+    - ``mu_robot_pair < 2 mu_floor_pair`` (the paper's and most cases): floor = object =
+      ``mu_floor_pair`` and the robot's ``mu_r = mu_robot_pair mu_f / (2 mu_f -
+      mu_robot_pair)`` (SPEC 6's example: 0.6, 0.6, 0.12);
+    - otherwise the object gets ``max(mu_floor_pair, mu_robot_pair)``, above half of
+      either pair, and the floor and the robot their solutions against it.
+
+    So every pair of a positive object-floor and a non-negative robot-object coefficient
+    is reachable. Raises :class:`~drake_push.errors.ConfigError` (a ``ValueError``) naming
+    the scenario field (``fields``: the floor pair's, the robot pair's) for a
+    non-positive floor pair, a negative robot pair or a non-finite value.
     """
     mu_f, mu = float(mu_floor_pair), float(mu_robot_pair)
     floor_field, robot_field = fields
@@ -232,14 +239,10 @@ def geometry_friction(
         raise ConfigError(floor_field, f"must be > 0, got {mu_floor_pair}")
     if not (math.isfinite(mu) and mu >= 0):
         raise ConfigError(robot_field, f"must be >= 0, got {mu_robot_pair}")
-    if mu >= 2 * mu_f:
-        raise ConfigError(
-            robot_field,
-            f"must be < 2 {floor_field} = {2 * mu_f} for Drake's combination rule "
-            f"2 mu1 mu2 / (mu1 + mu2) to reach it with object friction {mu_f}, got {mu}",
-        )
-    mu_robot = mu * mu_f / (2 * mu_f - mu)
-    return mu_f, mu_f, mu_robot
+    if mu < 2 * mu_f:
+        return mu_f, mu_f, mu * mu_f / (2 * mu_f - mu)
+    mu_o = max(mu_f, mu)
+    return mu_f * mu_o / (2 * mu_o - mu_f), mu_o, mu * mu_o / (2 * mu_o - mu)
 
 
 def floor_vertical_stiffness(scenario: Scenario) -> float:
