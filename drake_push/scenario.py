@@ -160,7 +160,7 @@ class ControllerConfig:
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
     # ... differential robots [m]. Law "heading" needs 0.001 (the robots touch before they
     # turn to their start heading: turned along the object, a no-slip robot closes a gap
-    # only slowly); with law "centre" 0.001 was measured no better (README)
+    # only slowly); with law "centre" 0.001 was measured no better (docs/differential_drive.md)
     differential_approach_tolerance: float = 0.005
     # robot loss (systems/robot_loss.py; holonomic robots): a robot that moves at most a
     # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection

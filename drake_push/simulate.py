@@ -212,7 +212,7 @@ def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None
             "--drop-robot",
             "robot loss is handled for holonomic robots only (robots.drive: holonomic): the "
             "loss detection is off for differential robots, whose contact law does not yet "
-            "keep every robot in contact (README, Differential-drive robots)",
+            "keep every robot in contact (docs/differential_drive.md)",
         )
     if scenario.controller.loss_time <= 0:
         raise ConfigError(

@@ -54,7 +54,7 @@ def orientation_weight(scenario: Scenario) -> float:
     - differential robots: the paper's ratio, ``q_position x 1e-4 m^2`` (1 for the
       default ``q_position``). The plans then let the object turn with its path, which
       keeps the contact points moving along their normals, the only way a robot that
-      pushes along its heading can follow them (README, "Differential-drive robots").
+      pushes along its heading can follow them (docs/differential_drive.md).
     """
     opt = scenario.optimizer
     if opt.q_orientation > 0:

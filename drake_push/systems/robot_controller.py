@@ -24,7 +24,7 @@ REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at th
 CONTACT_SLACK = 0.002
 # law "heading": the place error along the object turned into heading [1/s]; 0 = none.
 # 0.5 holds the bench's cases better (benchmarks/bench_contact_law.py) but sets the robots
-# of a team against each other in the loop (paper_bspline_3 27 cm RMS; README)
+# of a team against each other in the loop (paper_bspline_3 27 cm RMS; docs/differential_drive.md)
 HEADING_GAIN = 0.0
 
 
@@ -124,7 +124,7 @@ class RobotController(LeafSystem):
     surface lies inside the nominal one (the mesh's facets: 1 mm near the ends of the
     0.5 x 0.2 m ellipse, enough to cancel a 0.1 N preload). (Feeding forward the *estimated* object
     velocity instead closes a positive loop robot -> object -> estimate -> robot, and
-    rectifies the estimate's noise: README, "closed loop".)
+    rectifies the estimate's noise: docs/closed_loop.md.)
 
     Contact that holds (the *contact keeper*, ``keep_rate`` > 0): each robot knows the
     force its own actuator applies, ``f^act_i = k_d (u_i - v_i)`` from its command and
@@ -140,7 +140,7 @@ class RobotController(LeafSystem):
     preload again; a robot that presses at least that much keeps ``w_i = 0``, so the
     keeper adds no squeeze and leaves the servo damping of the pushing robots alone.
     Keeping the whole allocated force instead (``keep_force`` = f_ci) was measured to
-    turn the 2-robot paper scenarios off course (README, "closed loop").
+    turn the 2-robot paper scenarios off course (docs/closed_loop.md).
 
     Robots never touch (``separation`` > 0): two robots whose centres are closer than
     ``2 r + separation`` get velocities ``10 (2 r + separation - d) / s`` apart along the
@@ -166,7 +166,7 @@ class RobotController(LeafSystem):
     Differential robots (``headings``): in contact the position term keeps only its
     normal part. A differential robot can correct a lag along the object only by
     turning, which tilts its motors' force off the normal and out of the friction cone
-    (measured: README, "Differential-drive robots"). ``law`` (``controller.differential_law``)
+    (measured: docs/differential_drive.md). ``law`` (``controller.differential_law``)
     chooses where their command is evaluated (SPEC 11.1; measured on the one-robot bench,
     :mod:`drake_push.sim.contact_bench`, ``benchmarks/bench_contact_law.py``):
 
@@ -209,7 +209,7 @@ class RobotController(LeafSystem):
     the centre's: while it turns at ``omega`` the estimate is off by ``k_d d omega``
     (0.25 N at 0.5 rad/s, d = 10 mm), and the tyres' share of the contact force is not
     seen at all. Reading only the motors' force along the heading was measured to do
-    worse (README, "Differential-drive robots").
+    worse (docs/differential_drive.md).
     """
 
     def __init__(
