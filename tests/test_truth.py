@@ -615,7 +615,7 @@ def test_faulty_sensing_builds_with_the_extra_system_only_when_configured():
         ({"object_floor": float("nan")}, "truth.object_floor"),
         ({"com_offset": [0.2, 0.0]}, "truth.com_offset"),
         ({"com_offset": [0.01]}, "truth.com_offset"),
-        ({"robot_object": 1.3}, "truth.robot_object"),
+        ({"robot_object": -0.2}, "truth.robot_object"),
         ({"floor_patches": _patches(size=0.2, spread=1.0)}, "truth.floor_patches.spread"),
         ({"floor_patches": _patches(size=0.01)}, "truth.floor_patches.size"),
     ],
