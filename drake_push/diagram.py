@@ -125,6 +125,310 @@ def check_theta(scenario: Scenario, theta) -> np.ndarray:
     return theta
 
 
+class _Assembly:
+    """What the parts of :func:`build_diagram` share: the builder, the named systems, the
+    scenario's derived quantities and the plant."""
+
+    def __init__(self, scenario: Scenario, theta: np.ndarray, schedule, task: Task):
+        self.scenario, self.theta, self.schedule, self.task = scenario, theta, schedule, task
+        self.c, self.n = scenario.controller, scenario.robots.count
+        self.period = self.c.period
+        self.differential = scenario.robots.drive == "differential"
+        self.shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+        self.contacts = self.shape.contact(theta, scenario.robots.radius)
+        self.builder = DiagramBuilder()
+        self.handles = add_pushing_plant(self.builder, scenario)
+        self.plant = self.handles.plant
+        self.systems = {}
+
+    def add(self, name, system):
+        system.set_name(name)
+        self.systems[name] = self.builder.AddSystem(system)
+        return self.systems[name]
+
+    def connect(self, output, input_):
+        self.builder.Connect(output, input_)
+
+
+def _add_sensing(a: _Assembly, pose_dropout):
+    """The measurement path, sensor to estimator (module docstring): returns the pose
+    sensor and the estimator."""
+    c, period = a.c, a.period
+    true_pose = a.add("object_pose_sensor", ObjectPoseSensor(dropout=pose_dropout))
+    a.connect(
+        a.plant.get_state_output_port(a.handles.object_instance),
+        true_pose.get_object_state_input_port(),
+    )
+    measured = true_pose.get_measured_pose_output_port()
+    noise_std = np.array([c.pose_noise_position, c.pose_noise_position, c.pose_noise_orientation])
+    if np.any(noise_std > 0):
+        noise = a.add("pose_noise", RandomSource(RandomDistribution.kGaussian, 3, period))
+        scale = a.add("pose_noise_scale", Gain(noise_std))
+        adder = a.add("noisy_pose", Adder(2, 3))
+        a.connect(noise.get_output_port(), scale.get_input_port())
+        a.connect(measured, adder.get_input_port(0))
+        a.connect(scale.get_output_port(), adder.get_input_port(1))
+        measured = adder.get_output_port()  # seeded through the context (see simulate)
+    every, delay = pose_fault_ticks(c)  # rate and delay in whole control ticks
+    if every > 1 or delay > 0:
+        faults = a.add("pose_sensor_faults", PoseSensorFaults(period, every=every, delay=delay))
+        a.connect(measured, faults.get_measured_pose_input_port())
+        measured = faults.get_delivered_pose_output_port()
+    estimator = a.add(
+        "object_state_estimator",
+        ObjectStateEstimator(
+            period,
+            measurement_noise=(c.pose_noise_position, c.pose_noise_orientation),
+            accel_noise=(c.estimator_acceleration_noise, c.estimator_angular_acceleration_noise),
+            measurement_every=every,
+            measurement_delay=delay,
+        ),
+    )
+    a.connect(measured, estimator.get_measured_pose_input_port())
+    return true_pose, estimator
+
+
+def _add_robot_state(a: _Assembly):
+    """The robots' plant states multiplexed, and the positions, velocities and (for
+    differential robots) headings picked from them: ``(mux, positions, velocities,
+    headings)``. Each robot's state is ``[x, y, v_x, v_y]``, or ``[x, y, phi, v_x, v_y,
+    omega]`` for differential robots."""
+    n = a.n
+    s = 6 if a.differential else 4
+    mux = a.add("robot_state_mux", Multiplexer([s] * n))
+    for i, instance in enumerate(a.handles.robot_instances):
+        a.connect(a.plant.get_state_output_port(instance), mux.get_input_port(i))
+
+    def pick(name, offsets):  # a MatrixGain picking these entries of every robot's state
+        select = np.zeros((len(offsets) * n, s * n))
+        for i in range(n):
+            for k, offset in enumerate(offsets):
+                select[len(offsets) * i + k, s * i + offset] = 1.0
+        gain = a.add(name, MatrixGain(select))
+        a.connect(mux.get_output_port(), gain.get_input_port())
+        return gain
+
+    positions = pick("robot_positions", (0, 1))
+    velocities = pick("robot_velocities", (s // 2, s // 2 + 1))
+    headings = pick("robot_headings", (2,)) if a.differential else None
+    return mux, positions, velocities, headings
+
+
+def _add_supervisor(a: _Assembly, estimator, positions, headings):
+    """The phase supervisor, with the robot-loss handling (``controller.loss_time`` > 0,
+    holonomic robots) and the contact schedule: returns it and whether the contacts in
+    use can change (``follow``) and whether a loss is handled."""
+    scenario, c = a.scenario, a.c
+    loss = None
+    if c.loss_time > 0 and not a.differential:  # robot loss: detect, re-plan, re-position
+        opt = scenario.optimizer
+        replanner = Replanner(
+            scenario, a.task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
+        )
+        loss = LossHandling(replanner, c.loss_time)
+    supervisor = a.add(
+        "phase_supervisor",
+        PhaseSupervisor(
+            a.theta,
+            a.contacts.p_BR,
+            period=a.period,
+            tolerance=approach_tolerance(scenario),
+            n_B=a.contacts.n if a.differential else None,
+            start_velocity=a.task.velocity_at(0.0) if a.differential else None,
+            loss=loss,
+            schedule=a.schedule,
+            shape=a.shape,
+            radius=scenario.robots.radius,
+        ),
+    )
+    follow = loss is not None or a.schedule is not None  # the contacts in use can change
+    a.connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
+    a.connect(
+        estimator.get_estimated_pose_output_port(), supervisor.get_estimated_pose_input_port()
+    )
+    if a.differential:
+        a.connect(headings.get_output_port(), supervisor.get_robot_headings_input_port())
+    return supervisor, follow, loss is not None
+
+
+def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state):
+    """The paper's controller: the task source, the wrench law (eq. 10-11), the allocator
+    (eq. 12-14) and the robot law (eq. 15), connected; returns ``(source, wrench,
+    allocator, robots)``."""
+    scenario, c, n, period = a.scenario, a.c, a.n, a.period
+    _, positions, velocities, headings = robot_state
+    gains = derive_gains(scenario, a.contacts)
+    source = a.add("task_trajectory_source", TaskTrajectorySource(a.task))
+    a.connect(supervisor.get_task_start_time_output_port(), source.get_task_start_time_input_port())
+
+    wrench = a.add(
+        "wrench_controller",
+        WrenchController(nominal_limit_surface(scenario), kp=gains.kp, kd=gains.kd),
+    )
+    a.connect(source.get_desired_pose_output_port(), wrench.get_desired_pose_input_port())
+    a.connect(source.get_desired_velocity_output_port(), wrench.get_desired_velocity_input_port())
+    a.connect(estimator.get_estimated_pose_output_port(), wrench.get_estimated_pose_input_port())
+    a.connect(
+        estimator.get_estimated_velocity_output_port(), wrench.get_estimated_velocity_input_port()
+    )
+
+    allocator = a.add(
+        "contact_force_allocator",
+        ContactForceAllocator(
+            grasp_matrix(a.contacts),
+            friction_cone_matrix(scenario.friction.robot_object, n),
+            period=period,
+            rho=c.allocator_regularisation,
+            solver=c.allocator_solver,
+            min_normal_force=gains.min_normal_force,
+            contacts_model=(a.shape, scenario.robots.radius, scenario.friction.robot_object)
+            if follow
+            else None,
+            theta=a.theta,
+        ),
+    )
+    a.connect(
+        wrench.get_desired_body_wrench_output_port(), allocator.get_desired_body_wrench_input_port()
+    )
+
+    robots = a.add(
+        "robot_controller",
+        RobotController(
+            a.contacts,
+            period=period,
+            kp=c.kp_robot,
+            kv=gains.kv,
+            max_speed=scenario.robots.max_speed,
+            standoff=c.approach_standoff,
+            keep_rate=c.contact_keeping,
+            keep_force=gains.min_normal_force,
+            separation=c.robot_separation,
+            radius=scenario.robots.radius,
+            start_velocity=a.task.velocity_at(0.0),
+            headings=a.differential,
+            place_tolerance=approach_tolerance(scenario),
+            shape=a.shape if follow else None,
+            reposition=(c.reposition_standoff, c.reposition_speed),
+            law=c.differential_law if a.differential else "centre",
+            control_point=scenario.robots.control_point,
+        ),
+    )
+    if a.differential:
+        a.connect(headings.get_output_port(), robots.get_robot_headings_input_port())
+    a.connect(positions.get_output_port(), robots.get_robot_positions_input_port())
+    a.connect(velocities.get_output_port(), robots.get_robot_velocities_input_port())
+    a.connect(estimator.get_estimated_pose_output_port(), robots.get_estimated_pose_input_port())
+    a.connect(source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port())
+    a.connect(allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port())
+    a.connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
+    return source, wrench, allocator, robots
+
+
+def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities, loss: bool):
+    """With loss handling or a schedule: the supervisor's contacts in use feed the
+    allocator and the robot law; with loss handling it reads the robots' expected and
+    actual velocities."""
+    for system in (robots, allocator):
+        a.connect(
+            supervisor.get_contact_angles_output_port(), system.get_contact_angles_input_port()
+        )
+        a.connect(
+            supervisor.get_working_robots_output_port(), system.get_working_robots_input_port()
+        )
+    if loss:
+        a.connect(
+            robots.get_expected_velocities_output_port(),
+            supervisor.get_expected_velocities_input_port(),
+        )
+        a.connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
+
+
+def _add_actuation(a: _Assembly, robots, supervisor, robot_state, drop_robot):
+    """The robots' commands to the plant's servos: feedback linearisation and the wheel
+    drive for differential robots, ``[0, 0, u_x, u_y]`` for holonomic ones, with an
+    actuator failure in between for ``drop_robot``. Returns the feedback linearisation
+    (None for holonomic robots)."""
+    n, scenario = a.n, a.scenario
+    mux, _, _, headings = robot_state
+    s = 6 if a.differential else 4
+
+    def failed(commands):  # the actuators' commands: robot i's die with drop_robot (i, tau)
+        if drop_robot is None:
+            return commands
+        i, tau = drop_robot
+        failure = a.add(
+            "actuator_failure", ActuatorFailure(n, robot=i, task_time=tau, period=a.period)
+        )
+        a.connect(commands, failure.get_commands_input_port())
+        a.connect(
+            supervisor.get_task_start_time_output_port(), failure.get_task_start_time_input_port()
+        )
+        return failure.get_delivered_commands_output_port()
+
+    linearization = None
+    if a.differential:
+        # u_i drives the point d ahead of each axle: wheel speeds, then the wheels' servos
+        r = scenario.robots
+        linearization = a.add(
+            "feedback_linearization",
+            FeedbackLinearization(
+                n,
+                control_point=r.control_point,
+                wheel_radius=r.wheel_radius,
+                axle_length=r.axle_length,
+                max_wheel_speed=max_wheel_speed(scenario),
+            ),
+        )
+        a.connect(
+            robots.get_desired_headings_output_port(),
+            linearization.get_desired_headings_input_port(),
+        )
+        a.connect(
+            robots.get_velocity_commands_output_port(),
+            linearization.get_velocity_commands_input_port(),
+        )
+        a.connect(headings.get_output_port(), linearization.get_robot_headings_input_port())
+        servo = a.add(
+            "wheel_drive",
+            WheelDrive(
+                n,
+                time_step=scenario.plant.time_step,
+                wheel_radius=r.wheel_radius,
+                axle_length=r.axle_length,
+            ),
+        )
+        a.connect(
+            failed(linearization.get_wheel_speeds_output_port()),
+            servo.get_wheel_speeds_input_port(),
+        )
+        a.connect(mux.get_output_port(), servo.get_robot_states_input_port())
+        desired = servo.get_desired_states_output_port()
+    else:
+        # the plant's velocity servos (k_p = 0) take [0, 0, u_x, u_y] per robot
+        to_servo = np.zeros((4 * n, 2 * n))
+        for i in range(n):
+            to_servo[4 * i + 2, 2 * i] = to_servo[4 * i + 3, 2 * i + 1] = 1.0
+        servo = a.add("robot_desired_states", MatrixGain(to_servo))
+        a.connect(failed(robots.get_velocity_commands_output_port()), servo.get_input_port())
+        desired = servo.get_output_port()
+    split = a.add("robot_desired_state_demux", Demultiplexer([s] * n))
+    a.connect(desired, split.get_input_port())
+    for i, instance in enumerate(a.handles.robot_instances):
+        a.connect(split.get_output_port(i), a.plant.get_desired_state_input_port(instance))
+    return linearization
+
+
+def _add_logging(a: _Assembly, sources: dict, follow: bool) -> dict:
+    """A ``VectorLogSink`` per logged signal (``LOGGED``, plus the differential and
+    contact-set ones), every ``controller.log_period``."""
+    loggers = {}
+    extra = (DIFFERENTIAL_LOGGED if a.differential else ()) + (LOSS_LOGGED if follow else ())
+    for name in LOGGED + extra:
+        loggers[name] = LogVectorOutput(sources[name], a.builder, a.c.log_period)
+        loggers[name].set_name(f"log_{name}")
+    return loggers
+
+
 def build_diagram(
     scenario: Scenario,
     theta,
@@ -133,7 +437,12 @@ def build_diagram(
     pose_dropout: tuple[float, float] | None = None,
     drop_robot: tuple[int, float] | None = None,
 ) -> PushingDiagram:
-    """Builds plant + controller for contact angles ``theta``.
+    """Builds plant + controller for contact angles ``theta``, one part per concern:
+    the plant (:func:`~drake_push.sim.plant.add_pushing_plant`), sensing and estimation
+    (:func:`_add_sensing`), the robots' state (:func:`_add_robot_state`), supervision
+    (:func:`_add_supervisor`), the paper's controller (:func:`_add_control`), the contact
+    set in use (:func:`_connect_contact_set`), actuation and faults
+    (:func:`_add_actuation`), the contact meter and logging (:func:`_add_logging`).
 
     Args:
         scenario: the validated scenario.
@@ -160,270 +469,21 @@ def build_diagram(
         schedule = (switch_times(scenario, len(theta)), theta[1:])
         theta = theta[0]
     task = task or make_task(scenario.task)
-    c, n = scenario.controller, scenario.robots.count
-    period = c.period
-    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
-    contacts = shape.contact(theta, scenario.robots.radius)
-    G = grasp_matrix(contacts)
-    gains = derive_gains(scenario, contacts)
-    Fhat = friction_cone_matrix(scenario.friction.robot_object, n)
-    limit_surface = nominal_limit_surface(scenario)
+    a = _Assembly(scenario, theta, schedule, task)
 
-    builder = DiagramBuilder()
-    handles = add_pushing_plant(builder, scenario)
-    plant = handles.plant
-    systems = {}
-
-    def add(name, system):
-        system.set_name(name)
-        systems[name] = builder.AddSystem(system)
-        return systems[name]
-
-    true_pose = add("object_pose_sensor", ObjectPoseSensor(dropout=pose_dropout))
-    builder.Connect(
-        plant.get_state_output_port(handles.object_instance),
-        true_pose.get_object_state_input_port(),
-    )
-    measured = true_pose.get_measured_pose_output_port()
-    noise_std = np.array([c.pose_noise_position, c.pose_noise_position, c.pose_noise_orientation])
-    if np.any(noise_std > 0):
-        noise = add("pose_noise", RandomSource(RandomDistribution.kGaussian, 3, period))
-        scale = add("pose_noise_scale", Gain(noise_std))
-        adder = add("noisy_pose", Adder(2, 3))
-        builder.Connect(noise.get_output_port(), scale.get_input_port())
-        builder.Connect(measured, adder.get_input_port(0))
-        builder.Connect(scale.get_output_port(), adder.get_input_port(1))
-        measured = adder.get_output_port()  # seeded through the context (see simulate)
-    every, delay = pose_fault_ticks(c)  # rate and delay in whole control ticks
-    if every > 1 or delay > 0:
-        faults = add("pose_sensor_faults", PoseSensorFaults(period, every=every, delay=delay))
-        builder.Connect(measured, faults.get_measured_pose_input_port())
-        measured = faults.get_delivered_pose_output_port()
-
-    estimator = add(
-        "object_state_estimator",
-        ObjectStateEstimator(
-            period,
-            measurement_noise=(c.pose_noise_position, c.pose_noise_orientation),
-            accel_noise=(c.estimator_acceleration_noise, c.estimator_angular_acceleration_noise),
-            measurement_every=every,
-            measurement_delay=delay,
-        ),
-    )
-    builder.Connect(measured, estimator.get_measured_pose_input_port())
-
-    # each robot's plant state: [x, y, v_x, v_y], or [x, y, phi, v_x, v_y, omega] (differential)
-    differential = scenario.robots.drive == "differential"
-    s = 6 if differential else 4
-    mux = add("robot_state_mux", Multiplexer([s] * n))
-    for i, instance in enumerate(handles.robot_instances):
-        builder.Connect(plant.get_state_output_port(instance), mux.get_input_port(i))
-
-    def pick(name, offsets):  # a MatrixGain picking these entries of every robot's state
-        select = np.zeros((len(offsets) * n, s * n))
-        for i in range(n):
-            for k, offset in enumerate(offsets):
-                select[len(offsets) * i + k, s * i + offset] = 1.0
-        gain = add(name, MatrixGain(select))
-        builder.Connect(mux.get_output_port(), gain.get_input_port())
-        return gain
-
-    positions = pick("robot_positions", (0, 1))
-    velocities = pick("robot_velocities", (s // 2, s // 2 + 1))
-    headings = pick("robot_headings", (2,)) if differential else None
-
-    loss = None
-    if c.loss_time > 0 and not differential:  # robot loss: detect, re-plan, re-position
-        opt = scenario.optimizer
-        replanner = Replanner(
-            scenario, task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
-        )
-        loss = LossHandling(replanner, c.loss_time)
-    supervisor = add(
-        "phase_supervisor",
-        PhaseSupervisor(
-            theta,
-            contacts.p_BR,
-            period=period,
-            tolerance=approach_tolerance(scenario),
-            n_B=contacts.n if differential else None,
-            start_velocity=task.velocity_at(0.0) if differential else None,
-            loss=loss,
-            schedule=schedule,
-            shape=shape,
-            radius=scenario.robots.radius,
-        ),
-    )
-    follow = loss is not None or schedule is not None  # the contacts in use can change
-    builder.Connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
-    builder.Connect(
-        estimator.get_estimated_pose_output_port(), supervisor.get_estimated_pose_input_port()
-    )
-    if differential:
-        builder.Connect(headings.get_output_port(), supervisor.get_robot_headings_input_port())
-
-    source = add("task_trajectory_source", TaskTrajectorySource(task))
-    builder.Connect(
-        supervisor.get_task_start_time_output_port(), source.get_task_start_time_input_port()
-    )
-
-    wrench = add(
-        "wrench_controller",
-        WrenchController(
-            limit_surface,
-            kp=gains.kp,
-            kd=gains.kd,
-        ),
-    )
-    builder.Connect(source.get_desired_pose_output_port(), wrench.get_desired_pose_input_port())
-    builder.Connect(
-        source.get_desired_velocity_output_port(), wrench.get_desired_velocity_input_port()
-    )
-    builder.Connect(
-        estimator.get_estimated_pose_output_port(), wrench.get_estimated_pose_input_port()
-    )
-    builder.Connect(
-        estimator.get_estimated_velocity_output_port(), wrench.get_estimated_velocity_input_port()
-    )
-
-    allocator = add(
-        "contact_force_allocator",
-        ContactForceAllocator(
-            G,
-            Fhat,
-            period=period,
-            rho=c.allocator_regularisation,
-            solver=c.allocator_solver,
-            min_normal_force=gains.min_normal_force,
-            contacts_model=(shape, scenario.robots.radius, scenario.friction.robot_object)
-            if follow
-            else None,
-            theta=theta,
-        ),
-    )
-    builder.Connect(
-        wrench.get_desired_body_wrench_output_port(), allocator.get_desired_body_wrench_input_port()
-    )
-
-    robots = add(
-        "robot_controller",
-        RobotController(
-            contacts,
-            period=period,
-            kp=c.kp_robot,
-            kv=gains.kv,
-            max_speed=scenario.robots.max_speed,
-            standoff=c.approach_standoff,
-            keep_rate=c.contact_keeping,
-            keep_force=gains.min_normal_force,
-            separation=c.robot_separation,
-            radius=scenario.robots.radius,
-            start_velocity=task.velocity_at(0.0),
-            headings=differential,
-            place_tolerance=approach_tolerance(scenario),
-            shape=shape if follow else None,
-            reposition=(c.reposition_standoff, c.reposition_speed),
-            law=c.differential_law if differential else "centre",
-            control_point=scenario.robots.control_point,
-        ),
-    )
-    if differential:
-        builder.Connect(headings.get_output_port(), robots.get_robot_headings_input_port())
-
+    true_pose, estimator = _add_sensing(a, pose_dropout)
+    robot_state = _add_robot_state(a)
+    _, positions, velocities, headings = robot_state
+    supervisor, follow, loss = _add_supervisor(a, estimator, positions, headings)
+    source, wrench, allocator, robots = _add_control(a, estimator, supervisor, follow, robot_state)
     if follow:
-        for system in (robots, allocator):
-            builder.Connect(
-                supervisor.get_contact_angles_output_port(),
-                system.get_contact_angles_input_port(),
-            )
-            builder.Connect(
-                supervisor.get_working_robots_output_port(),
-                system.get_working_robots_input_port(),
-            )
-    if loss:
-        builder.Connect(
-            robots.get_expected_velocities_output_port(),
-            supervisor.get_expected_velocities_input_port(),
-        )
-        builder.Connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
-    builder.Connect(positions.get_output_port(), robots.get_robot_positions_input_port())
-    builder.Connect(velocities.get_output_port(), robots.get_robot_velocities_input_port())
-    builder.Connect(
-        estimator.get_estimated_pose_output_port(), robots.get_estimated_pose_input_port()
+        _connect_contact_set(a, supervisor, allocator, robots, velocities, loss)
+    linearization = _add_actuation(a, robots, supervisor, robot_state, drop_robot)
+    meter = a.add(
+        "contact_force_meter",
+        ContactForceMeter(a.plant, a.handles.object_body, a.handles.robot_bodies),
     )
-    builder.Connect(
-        source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port()
-    )
-    builder.Connect(
-        allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port()
-    )
-    builder.Connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
-
-    def failed(commands):  # the actuators' commands: robot i's die with drop_robot (i, tau)
-        if drop_robot is None:
-            return commands
-        i, tau = drop_robot
-        failure = add("actuator_failure", ActuatorFailure(n, robot=i, task_time=tau, period=period))
-        builder.Connect(commands, failure.get_commands_input_port())
-        builder.Connect(
-            supervisor.get_task_start_time_output_port(), failure.get_task_start_time_input_port()
-        )
-        return failure.get_delivered_commands_output_port()
-
-    if differential:
-        # u_i drives the point d ahead of each axle: wheel speeds, then the wheels' servos
-        r = scenario.robots
-        linearization = add(
-            "feedback_linearization",
-            FeedbackLinearization(
-                n,
-                control_point=r.control_point,
-                wheel_radius=r.wheel_radius,
-                axle_length=r.axle_length,
-                max_wheel_speed=max_wheel_speed(scenario),
-            ),
-        )
-        builder.Connect(
-            robots.get_desired_headings_output_port(),
-            linearization.get_desired_headings_input_port(),
-        )
-        builder.Connect(
-            robots.get_velocity_commands_output_port(),
-            linearization.get_velocity_commands_input_port(),
-        )
-        builder.Connect(headings.get_output_port(), linearization.get_robot_headings_input_port())
-        servo = add(
-            "wheel_drive",
-            WheelDrive(
-                n,
-                time_step=scenario.plant.time_step,
-                wheel_radius=r.wheel_radius,
-                axle_length=r.axle_length,
-            ),
-        )
-        builder.Connect(
-            failed(linearization.get_wheel_speeds_output_port()),
-            servo.get_wheel_speeds_input_port(),
-        )
-        builder.Connect(mux.get_output_port(), servo.get_robot_states_input_port())
-        desired = servo.get_desired_states_output_port()
-    else:
-        # the plant's velocity servos (k_p = 0) take [0, 0, u_x, u_y] per robot
-        to_servo = np.zeros((4 * n, 2 * n))
-        for i in range(n):
-            to_servo[4 * i + 2, 2 * i] = to_servo[4 * i + 3, 2 * i + 1] = 1.0
-        servo = add("robot_desired_states", MatrixGain(to_servo))
-        builder.Connect(failed(robots.get_velocity_commands_output_port()), servo.get_input_port())
-        desired = servo.get_output_port()
-    split = add("robot_desired_state_demux", Demultiplexer([s] * n))
-    builder.Connect(desired, split.get_input_port())
-    for i, instance in enumerate(handles.robot_instances):
-        builder.Connect(split.get_output_port(i), plant.get_desired_state_input_port(instance))
-
-    meter = add(
-        "contact_force_meter", ContactForceMeter(plant, handles.object_body, handles.robot_bodies)
-    )
-    builder.Connect(plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+    a.connect(a.plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
 
     sources = {
         "desired_pose": source.get_desired_pose_output_port(),
@@ -445,15 +505,12 @@ def build_diagram(
     if follow:
         sources["contact_events"] = supervisor.get_contact_events_output_port()
         sources["contact_angles"] = supervisor.get_contact_angles_output_port()
-    if differential:
+    if a.differential:
         sources["robot_headings"] = headings.get_output_port()
         sources["wheel_speeds"] = linearization.get_wheel_speeds_output_port()
-    loggers = {}
-    extra = (DIFFERENTIAL_LOGGED if differential else ()) + (LOSS_LOGGED if follow else ())
-    for name in LOGGED + extra:
-        loggers[name] = LogVectorOutput(sources[name], builder, c.log_period)
-        loggers[name].set_name(f"log_{name}")
+    loggers = _add_logging(a, sources, follow)
 
+    builder = a.builder
     builder.ExportOutput(true_pose.get_pose_output_port(), "object_pose")
     builder.ExportOutput(source.get_desired_pose_output_port(), "desired_pose")
     builder.ExportOutput(positions.get_output_port(), "robot_positions")
@@ -462,4 +519,4 @@ def build_diagram(
     builder.ExportOutput(meter.get_robot_forces_output_port(), "achieved_forces")
     diagram = builder.Build()
     diagram.set_name(f"drake_push_{scenario.name or 'scenario'}")
-    return PushingDiagram(diagram, handles, task, theta, systems, loggers)
+    return PushingDiagram(diagram, a.handles, task, theta, a.systems, loggers)
