@@ -407,3 +407,54 @@ def test_friction_ranges_need_not_respect_a_combination_rule():
         c.generator, object_floor=Range(low=0.2, high=0.3), robot_object=Range(low=0.3, high=0.6)
     )
     validate_campaign(dataclasses.replace(c, generator=g))
+
+
+@pytest.mark.slow
+def test_a_two_node_cluster_gives_the_local_records_and_survives_losing_its_worker(
+    campaign_file, tmp_path
+):
+    """A real Ray cluster of two nodes on this machine (a head and a worker, one CPU
+    each, `ray.cluster_utils.Cluster`), joined with `address` as `campaign --address`
+    does. The worker node is removed once the first record is written: its trial in
+    flight re-runs on the head; every trial is recorded once, and the records equal
+    a local instance's."""
+    import threading
+
+    from ray.cluster_utils import Cluster
+
+    c = load_campaign(str(campaign_file))
+    trials = 6
+    local = run_campaign(c, tmp_path / "local", trials=trials, workers=2, quiet=True)
+    assert local["trials"] == trials and local["engine"].startswith("ray local")
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
+    try:
+        worker = cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        out = tmp_path / "cluster"
+        removed = threading.Event()
+
+        def remove_worker_after_the_first_record():
+            path = out / TRIALS_FILE
+            for _ in range(1200):  # at most 120 s
+                if path.exists() and path.read_text().strip():
+                    cluster.remove_node(worker)
+                    removed.set()
+                    return
+                threading.Event().wait(0.1)
+
+        killer = threading.Thread(target=remove_worker_after_the_first_record, daemon=True)
+        killer.start()
+        summary = run_campaign(
+            c, out, trials=trials, workers=2, address=cluster.address, quiet=True
+        )
+        killer.join(timeout=5)
+        assert removed.is_set()  # the worker node did go away mid-campaign
+        assert summary["engine"].startswith("ray cluster")
+        lines = (out / TRIALS_FILE).read_text().splitlines()
+        got = sorted((json.loads(line) for line in lines), key=lambda r: r["trial"])
+        assert [r["trial"] for r in got] == list(range(trials))  # each once, none lost
+        local_records = read_records(tmp_path / "local")
+        want = [local_records[i] for i in range(trials)]
+        assert [_comparable(r) for r in got] == [_comparable(r) for r in want]
+    finally:
+        cluster.shutdown()
