@@ -343,6 +343,45 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities
         a.connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
 
 
+def add_differential_drive(
+    add, connect, scenario: Scenario, *, commands, desired_headings, headings, states, failed=None
+):
+    """Differential robots' commands to their servos: ``u_i`` drives the point d ahead of
+    each axle (:class:`FeedbackLinearization`), whose wheel speeds (through ``failed``, an
+    optional actuator fault) feed the wheels' servos (:class:`WheelDrive`). ``add(name,
+    system)`` adds a system, ``connect(output, input)`` connects ports; ``commands``,
+    ``desired_headings``, ``headings`` (n) and ``states`` (the robots' plant states, 6n)
+    are output ports. Returns the feedback linearisation and the servos' desired-state
+    output port (the loop's diagram and the contact bench)."""
+    r, n = scenario.robots, scenario.robots.count
+    linearization = add(
+        "feedback_linearization",
+        FeedbackLinearization(
+            n,
+            control_point=r.control_point,
+            wheel_radius=r.wheel_radius,
+            axle_length=r.axle_length,
+            max_wheel_speed=max_wheel_speed(scenario),
+        ),
+    )
+    connect(desired_headings, linearization.get_desired_headings_input_port())
+    connect(commands, linearization.get_velocity_commands_input_port())
+    connect(headings, linearization.get_robot_headings_input_port())
+    servo = add(
+        "wheel_drive",
+        WheelDrive(
+            n,
+            time_step=scenario.plant.time_step,
+            wheel_radius=r.wheel_radius,
+            axle_length=r.axle_length,
+        ),
+    )
+    wheels = linearization.get_wheel_speeds_output_port()
+    connect(wheels if failed is None else failed(wheels), servo.get_wheel_speeds_input_port())
+    connect(states, servo.get_robot_states_input_port())
+    return linearization, servo.get_desired_states_output_port()
+
+
 def _add_actuation(a: _Assembly, robots, supervisor, robot_state, drop_robot):
     """The robots' commands to the plant's servos: feedback linearisation and the wheel
     drive for differential robots, ``[0, 0, u_x, u_y]`` for holonomic ones, with an
@@ -367,42 +406,16 @@ def _add_actuation(a: _Assembly, robots, supervisor, robot_state, drop_robot):
 
     linearization = None
     if a.differential:
-        # u_i drives the point d ahead of each axle: wheel speeds, then the wheels' servos
-        r = scenario.robots
-        linearization = a.add(
-            "feedback_linearization",
-            FeedbackLinearization(
-                n,
-                control_point=r.control_point,
-                wheel_radius=r.wheel_radius,
-                axle_length=r.axle_length,
-                max_wheel_speed=max_wheel_speed(scenario),
-            ),
+        linearization, desired = add_differential_drive(
+            a.add,
+            a.connect,
+            scenario,
+            commands=robots.get_velocity_commands_output_port(),
+            desired_headings=robots.get_desired_headings_output_port(),
+            headings=headings.get_output_port(),
+            states=mux.get_output_port(),
+            failed=failed,
         )
-        a.connect(
-            robots.get_desired_headings_output_port(),
-            linearization.get_desired_headings_input_port(),
-        )
-        a.connect(
-            robots.get_velocity_commands_output_port(),
-            linearization.get_velocity_commands_input_port(),
-        )
-        a.connect(headings.get_output_port(), linearization.get_robot_headings_input_port())
-        servo = a.add(
-            "wheel_drive",
-            WheelDrive(
-                n,
-                time_step=scenario.plant.time_step,
-                wheel_radius=r.wheel_radius,
-                axle_length=r.axle_length,
-            ),
-        )
-        a.connect(
-            failed(linearization.get_wheel_speeds_output_port()),
-            servo.get_wheel_speeds_input_port(),
-        )
-        a.connect(mux.get_output_port(), servo.get_robot_states_input_port())
-        desired = servo.get_desired_states_output_port()
     else:
         # the plant's velocity servos (k_p = 0) take [0, 0, u_x, u_y] per robot
         to_servo = np.zeros((4 * n, 2 * n))

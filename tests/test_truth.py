@@ -192,22 +192,19 @@ def test_a_heavier_true_object_slides_with_proportionally_more_floor_friction():
     assert heavier.object.mass == M  # what the controller believes is unchanged
 
 
+def _friction(rig, geometry) -> float:
+    """A geometry's own (per-geometry) Coulomb coefficient in the rig's scene graph."""
+    properties = rig.h.scene_graph.model_inspector().GetProximityProperties(geometry)
+    return properties.GetProperty("material", "coulomb_friction").static_friction()
+
+
 def test_true_friction_sets_the_floor_and_robot_pairs():
     scenario = _one_robot(truth={"object_floor": 0.45, "robot_object": 0.3})
     force, rig = _steady_push_floor_force(scenario)
     assert force == pytest.approx(0.45 * M * GRAVITY, rel=3e-3)
     assert scenario.friction.object_floor == MU_F  # nominal unchanged
     # Drake's pairs: the robot-object pair gets the true 0.3.
-    inspector = rig.h.scene_graph.model_inspector()
-
-    def mu(gid):
-        return (
-            inspector.GetProximityProperties(gid)
-            .GetProperty("material", "coulomb_friction")
-            .static_friction()
-        )
-
-    m_r, m_o = mu(rig.h.robot_geometries[0]), mu(rig.h.object_geometry)
+    m_r, m_o = _friction(rig, rig.h.robot_geometries[0]), _friction(rig, rig.h.object_geometry)
     assert 2 * m_r * m_o / (m_r + m_o) == pytest.approx(0.3)
     assert geometry_friction(0.45, 0.3) == pytest.approx((0.45, 0.45, m_r))
 
@@ -221,17 +218,10 @@ def test_a_robot_pair_beyond_twice_the_floor_pair_is_reached(patches):
         truth["floor_patches"] = _patches(size=0.5, spread=0.25, seed=3)
     scenario = _one_robot(truth=truth)
     rig = _Rig(scenario)
-    inspector = rig.h.scene_graph.model_inspector()
-
-    def mu(gid):
-        return (
-            inspector.GetProximityProperties(gid)
-            .GetProperty("material", "coulomb_friction")
-            .static_friction()
-        )
 
     def pair(g1, g2):
-        return 2 * mu(g1) * mu(g2) / (mu(g1) + mu(g2))
+        mu1, mu2 = _friction(rig, g1), _friction(rig, g2)
+        return 2 * mu1 * mu2 / (mu1 + mu2)
 
     obj = rig.h.object_geometry
     assert pair(rig.h.robot_geometries[0], obj) == pytest.approx(0.5, rel=1e-12)

@@ -34,14 +34,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import (
-    AddContactMaterial,
-    AddRigidHydroelasticProperties,
-    Mesh,
-    ProximityProperties,
-)
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     PdControllerGains,
@@ -55,22 +49,20 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_push.diagram import add_differential_drive
 from drake_push.errors import ConfigError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import Ellipse
-from drake_push.scenario import Scenario, contact_preload, max_wheel_speed, replace
-from drake_push.sim.mesh import elliptic_prism_mesh_path
-from drake_push.sim.plant import (
-    DISCRETE_CONTACT_APPROXIMATION,
-    MESH_SECTORS,
-    POINT_STIFFNESS_OBJECT,
-    add_robot,
-    geometry_friction,
-)
-from drake_push.sim.wheels import WheelDrive
+from drake_push.scenario import Scenario, contact_preload, replace
+from drake_push.sim.plant import add_object_collision, add_robot, geometry_friction, plant_config
 from drake_push.systems.contact_meter import ContactForceMeter
-from drake_push.systems.differential_drive import FeedbackLinearization, unicycle
-from drake_push.systems.robot_controller import RobotController, desired_headings
+from drake_push.systems.differential_drive import unicycle
+from drake_push.systems.gains import velocity_gain
+from drake_push.systems.robot_controller import (
+    RobotController,
+    contact_velocities,
+    desired_headings,
+)
 
 CONTACT_ANGLE = 1.5 * np.pi  # the contact's polar angle on the object [rad]
 OBJECT_SERVO = ((1e5, 2e3), (1e3, 20.0))  # (kp, kd) of the object's x-y and heading joints
@@ -220,7 +212,7 @@ def run_bench(
     settings) under ``law`` (one of :data:`~drake_push.scenario.DIFFERENTIAL_LAWS`),
     pressing with ``desired_force`` [N] (default: the scenario's contact preload x 3)."""
     scenario = replace(scenario, robots={"count": 1}, baseline_theta=[], paper_theta=[])
-    obj, robots, cfg, c = scenario.object, scenario.robots, scenario.plant, scenario.controller
+    obj, robots, c = scenario.object, scenario.robots, scenario.controller
     if robots.drive != "differential":
         raise ConfigError(
             "robots.drive", f"the contact bench needs differential, got {robots.drive}"
@@ -233,14 +225,7 @@ def run_bench(
     motion = _object_motion(case, contact_B, t_B, z_B)
 
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(
-            time_step=cfg.time_step,
-            contact_model=cfg.contact_model,
-            discrete_contact_approximation=DISCRETE_CONTACT_APPROXIMATION,
-        ),
-        builder,
-    )
+    plant, _ = AddMultibodyPlant(plant_config(scenario), builder)
     _, mu_object, mu_robot = geometry_friction(
         scenario.friction.object_floor, scenario.friction.robot_object
     )
@@ -274,18 +259,7 @@ def run_bench(
     ):
         actuator = plant.AddJointActuator(joint.name(), joint, 1e4)
         actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
-    props = ProximityProperties()
-    AddRigidHydroelasticProperties(props)
-    AddContactMaterial(
-        dissipation=cfg.floor_dissipation,
-        point_stiffness=POINT_STIFFNESS_OBJECT,
-        friction=CoulombFriction(mu_object, mu_object),
-        properties=props,
-    )
-    mesh = elliptic_prism_mesh_path(
-        obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
-    )
-    plant.RegisterCollisionGeometry(body, RigidTransform(), Mesh(str(mesh)), "object", props)
+    add_object_collision(plant, body, scenario, mu_object)
     robot = add_robot(plant, scenario, 0, base, mu_robot)
     plant.Finalize()
 
@@ -297,7 +271,7 @@ def run_bench(
             contacts,
             period=c.period,
             kp=c.kp_robot,
-            kv=c.kv_robot if c.kv_robot > 0 else 1.0 / cfg.robot_damping,
+            kv=velocity_gain(scenario),
             max_speed=robots.max_speed,
             standoff=c.approach_standoff,
             keep_rate=c.contact_keeping,
@@ -326,39 +300,21 @@ def run_bench(
         (law_system.get_working_robots_input_port(), [1.0]),
     ):
         builder.Connect(builder.AddSystem(ConstantVectorSource(value)).get_output_port(), port)
-    linearization = builder.AddSystem(
-        FeedbackLinearization(
-            1,
-            control_point=robots.control_point,
-            wheel_radius=robots.wheel_radius,
-            axle_length=robots.axle_length,
-            max_wheel_speed=max_wheel_speed(scenario),
-        )
+
+    def add(name, system):
+        system.set_name(name)
+        return builder.AddSystem(system)
+
+    linearization, desired = add_differential_drive(
+        add,
+        builder.Connect,
+        scenario,
+        commands=law_system.get_velocity_commands_output_port(),
+        desired_headings=law_system.get_desired_headings_output_port(),
+        headings=robot_split.get_output_port(1),
+        states=state,
     )
-    builder.Connect(
-        law_system.get_velocity_commands_output_port(),
-        linearization.get_velocity_commands_input_port(),
-    )
-    builder.Connect(
-        law_system.get_desired_headings_output_port(),
-        linearization.get_desired_headings_input_port(),
-    )
-    builder.Connect(robot_split.get_output_port(1), linearization.get_robot_headings_input_port())
-    wheels = builder.AddSystem(
-        WheelDrive(
-            1,
-            time_step=cfg.time_step,
-            wheel_radius=robots.wheel_radius,
-            axle_length=robots.axle_length,
-        )
-    )
-    builder.Connect(
-        linearization.get_wheel_speeds_output_port(), wheels.get_wheel_speeds_input_port()
-    )
-    builder.Connect(state, wheels.get_robot_states_input_port())
-    builder.Connect(
-        wheels.get_desired_states_output_port(), plant.get_desired_state_input_port(robot.instance)
-    )
+    builder.Connect(desired, plant.get_desired_state_input_port(robot.instance))
     meter = builder.AddSystem(ContactForceMeter(plant, body, [robot.body]))
     builder.Connect(plant.get_contact_results_output_port(), meter.get_input_port())
     diagram = builder.Build()
@@ -402,16 +358,16 @@ def _log(rows, place_B, t_B, z_B, f_d) -> BenchLog:
     pose = np.array([r[3] for r in rows])
     twist = np.array([r[4] for r in rows])
     f_W = np.array([r[5] for r in rows])
-    place, normal, slip, heading = (np.zeros(len(t)) for _ in range(4))
-    for k in range(len(t)):
-        R = rotation(pose[k, 2])
-        rel = x[k, :2] - pose[k, :2]
-        place[k] = t_B @ (R.T @ rel - place_B)
-        normal[k] = f_W[k] @ (R @ z_B)
-        V_p = twist[k, :2] + twist[k, 2] * np.array([-rel[1], rel[0]])
-        slip[k] = (v[k, :2] - V_p) @ (R @ t_B)
-        if np.hypot(*V_p) > 1e-3:
-            heading[k] = wrap_angle(x[k, 2] - np.arctan2(V_p[1], V_p[0]))
+    c, s_ = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+    R = np.stack([np.stack([c, -s_], axis=1), np.stack([s_, c], axis=1)], axis=1)  # (T, 2, 2)
+    rel = x[:, :2] - pose[:, :2]  # the robot centre from the object's origin (W)
+    t_W, z_W = R @ t_B, R @ z_B
+    place = np.einsum("ij,j->i", np.einsum("tji,tj->ti", R, rel), t_B) - t_B @ place_B
+    normal = np.sum(f_W * z_W, axis=1)
+    V_p = np.array([contact_velocities(w, r[None])[0] for w, r in zip(twist, rel, strict=True)])
+    slip = np.sum((v[:, :2] - V_p) * t_W, axis=1)
+    moving = np.hypot(V_p[:, 0], V_p[:, 1]) > 1e-3
+    heading = np.where(moving, wrap_angle(x[:, 2] - np.arctan2(V_p[:, 1], V_p[:, 0])), 0.0)
     h = np.stack([np.cos(x[:, 2]), np.sin(x[:, 2])], axis=1)
     return BenchLog(
         t=t,

@@ -265,6 +265,41 @@ def _object_inertia(
     return SpatialInertia.MakeFromCentralInertia(mass, p_BoBcm, RotationalInertia(ixx, ixx, izz))
 
 
+def plant_config(
+    scenario: Scenario, discrete_contact_approximation: str = DISCRETE_CONTACT_APPROXIMATION
+) -> MultibodyPlantConfig:
+    """The discrete plant's settings: ``plant.time_step``, ``plant.contact_model`` and the
+    discrete contact approximation (the loop's plant and the contact bench)."""
+    cfg = scenario.plant
+    return MultibodyPlantConfig(
+        time_step=cfg.time_step,
+        contact_model=cfg.contact_model,
+        discrete_contact_approximation=discrete_contact_approximation,
+    )
+
+
+def add_object_collision(plant: MultibodyPlant, body, scenario: Scenario, mu_object: float):
+    """The object's rigid hydroelastic elliptic-prism mesh on ``body``, with friction
+    coefficient ``mu_object`` (per geometry): returns its ``GeometryId`` and the mesh
+    path (the loop's plant and the contact bench)."""
+    obj, cfg = scenario.object, scenario.plant
+    mesh_path = elliptic_prism_mesh_path(
+        obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
+    )
+    props = ProximityProperties()
+    AddRigidHydroelasticProperties(props)
+    AddContactMaterial(
+        dissipation=cfg.floor_dissipation,
+        point_stiffness=POINT_STIFFNESS_OBJECT,
+        friction=CoulombFriction(mu_object, mu_object),
+        properties=props,
+    )
+    geometry = plant.RegisterCollisionGeometry(
+        body, RigidTransform(), Mesh(str(mesh_path)), "object_collision", props
+    )
+    return geometry, mesh_path
+
+
 def add_pushing_plant(
     builder: DiagramBuilder,
     scenario: Scenario,
@@ -283,12 +318,7 @@ def add_pushing_plant(
     obj, robots, cfg = scenario.object, scenario.robots, scenario.plant
     true, truth = true_parameters(scenario), scenario.truth
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(
-            time_step=cfg.time_step,
-            contact_model=cfg.contact_model,
-            discrete_contact_approximation=discrete_contact_approximation,
-        ),
-        builder,
+        plant_config(scenario, discrete_contact_approximation), builder
     )
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -GRAVITY])
     mu_floor, mu_object, mu_robot = geometry_friction(
@@ -330,20 +360,7 @@ def add_pushing_plant(
         object_instance,
         _object_inertia(true.mass, true.inertia, obj.height, true.com_offset),
     )
-    mesh_path = elliptic_prism_mesh_path(
-        obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
-    )
-    object_props = ProximityProperties()
-    AddRigidHydroelasticProperties(object_props)
-    AddContactMaterial(
-        dissipation=cfg.floor_dissipation,
-        point_stiffness=POINT_STIFFNESS_OBJECT,
-        friction=CoulombFriction(mu_object, mu_object),
-        properties=object_props,
-    )
-    object_geometry = plant.RegisterCollisionGeometry(
-        object_body, RigidTransform(), Mesh(str(mesh_path)), "object_collision", object_props
-    )
+    object_geometry, mesh_path = add_object_collision(plant, object_body, scenario, mu_object)
     object_floor_geometries = [object_geometry]
     if cfg.contact_model == "point":
         object_floor_geometries = _add_contact_spheres(plant, object_body, scenario, mu_object)
