@@ -143,6 +143,8 @@ def _cmd_simulate(args) -> int:
     theta = check_theta(scenario, resolve_contacts(scenario, args.contacts))
     plan_rms = evaluate_plan(scenario, theta).rms_position_error()
     out = Path(args.out) if args.out else Path("results") / f"{scenario.name}_{args.contacts}"
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", f"{out} exists and is not a directory")
     result = simulate(
         scenario,
         theta,
@@ -150,6 +152,7 @@ def _cmd_simulate(args) -> int:
         out_dir=out,
         plan_rms_position_error=plan_rms,
         drop_robot=drop_robot,
+        html=args.html,
     )
     m = result.metrics
     if m.get("robots_lost"):
@@ -187,7 +190,7 @@ def _cmd_reproduce(args) -> int:
 
     from drake_push.reproduce import run_all
 
-    run_all(Path(args.out), animate=not args.no_animation)
+    run_all(Path(args.out), animate=not args.no_animation, html=not args.no_html)
     print(f"wrote {Path(args.out) / 'report.md'}")
     return EXIT_OK
 
@@ -326,12 +329,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="robot I's actuators die at task time T [s] (robot loss: detect, re-plan, go on)",
     )
     sim.add_argument("--out", help="output directory (default results/<scenario>_<contacts>)")
+    sim.add_argument(
+        "--html",
+        action="store_true",
+        help="also write replay.html, the run's 3D replay (Meshcat, a static page)",
+    )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_cmd_simulate)
 
     rep = sub.add_parser("reproduce", help="every paper experiment: figures, animations, report")
     rep.add_argument("--out", default="results", help="output directory (default results/)")
     rep.add_argument("--no-animation", action="store_true", help="skip the GIFs (faster)")
+    rep.add_argument(
+        "--no-html", action="store_true", help="skip the figure runs' replay.html pages"
+    )
     rep.set_defaults(func=_cmd_reproduce)
 
     dia = sub.add_parser("diagram", help="write diagrams/<scenario>.dot (and .svg with dot)")

@@ -1,7 +1,8 @@
 """Runs every experiment of the paper (SPEC section 7) and writes figures and a report.
 
 ``drake-push reproduce --out results`` (``make demo``) writes, per run, a folder with
-``metrics.json``, ``log.npz``, plots and an animation, then the paper's figures
+``metrics.json``, ``log.npz``, plots and an animation (and for each run of one of the
+paper's figures its 3D replay, ``replay.html``), then the paper's figures
 (``fig6.png`` ... ``fig11.png``) and ``report.md`` with every run's metrics, Theta*
 beside the paper's values and the paper's claims checked against the numbers.
 """
@@ -30,7 +31,7 @@ from drake_push.planning.contact_optimizer import (
     schedule_of,
 )
 from drake_push.scenario import Scenario, load_scenario, replace
-from drake_push.simulate import PushingSimulation, write_outputs
+from drake_push.simulate import PushingSimulation, write_outputs, write_run_replay
 
 # Fig. 11 stand-in (diagrams/real_ellipse_diagonal_2.yaml), also run with the pose noise of
 # a motion-capture system.
@@ -102,8 +103,10 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def run_all(out: Path, *, animate: bool = True) -> dict:
-    """Runs every experiment; returns the report data (also written to ``out``)."""
+def run_all(out: Path, *, animate: bool = True, html: bool = True) -> dict:
+    """Runs every experiment; returns the report data (also written to ``out``). With
+    ``animate`` every run gets ``animation.gif`` and ``.mp4``; with ``html`` every run
+    of one of the paper's figures also gets its 3D replay ``replay.html``."""
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     runs = _experiments()
@@ -137,6 +140,8 @@ def run_all(out: Path, *, animate: bool = True) -> dict:
         write_outputs(run.result, folder, shape)
         if animate:
             animate_run(run.result, shape, run.scenario.robots.radius, folder / "animation.gif")
+        if html and run.figure != "-":
+            write_run_replay(run.result, run.scenario, folder)
         _say(
             f"[{time.perf_counter() - start:6.1f} s] {i}/{len(runs)} {run.key}: RMS "
             f"{run.metrics['rms_position_error_m'] * 100:.2f} cm"

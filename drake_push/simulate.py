@@ -349,10 +349,15 @@ def simulate(
     seed: int = 0,
     plan_rms_position_error: float | None = None,
     drop_robot: tuple[int, float] | None = None,
+    html: bool = False,
 ) -> SimulationResult:
     """Simulates the closed loop at ``theta`` and, with ``out_dir``, writes
-    ``metrics.json``, ``log.npz`` and the plots there. ``plan_rms_position_error`` (the
-    optimiser's own prediction at ``theta``, [m]) is reported beside the achieved error."""
+    ``metrics.json``, ``log.npz`` and the plots there, and with ``html`` also the run's
+    3D replay ``replay.html`` (:mod:`drake_push.replay`, built from the logs after the
+    run). ``plan_rms_position_error`` (the optimiser's own prediction at ``theta``, [m])
+    is reported beside the achieved error."""
+    if html and out_dir is None:
+        raise ValueError("html=True needs an out_dir to write replay.html into")
     sim = PushingSimulation(scenario, theta, progress=progress, seed=seed, drop_robot=drop_robot)
     sim.run()
     result = sim.result()
@@ -360,7 +365,22 @@ def simulate(
     if out_dir is not None:
         shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
         result.files = write_outputs(result, Path(out_dir), shape)
+        if html:
+            result.files.append(write_run_replay(result, scenario, Path(out_dir)))
     return result
+
+
+def write_run_replay(result: SimulationResult, scenario: Scenario, out_dir: Path) -> Path:
+    """Writes ``out_dir / "replay.html"``, the run's 3D replay (:mod:`drake_push.replay`)."""
+    from drake_push.replay import write_replay
+
+    return write_replay(
+        result,
+        Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b),
+        out_dir / "replay.html",
+        robot_radius=scenario.robots.radius,
+        object_height=scenario.object.height,
+    )
 
 
 def write_outputs(result: SimulationResult, out_dir: Path, shape=None) -> list[Path]:
