@@ -1,7 +1,7 @@
 """The one-robot contact bench (SPEC 11.2): one row per case, law and wheel-servo gain.
 
-    python benchmarks/bench_contact_law.py [--laws centre,at_b,heading]
-        [--servos 50:0,50:500,500:0] [--cases translate,spin] [--duration 20]
+    python benchmarks/bench_contact_law.py [--laws twist,centre,at_b,heading]
+        [--servos 50:500,50:0,500:0] [--cases translate,spin] [--duration 20]
         [--scenario paper_bspline_3_differential]
 
 Each row is one :func:`drake_push.sim.contact_bench.run_bench` run (one differential
@@ -26,8 +26,8 @@ from drake_push.sim.contact_bench import figures, run_bench, spec_cases
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--laws", default="centre,at_b,heading")
-    parser.add_argument("--servos", default="50:0,50:500,500:0", help="k_d:k_t pairs [N s/m]")
+    parser.add_argument("--laws", default="twist,centre,at_b,heading")
+    parser.add_argument("--servos", default="50:500,50:0,500:0", help="k_d:k_t pairs [N s/m]")
     parser.add_argument("--cases", default="", help="comma-separated name filters")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--scenario", default="paper_bspline_3_differential")

@@ -310,7 +310,9 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             shape=a.shape if follow else None,
             reposition=(c.reposition_standoff, c.reposition_speed),
             law=c.differential_law if a.differential else "centre",
+            twist_gains=(c.position_bandwidth, c.orientation_bandwidth),
             control_point=scenario.robots.control_point,
+            friction=scenario.friction.robot_object,
         ),
     )
     if a.differential:
@@ -319,6 +321,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     a.connect(velocities.get_output_port(), robots.get_robot_velocities_input_port())
     a.connect(estimator.get_estimated_pose_output_port(), robots.get_estimated_pose_input_port())
     a.connect(source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port())
+    a.connect(source.get_desired_pose_output_port(), robots.get_desired_pose_input_port())
     a.connect(allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port())
     a.connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
     return source, wrench, allocator, robots

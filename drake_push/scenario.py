@@ -22,7 +22,7 @@ DIAGRAMS_DIR = Path(__file__).resolve().parent.parent / "diagrams"
 SOLVERS = ("snopt", "ipopt")
 QP_SOLVERS = ("clarabel", "osqp", "nnls")  # the allocator's (systems/allocator.py)
 # differential robots' contact laws (systems/robot_controller.py)
-DIFFERENTIAL_LAWS = ("centre", "at_b", "heading")
+DIFFERENTIAL_LAWS = ("centre", "at_b", "heading", "twist")
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
 CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
@@ -146,8 +146,9 @@ class ControllerConfig:
     kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
     kv_robot: float = 0.0  # K_VR [m/(N s)]; 0 = 1 / plant.robot_damping (achieved = commanded)
     contact_keeping: float = 50.0  # rate of the robots' contact keeper [1/s]; 0 = off
-    # differential robots' contact law (systems/robot_controller.py): centre | at_b | heading
-    differential_law: str = "centre"
+    # differential robots' contact law (systems/robot_controller.py): twist (the robots head
+    # along one commanded twist of the object) | centre | at_b | heading (earlier laws)
+    differential_law: str = "twist"
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
@@ -158,10 +159,9 @@ class ControllerConfig:
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
     orientation_reference: str = "plan"  # plan (optimiser's theta_o(k)) | task (held, as the paper)
     approach_tolerance: float = 0.005  # robots are "in place" within this distance [m]
-    # ... differential robots [m]. Law "heading" needs 0.001 (the robots touch before they
-    # turn to their start heading: turned along the object, a no-slip robot closes a gap
-    # only slowly); with law "centre" 0.001 was measured no better (docs/differential_drive.md)
-    differential_approach_tolerance: float = 0.005
+    # ... differential robots [m]: 1 mm, so that they touch before they turn to their start
+    # heading (turned along the object, a no-slip robot closes a gap only slowly)
+    differential_approach_tolerance: float = 0.001
     # robot loss (systems/robot_loss.py; holonomic robots): a robot that moves at most a
     # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection
     loss_time: float = 0.25  # [s]
@@ -188,8 +188,9 @@ class PlantConfig:
     # its no-slip line, a 1 N side push moves it 1 / stiffness sideways [N/m]
     wheel_lateral_stiffness: float = 2000.0
     # differential robots: the wheel motors' velocity-servo gain for turning, as a force
-    # gain at each wheel (the heading servo is this x axle^2 / 4) [N s/m]; 0 = robot_damping
-    wheel_turn_damping: float = 0.0
+    # gain at each wheel (the heading servo is this x axle^2 / 4) [N s/m]; 0 = robot_damping.
+    # 500: a robot pressed against the object turns at its commanded rate (the contact bench)
+    wheel_turn_damping: float = 500.0
 
 
 @dataclass

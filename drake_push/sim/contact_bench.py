@@ -293,6 +293,9 @@ def run_bench(
     builder.Connect(robot_split.get_output_port(1), law_system.get_robot_headings_input_port())
     builder.Connect(object_split.get_output_port(0), law_system.get_estimated_pose_input_port())
     builder.Connect(object_split.get_output_port(1), law_system.get_desired_velocity_input_port())
+    motion_split = builder.AddSystem(Demultiplexer([3, 3]))  # the prescribed pose: no error
+    builder.Connect(source.get_output_port(), motion_split.get_input_port())
+    builder.Connect(motion_split.get_output_port(0), law_system.get_desired_pose_input_port())
     for port, value in (
         (law_system.get_contact_forces_input_port(), [0.0, f_d]),
         (law_system.get_phase_input_port(), [1.0]),

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_push.model.dynamics import rotation
+from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import ContactGeometry, Shape
 from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import DIFFERENTIAL_LAWS
@@ -26,6 +26,12 @@ CONTACT_SLACK = 0.002
 # 0.5 holds the bench's cases better (benchmarks/bench_contact_law.py) but sets the robots
 # of a team against each other in the loop (paper_bspline_3 27 cm RMS; docs/differential_drive.md)
 HEADING_GAIN = 0.0
+# law "twist" (differential robots; docs/differential_drive.md has the measurements):
+TWIST_HEADING_GAIN = 20.0  # the heading servo's rate [1/s], in full from ...
+TWIST_FADE_SPEED = 0.01  # ... this speed of the robot's place up, in proportion below [m/s]
+TWIST_PLACE_GAIN = 0.1  # a robot's place error along the object made good at this rate [1/s]
+TWIST_PLACE_TILT = 0.17  # ... by tilting its heading at most this far off its place's motion [rad]
+SHARED_SLIDE_MAX = 0.03  # a team's shared slide along the object is followed up to this [m]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -59,6 +65,7 @@ class _Geometry(NamedTuple):
     n_W: np.ndarray  # outward normals (n, 2)
     off_ray: np.ndarray  # distance from the normal ray (cross product with n_i) (n,) [m]
     near: np.ndarray  # off_ray < RAY_GATE: at the contact (n,)
+    shared: np.ndarray | float = 0.0  # law "twist": target less the place (n, 2) [m]
 
 
 def desired_headings(contact_velocities, n_W) -> np.ndarray:
@@ -83,6 +90,53 @@ def start_headings(pose, p_BR, n_B, start_velocity) -> np.ndarray:
     R_o = rotation(pose[2])
     v_c = contact_velocities(start_velocity, np.asarray(p_BR) @ R_o.T)
     return desired_headings(v_c, np.asarray(n_B) @ R_o.T)
+
+
+def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
+    """Law "twist": the one twist every robot of the team follows (W) [m/s, m/s, rad/s],
+
+        V = v_d + diag(omega_p, omega_p, omega_theta) (x_d - x_o),
+
+    the task's velocity plus the pose error (the angle wrapped) made good at the wrench
+    law's bandwidths ``gains`` = ``(omega_p, omega_p, omega_theta)`` [1/s]. With every
+    robot's heading along V at its centre, the no-slip robots agree on one motion of the
+    object (a jammed robot fixes the velocity of the object's point under it across its
+    heading; robots headed for different motions would fight through their tyres)."""
+    error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
+    error[2] = wrap_angle(error[2])
+    return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
+
+
+def shared_slide(along, limit: float) -> float:
+    """The part of the robots' place errors ``along`` the object (n,) [m] that every robot
+    shares: the one nearest zero when all lie the same way round, else 0; within
+    ``+-limit`` [m]. A no-slip team can make a shared slide good only by sliding all
+    together, against the orientation loop; law "twist" follows it instead."""
+    along = np.asarray(along, dtype=float)
+    if len(along) < 2 or not (np.all(along > 0) or np.all(along < 0)):
+        return 0.0
+    return float(np.clip(along[np.argmin(np.abs(along))], -limit, limit))
+
+
+def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
+    """Law "twist": the command of the linearised point ``B = p + d h`` (W) [m/s], (n, 2),
+    that moves a robot headed along ``h`` (n, 2) at ``v = h . v_c`` and turns it at
+
+        omega = omega_o + TWIST_HEADING_GAIN min(1, |v_c| / TWIST_FADE_SPEED) delta,
+
+    ``delta`` the angle from ``h`` to ``v_c`` (n, 2), its place's velocity, or to ``-v_c``
+    where ``h . v_c < 0`` (it drives backwards: never a turn of more than 90 deg), and
+    ``omega_o`` the object's turn rate [rad/s]. Feedback linearisation (``v = h . u``,
+    ``omega = h_perp . u / d``) turns it back into exactly these."""
+    h = np.asarray(h, dtype=float)
+    v_c = np.asarray(v_c, dtype=float)
+    h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
+    forward = np.sum(h * v_c, axis=1)
+    across = np.sum(h_perp * v_c, axis=1)
+    delta = np.arctan(across / np.where(np.abs(forward) > 1e-12, forward, 1e-12))
+    rate = TWIST_HEADING_GAIN * np.minimum(1.0, np.hypot(forward, across) / TWIST_FADE_SPEED)
+    omega = omega_o + rate * delta
+    return forward[:, None] * h + (d * omega)[:, None] * h_perp
 
 
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
@@ -231,6 +285,7 @@ class RobotController(LeafSystem):
         shape: Shape | None = None,
         reposition: tuple[float, float] = (0.03, 0.08),
         law: str = "centre",
+        twist_gains=(1.0, 1.0),
         control_point: float = 0.0,
         friction: float = 0.2,
     ):
@@ -259,6 +314,7 @@ class RobotController(LeafSystem):
         if law not in DIFFERENTIAL_LAWS:
             raise ValueError(f"law must be one of {DIFFERENTIAL_LAWS}, got {law!r}")
         self._law, self._d, self._mu = law, control_point, friction
+        self._twist_gains = np.array([twist_gains[0], twist_gains[0], twist_gains[1]], float)
         n = self._n
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._robot_velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
@@ -270,6 +326,8 @@ class RobotController(LeafSystem):
         self._working = self.DeclareVectorInputPort("working_robots", n)
         # differential robots' headings [rad] (read by the laws "at_b" and "heading")
         self._robot_headings = self.DeclareVectorInputPort("robot_headings", n)
+        # the task's pose (W) [m, m, rad] (read by the law "twist")
+        self._desired_pose = self.DeclareVectorInputPort("desired_pose", 3)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
         self._expected_state = self.DeclareDiscreteState(2 * n)  # u less its pressing part
         # [start time of the move (NaN: none), the angles it goes from (n) and to (n)]
@@ -312,6 +370,9 @@ class RobotController(LeafSystem):
     def get_robot_headings_input_port(self):
         return self._robot_headings
 
+    def get_desired_pose_input_port(self):
+        return self._desired_pose
+
     def get_velocity_commands_output_port(self):
         return self._commands_output
 
@@ -321,7 +382,7 @@ class RobotController(LeafSystem):
     def get_desired_headings_output_port(self):
         return self._headings_output
 
-    def _geometry(self, positions, pose) -> _Geometry:
+    def _geometry(self, positions, pose, pushing: bool = False) -> _Geometry:
         """Where the robots are against their places on the object (one pass per tick)."""
         p = np.reshape(positions, (self._n, 2))
         R_o = rotation(pose[2])
@@ -329,8 +390,16 @@ class RobotController(LeafSystem):
         target = pose[:2] + r_W
         n_W = self._n_B @ R_o.T
         offset = p - target
+        shared = 0.0
+        if pushing and self._law == "twist":
+            # the team's shared slide along the object: the places follow it, and only each
+            # robot's own part of its place error counts against its ray
+            t_W = self._t_B @ R_o.T
+            shared = shared_slide(np.sum(offset * t_W, axis=1), SHARED_SLIDE_MAX) * t_W
+            target = target + shared
+            offset = p - target
         off_ray = np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0])
-        return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE)
+        return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE, shared)
 
     def commands(
         self, positions, pose, velocity, forces, phase, keep=None, headings=None
@@ -338,14 +407,14 @@ class RobotController(LeafSystem):
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
         ``keep`` are the contact keeper's extra inward speeds (n,) [m/s], ``headings``
         the differential robots' (n,) [rad] (the laws "at_b" and "heading")."""
-        g = self._geometry(positions, pose)
+        g = self._geometry(positions, pose, phase >= PHASE_PUSH)
         return self._commands_and_pressing(g, velocity, forces, phase, keep, headings)[0]
 
     def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep, headings=None):
         """The saturated commands (n, 2) and the part of them that presses rather than
         moves, ``K_VR R_o R_ci f_ci - w_i n_i`` (n, 2): a robot in sticking contact that
         presses as commanded moves at ``u_i`` less that (its *expected velocity*)."""
-        p, R_o, r_W, target, n_W, off_ray, near = g
+        p, R_o, r_W, target, n_W, off_ray, near, _ = g
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
@@ -370,14 +439,16 @@ class RobotController(LeafSystem):
             f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             pushed = u - outward[:, None] * n_W + v_c + self._kv * f_W
             pressing = self._kv * f_W - (0.0 if keep is None else keep[:, None]) * n_W
-            if self._law == "heading":  # in contact; off it, as the others
-                u, pressing = self._heading_law(g, pushed, pressing, v_c, f, keep, h, normal)
+            if self._law in ("heading", "twist"):  # in contact; off it, as the others
+                u, pressing = self._heading_law(
+                    g, pushed, pressing, v_c, f, keep, h, normal, velocity[2]
+                )
             else:
                 u = pushed
         u, scale = self._separate_and_saturate(p, u, with_scale=True)
         return u, pressing * scale[:, None]  # the pressing part is saturated with u
 
-    def _heading_law(self, g: _Geometry, u, pressing, v_B, f, keep, h, normal):
+    def _heading_law(self, g: _Geometry, u, pressing, v_B, f, keep, h, normal, omega_o=0.0):
         """Law "heading" for differential robots in contact (class docstring): the motion
         part ``m = V(B) + HEADING_GAIN e_t (t . h_perp) h_perp`` sets the heading (feedback
         linearisation
@@ -395,12 +466,18 @@ class RobotController(LeafSystem):
         t_W = self._t_B @ R_o.T
         z_W = -n_W
         e = target - p
-        e_t = np.sum(e * t_W, axis=1)
+        e_t = np.sum((e - g.shared) * t_W, axis=1)  # from the place (law "twist": unshifted)
         # the place correction turns the robot only (its part across the heading): along
         # the heading it would change the forward speed, i.e. the motors' force
         h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
         across = np.sum(t_W * h_perp, axis=1)
         motion = v_B + (HEADING_GAIN * e_t * across)[:, None] * h_perp
+        if self._law == "twist":
+            v_c = v_B - self._d * omega_o * h_perp  # the place's velocity (at the centre)
+            # the place error along the object made good by tilting the heading
+            limit = np.hypot(v_c[:, 0], v_c[:, 1]) * np.tan(TWIST_PLACE_TILT)
+            v_c = v_c + np.clip(TWIST_PLACE_GAIN * e_t, -limit, limit)[:, None] * t_W
+            motion = heading_servo(h, v_c, omega_o, self._d)
         cos = np.sum(h * z_W, axis=1)
         sin = np.abs(np.sum(h * t_W, axis=1))
         gap = np.maximum(-normal, 0.0)  # the robot outside its place along the normal [m/s]
@@ -412,7 +489,11 @@ class RobotController(LeafSystem):
         # normal too once it is CONTACT_SLACK out (turned along the object, it would
         # otherwise close the gap only at cos g of its speed)
         out = np.clip(gap / (self._kp * CONTACT_SLACK), 0.0, 1.0)[:, None]
-        along = (1.0 - out) * (force * factor)[:, None] * h + out * force[:, None] * z_W
+        if self._law == "twist":  # the motors make the allocated force's part along h
+            speed = np.sum(pressing * h, axis=1)
+        else:
+            speed = force * factor
+        along = (1.0 - out) * speed[:, None] * h + out * force[:, None] * z_W
         motion = motion + gap[:, None] * z_W
         return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
 
@@ -494,7 +575,8 @@ class RobotController(LeafSystem):
 
     def _update_push(self, context, discrete_state, phase, working):
         """The approach and push law of the class docstring (``working``: None = all)."""
-        g = self._geometry(self._positions.Eval(context), self._pose.Eval(context))
+        pose = self._pose.Eval(context)
+        g = self._geometry(self._positions.Eval(context), pose, phase >= PHASE_PUSH)
         forces = self._forces.Eval(context)
         keep = None
         if self._keep_rate > 0:
@@ -512,6 +594,13 @@ class RobotController(LeafSystem):
                 active=g.near & (phase >= PHASE_PUSH),
             )
         velocity = self._velocity.Eval(context)
+        if self._law == "twist":
+            velocity = commanded_twist(
+                velocity,
+                self._desired_pose.Eval(context),
+                self._pose.Eval(context),
+                self._twist_gains,
+            )
         headings = self._robot_headings.Eval(context) if self._law != "centre" else None
         u, pressing = self._commands_and_pressing(g, velocity, forces, phase, keep, headings)
         if working is not None:  # lost robots get nothing (their actuators are dead)

@@ -1,0 +1,129 @@
+"""Law "twist", the differential robots' contact law (systems/robot_controller.py)."""
+
+import numpy as np
+import pytest
+
+from drake_push.model.shapes import Ellipse
+from drake_push.systems.differential_drive import linearise
+from drake_push.systems.robot_controller import (
+    PHASE_PUSH,
+    RAY_GATE,
+    TWIST_FADE_SPEED,
+    TWIST_HEADING_GAIN,
+    RobotController,
+    commanded_twist,
+    heading_servo,
+    shared_slide,
+)
+
+D = 0.01  # the e-puck default control point [m]
+
+
+def _controller(theta, kv=0.02):
+    contacts = Ellipse(0.5, 0.2).contact(np.asarray(theta, dtype=float), 0.05)
+    c = RobotController(
+        contacts,
+        period=1 / 128,
+        kp=0.5,
+        kv=kv,
+        max_speed=10.0,
+        standoff=0.1,
+        headings=True,
+        law="twist",
+        control_point=D,
+        friction=0.2,
+    )
+    return c, contacts
+
+
+def _unit(angle):
+    return np.array([np.cos(angle), np.sin(angle)])
+
+
+def test_the_commanded_twist_is_the_tasks_plus_the_wrapped_pose_error():
+    gains = np.array([0.8, 0.8, 1.5])
+    v_d = np.array([0.02, -0.01, 0.1])
+    x_d = np.array([0.3, 0.2, np.pi - 0.1])
+    x_o = np.array([0.25, 0.22, -np.pi + 0.1])  # 0.2 rad behind across the cut
+    V = commanded_twist(v_d, x_d, x_o, gains)
+    np.testing.assert_allclose(V, v_d + gains * np.array([0.05, -0.02, -0.2]), atol=1e-12)
+
+
+@pytest.mark.parametrize("backwards", [False, True])
+def test_the_heading_servo_turns_towards_the_places_motion_the_nearer_way(backwards):
+    """Feedback linearisation of the servo's command gives back v = h . v_c and
+    omega = omega_o + TWIST_HEADING_GAIN delta, delta the angle from h to v_c (or to -v_c
+    where the robot drives backwards: the turn is the short one)."""
+    psi, error, omega_o = 0.7, 0.05, 0.2  # v_c's direction, the heading's lag [rad]
+    v_c = 0.04 * _unit(psi)[None]
+    phi = psi - error + (np.pi if backwards else 0.0)
+    u = heading_servo(_unit(phi)[None], v_c, omega_o, D)
+    v, omega = linearise(u, np.array([phi]), D)
+    np.testing.assert_allclose(v[0], (-1.0 if backwards else 1.0) * 0.04 * np.cos(error))
+    np.testing.assert_allclose(omega[0], omega_o + TWIST_HEADING_GAIN * error, rtol=1e-12)
+
+
+def test_the_heading_servo_fades_below_its_speed():
+    """A slow place turns the heading in proportion to its speed (no turning towards the
+    direction of a standing place)."""
+    speed = 0.25 * TWIST_FADE_SPEED
+    u = heading_servo(_unit(0.0)[None], speed * _unit(0.1)[None], 0.0, D)
+    _, omega = linearise(u, np.array([0.0]), D)
+    np.testing.assert_allclose(omega[0], 0.25 * TWIST_HEADING_GAIN * 0.1, rtol=1e-12)
+
+
+def test_the_shared_slide_is_the_part_every_robot_has():
+    np.testing.assert_allclose(shared_slide([-0.012, -0.004, -0.02], 0.03), -0.004)
+    np.testing.assert_allclose(shared_slide([0.05, 0.04], 0.03), 0.03)  # within the limit
+    assert shared_slide([0.01, -0.002, 0.01], 0.03) == 0.0  # not the same way round
+    assert shared_slide([0.01], 0.03) == 0.0  # one robot: its own
+
+
+def test_a_robot_at_its_place_moves_and_turns_with_the_object():
+    """A robot at its place headed along its place's velocity, with no force to make, is
+    commanded exactly that velocity and the object's turn rate."""
+    pose, velocity = np.array([0.3, -0.1, 0.4]), np.array([0.02, 0.045, 0.24])
+    c, contacts = _controller([4.2])
+    R = np.array([[np.cos(pose[2]), -np.sin(pose[2])], [np.sin(pose[2]), np.cos(pose[2])]])
+    r = R @ contacts.p_BR[0]
+    V_p = velocity[:2] + velocity[2] * np.array([-r[1], r[0]])
+    phi = np.arctan2(V_p[1], V_p[0])
+    u = c.commands(pose[:2] + r, pose, velocity, np.zeros(2), PHASE_PUSH, headings=np.array([phi]))
+    v, omega = linearise(u, np.array([phi]), D)
+    np.testing.assert_allclose(omega[0], velocity[2], atol=1e-12)
+    np.testing.assert_allclose(v[0], np.hypot(*V_p), rtol=1e-12)
+
+
+def test_the_motors_make_the_allocated_forces_part_along_the_heading():
+    """Pressing changes only the forward speed, by K_VR times the allocated force's
+    component along the heading (the tyres take the rest)."""
+    kv, f = 0.02, np.array([0.05, 0.4])  # [f_t, f_n] in the contact frame [N]
+    c, contacts = _controller([4.2], kv=kv)
+    pose, velocity = np.zeros(3), np.zeros(3)
+    p = contacts.p_BR[0]
+    phi = np.arctan2(contacts.z[0, 1], contacts.z[0, 0]) + 0.3  # 17 deg off the normal
+    h = _unit(phi)
+    f_W = f[0] * contacts.t[0] + f[1] * contacts.z[0]
+    u = c.commands(p[None], pose, velocity, f, PHASE_PUSH, headings=np.array([phi]))
+    np.testing.assert_allclose(u[0], kv * (f_W @ h) * h, atol=1e-12)
+
+
+def test_a_shared_slide_keeps_the_team_at_its_contacts():
+    """Three robots slid 15 mm the same way along the object are at their (slid) places:
+    standing, with no force to make, they are commanded nothing. One robot slid that far
+    alone is off its ray, and the funnel takes it back out and round to it."""
+    theta = np.array([5.0, 4.6, 4.2])
+    c, contacts = _controller(theta)
+    pose, velocity, f = np.zeros(3), np.zeros(3), np.zeros(6)
+    slide = 1.5 * RAY_GATE
+    headings = np.arctan2(contacts.z[:, 1], contacts.z[:, 0])
+
+    def commands(shift):
+        p = contacts.p_BR + shift[:, None] * contacts.t
+        return c.commands(p, pose, velocity, f, PHASE_PUSH, headings=headings)
+
+    np.testing.assert_allclose(commands(np.full(3, slide)), 0.0, atol=1e-12)
+    alone = commands(np.array([slide, 0.0, 0.0]))
+    np.testing.assert_allclose(alone[1:], 0.0, atol=1e-12)
+    assert alone[0] @ contacts.n[0] > 0  # out along its normal ...
+    assert alone[0] @ contacts.t[0] < 0  # ... and back towards its ray
