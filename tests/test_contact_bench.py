@@ -144,3 +144,27 @@ def test_the_approach_tolerance_is_the_drives():
     assert approach_tolerance(diff) == 0.001
     holo = load_scenario("paper_bspline_3")
     assert approach_tolerance(holo) == holo.controller.approach_tolerance == 0.005
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name",
+    ["translate 0 deg", "translate 30 deg", "spin +0.24 lever 0.1", "spin -0.24 lever 0.1"],
+)
+def test_the_twist_law_meets_the_benchs_marks(epuck, name):
+    """The shipped law ("twist", wheel_turn_damping 500) keeps SPEC 11.2's marks (steady
+    |s - s_d| < 2 mm, drift < 0.1 mm/s, peak < 5 mm, f_n within 30 % and never zero) on
+    the cases a no-slip robot can hold with its motors (docs/differential_drive.md has
+    the others: past 60 deg the normal force fails)."""
+    assert epuck.controller.differential_law == "twist"
+    case = next(c for c in spec_cases() if c.name == name)
+    f = figures(run_bench(epuck, case, law="twist"))
+    assert f.passes(), f
+
+
+@pytest.mark.slow
+def test_the_twist_law_holds_its_place_at_60_degrees(epuck):
+    """At 60 deg it still holds its place (the force is what fails there)."""
+    case = next(c for c in spec_cases() if c.name == "translate 60 deg")
+    f = figures(run_bench(epuck, case, law="twist"))
+    assert f.steady < 2e-3 and f.peak < 5e-3 and f.drift < 1e-4, f

@@ -241,7 +241,12 @@ def test_differential_servo_gains_split_the_damping():
     (kp, kd), _, (kp_yaw, kd_yaw) = differential_servo_gains(s)
     assert kp == s.plant.wheel_lateral_stiffness
     assert kd + kp * s.plant.time_step == pytest.approx(s.plant.robot_damping)
-    assert (kp_yaw, kd_yaw) == (0.0, pytest.approx(s.plant.robot_damping * AXLE**2 / 4))
+    k_turn = s.plant.wheel_turn_damping  # the wheels' turning servo (500 N s/m, the default)
+    assert (kp_yaw, kd_yaw) == (0.0, pytest.approx(k_turn * AXLE**2 / 4))
+    same = replace(s, plant={"wheel_turn_damping": 0.0})  # 0: the drive servo's gain
+    assert differential_servo_gains(same)[2][1] == pytest.approx(
+        s.plant.robot_damping * AXLE**2 / 4
+    )
 
 
 def test_top_wheel_speed_gives_the_top_speed():
