@@ -157,6 +157,10 @@ class RobotController(LeafSystem):
         - desired_velocity
         - contact_forces
         - phase
+        - contact_angles
+        - working_robots
+        - robot_headings
+        - desired_pose
         output_ports:
         - velocity_commands
         - desired_headings
@@ -224,7 +228,17 @@ class RobotController(LeafSystem):
     chooses where their command is evaluated (SPEC 11.1; measured on the one-robot bench,
     :mod:`drake_push.sim.contact_bench`, ``benchmarks/bench_contact_law.py``):
 
-    - ``centre`` (the default): ``u_i`` as above, for the robot's centre, applied to the
+    - ``twist`` (the default): the heading law below, with the object's velocity taken
+      from one commanded twist of the whole team, :func:`commanded_twist` (the task's
+      velocity plus the pose error from the ``desired_pose`` input), a heading servo
+      (:func:`heading_servo`: along the place's velocity ``v_c`` or, where that is the
+      shorter turn, against it, driving backwards), pressing with ``K_VR (f_ci . h)``
+      (the allocated force's part along the heading), the robot's own place error made
+      good by tilting the heading (``TWIST_PLACE_GAIN``, at most ``TWIST_PLACE_TILT``),
+      and the places following the team's shared slide along the object
+      (:func:`shared_slide`, up to ``SHARED_SLIDE_MAX``) so that only each robot's own
+      part of its place error counts against its ray gate;
+    - ``centre``: ``u_i`` as above, for the robot's centre, applied to the
       linearised point ``B = p + d h`` (``d = control_point``, ``h`` the heading from the
       ``robot_headings`` input);
     - ``at_b``: the same, with the object's velocity taken at ``B``,
