@@ -74,7 +74,8 @@ def _print_result(scenario, out):
         print(f"paper Theta*  {_fmt(out['paper_theta'])} rad")
     print(
         f"cost          {out['cost']:.4f}  (tracking {out['cost_tracking']:.4f}, "
-        f"effort {out['cost_effort']:.4f})"
+        f"effort {out['cost_effort']:.4f}"
+        + (f", slide {out['cost_slide']:.4f})" if out.get("cost_slide") else ")")
     )
     base = out["baseline"]
     if base["cost"] is not None:

@@ -110,6 +110,8 @@ class ContactPlacementResult:
     # clock stands still for it in all [s], and the closest two robots come on the way [m]
     pause_time_s: float = 0.0
     reposition_clearance_m: float | None = None
+    # optimizer.slide_weight > 0: the slide term J_slide, part of ``cost`` [-]
+    cost_slide: float = 0.0
 
     @property
     def segments(self) -> int:
@@ -144,6 +146,7 @@ class ContactPlacementResult:
             "segment_theta": None if self.segment_theta is None else self.segment_theta.tolist(),
             "switch_times": None if self.switch_times is None else self.switch_times.tolist(),
             "cost_travel": self.cost_travel,
+            "cost_slide": self.cost_slide,
             "pause_time_s": self.pause_time_s,
             "reposition_clearance_m": self.reposition_clearance_m,
             "baseline": {
@@ -308,6 +311,8 @@ class ContactOptimizer:
         theta = self._shaped(theta)
         solution = self.inner(theta)
         _, dtheta, _ = self.problem.tracking_and_gradient(theta, solution.lam)
+        if self.problem.slide_weight > 0:
+            dtheta = dtheta + self.problem.slide_and_gradient(theta, solution.lam)[1]
         travel, dtravel = self.travel_cost_and_gradient(theta)
         return solution.cost + travel, (dtheta + dtravel).ravel()
 
@@ -462,6 +467,7 @@ class ContactOptimizer:
         th = th - 2 * np.pi * np.floor(th.flat[0] / (2 * np.pi))
         tracking = p.tracking(th, L)
         effort = p.effort(L)
+        slide = p.slide(th, L)
         travel, _ = self.travel_cost_and_gradient(th)
         first = th if th.ndim == 1 else th[0]
         segments = None if th.ndim == 1 else th
@@ -475,7 +481,7 @@ class ContactOptimizer:
             desired_poses=p.X_d,
             cone_coefficients=L,
             forces=L @ p.Fhat.T,
-            cost=tracking + effort + travel,
+            cost=tracking + effort + travel + slide,  # + 0.0 when the slide term is off
             cost_tracking=tracking,
             cost_effort=effort,
             success=success,
@@ -497,6 +503,7 @@ class ContactOptimizer:
             cost_travel=travel,
             pause_time_s=pause,
             reposition_clearance_m=clearance,
+            cost_slide=slide,
         )
 
     def repositioning_paths(self, schedule) -> list[RepositioningPath]:

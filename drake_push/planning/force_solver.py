@@ -1,7 +1,8 @@
 """The inner problem of eq. 6-9: the best cone coefficients for *fixed* contacts.
 
 For a fixed ``Theta`` the program of eq. 6-9 reduces to an optimal-control problem in
-``Lambda`` alone:
+``Lambda`` alone (with ``optimizer.slide_weight`` > 0 its cost includes the slide term
+``1/2 sum_k |B_k Lambda(k)|^2``, whose residuals are linear and block-diagonal in time):
 
     min_{Lambda >= 0}  J(Theta, Lambda)   (eq. 6 with the poses of eq. 7 substituted).
 
@@ -117,7 +118,15 @@ class Sensitivity:
         return (np.einsum("jam,ja->jm", self.alpha, tail) + tail_beta[:, None] * self.gamma).ravel()
 
     def gram(self, d: np.ndarray) -> np.ndarray:
-        """``A diag(d) A'`` (3N x 3N) for d of length N m."""
+        """``A D A'`` (3N x 3N): ``D = diag(d)`` for d of length N m, or, for d of shape
+        (N, m, m), the block-diagonal ``D`` with one symmetric m x m block per knot."""
+        if d.ndim == 3:
+            ad = np.einsum("jam,jmp->jap", self.alpha, d)  # alpha_j D_j
+            P1 = np.cumsum(np.einsum("jap,jbp->jab", ad, self.alpha), axis=0)
+            g = self.gamma if self.per_knot else np.broadcast_to(self.gamma, (self.N, self.m))
+            p2 = np.cumsum(np.einsum("jap,jp->ja", ad, g), axis=0)  # alpha_j D_j gamma_j
+            s3 = np.cumsum(np.einsum("jm,jmp,jp->j", g, d, g))  # gamma_j' D_j gamma_j
+            return self._assemble(P1, p2, s3)
         d = d.reshape(self.N, self.m)
         ad = self.alpha * d[:, None, :]
         P1 = np.cumsum(np.einsum("jam,jbm->jab", ad, self.alpha), axis=0)  # (N, 3, 3)
@@ -127,6 +136,11 @@ class Sensitivity:
         else:
             p2 = np.cumsum(ad @ self.gamma, axis=0)
             s3 = np.cumsum(d @ self.gamma**2)
+        return self._assemble(P1, p2, s3)
+
+    def _assemble(self, P1: np.ndarray, p2: np.ndarray, s3: np.ndarray) -> np.ndarray:
+        """The Gram matrix from the prefix sums over j of ``alpha_j D_j alpha_j'``,
+        ``alpha_j D_j gamma_j`` and ``gamma_j' D_j gamma_j``."""
         k = np.arange(self.N)
         mn = np.minimum.outer(k, k)  # block [k, l] sums j <= min(k, l)
         b = self.beta
@@ -138,12 +152,24 @@ class Sensitivity:
         return G.transpose(0, 2, 1, 3).reshape(3 * self.N, 3 * self.N)
 
 
-def _bound_qp(A: Sensitivity, r: np.ndarray, c: np.ndarray, active: np.ndarray, max_iterations=25):
-    """``min 1/2 x'(diag(r) + A'A)x + c'x`` s.t. ``x >= 0`` by primal-dual active sets.
+def _bound_qp(
+    A: Sensitivity,
+    r: np.ndarray,
+    c: np.ndarray,
+    active: np.ndarray,
+    max_iterations=25,
+    B: np.ndarray | None = None,
+):
+    """``min 1/2 x'(D + A'A)x + c'x`` s.t. ``x >= 0`` by primal-dual active sets, with
+    ``D = diag(r)``, or with ``B`` (N, p, m) the block-diagonal ``D = diag(r) + B'B``
+    (one m x m block ``diag(r_k) + B_k' B_k`` per knot: the slide term).
 
     ``A`` has fewer rows (3N) than columns (2nN), so each reduced system is solved by
-    the Woodbury identity with a 3N x 3N Cholesky factor.
+    the Woodbury identity with a 3N x 3N Cholesky factor (and, with ``B``, the inverses
+    of the per-knot free sub-blocks of ``D``).
     """
+    if B is not None:
+        return _block_bound_qp(A, r, c, active, B, max_iterations)
     active = active.copy()
     for _ in range(max_iterations):
         free = ~active
@@ -163,6 +189,50 @@ def _bound_qp(A: Sensitivity, r: np.ndarray, c: np.ndarray, active: np.ndarray, 
     dense = np.column_stack([A.matvec(e) for e in np.eye(len(c))])
     stacked = np.vstack([dense, np.diag(np.sqrt(r))])
     rhs = np.concatenate([np.zeros(dense.shape[0]), -c / np.sqrt(r)])
+    x, _ = nnls(stacked, rhs, maxiter=50 * len(c))
+    return x, x <= 0
+
+
+def _block_bound_qp(A, r, c, active, B, max_iterations):
+    """:func:`_bound_qp` with the block-diagonal ``D = diag(r) + B'B``."""
+    N, m = B.shape[0], B.shape[2]
+    D = np.einsum("kpi,kpj->kij", B, B)
+    D[:, np.arange(m), np.arange(m)] += r.reshape(N, m)
+    eye = np.eye(m)
+
+    def apply_D(x):
+        return np.einsum("kij,kj->ki", D, x.reshape(N, m)).ravel()
+
+    active = active.copy()
+    for _ in range(max_iterations):
+        free = ~active
+        x = np.zeros_like(c)
+        if free.any():
+            f = free.reshape(N, m)
+            both = f[:, :, None] & f[:, None, :]
+            # the inverse of each knot's free sub-block, zero on the active rows/columns
+            W = np.linalg.inv(np.where(both, D, eye)) * both
+            K = A.gram(W)
+            K[np.diag_indices_from(K)] += 1.0
+
+            def apply_W(v, W=W):
+                return np.einsum("kij,kj->ki", W, v.reshape(N, m)).ravel()
+
+            b = -apply_W(c)
+            x = b - apply_W(A.rmatvec(cho_solve(cho_factor(K), A.matvec(b))))
+        mu = apply_D(x) + A.rmatvec(A.matvec(x)) + c
+        new_active = (active & (mu > 0)) | (free & (x < 0))
+        if np.array_equal(new_active, active):
+            return np.maximum(x, 0.0), active
+        active = new_active
+    # the Lawson-Hanson fall-back on the stacked factor [A; sqrt(R); B]
+    dense = np.column_stack([A.matvec(e) for e in np.eye(len(c))])
+    p = B.shape[1]
+    B_dense = np.zeros((N * p, N * m))
+    for k in range(N):
+        B_dense[k * p : (k + 1) * p, k * m : (k + 1) * m] = B[k]
+    stacked = np.vstack([dense, np.diag(np.sqrt(r)), B_dense])
+    rhs = np.concatenate([np.zeros(dense.shape[0]), -c / np.sqrt(r), np.zeros(N * p)])
     x, _ = nnls(stacked, rhs, maxiter=50 * len(c))
     return x, x <= 0
 
@@ -190,6 +260,13 @@ def solve_forces(
     sqrt_q = np.sqrt(np.tile(problem.q, N))
     r = np.tile(problem.r, N)
     active = (lam.ravel() <= lb) if active0 is None else active0
+    # the slide term's per-knot blocks B_k (its Hessian B'B is constant in Lambda)
+    B = problem.slide_blocks(theta) if problem.slide_weight > 0 else None
+
+    def slide_hessian(v):
+        Bv = np.einsum("kpm,km->kp", B, v.reshape(N, m))
+        return np.einsum("kpm,kp->km", B, Bv).ravel()
+
     cost = problem.cost(theta, lam)
     kkt = np.inf
     for iteration in range(1, max_iterations + 1):
@@ -198,14 +275,20 @@ def solve_forces(
         A = Sensitivity(problem, M, lam)
         x = lam.ravel()
         g = A.rmatvec(sqrt_q * e) + r * x
+        if B is not None:
+            g = g + slide_hessian(x)
         kkt = float(np.max(np.abs(np.where((x > lb) | (g < 0), g, 0.0))))
         if kkt <= tolerance * max(1.0, float(np.max(np.abs(r * x)))):
             return ForceSolution(lam, cost, iteration - 1, kkt, True, x <= lb)
-        # the bound QP in y = x - lb >= 0: the linear term gains (diag(r) + A'A) lb
+        # the bound QP in y = x - lb >= 0: the linear term gains (D + A'A) lb
         c = g - r * x - A.rmatvec(A.matvec(x))
+        if B is not None:
+            c = c - slide_hessian(x)
         if lb > 0:
             c = c + lb * (r + A.rmatvec(A.matvec(np.ones_like(x))))
-        y, active = _bound_qp(A, r, c, active)
+            if B is not None:
+                c = c + lb * slide_hessian(np.ones_like(x))
+        y, active = _bound_qp(A, r, c, active, B=B)
         x_new = y + lb
         d = x_new - x
         slope = float(g @ d)

@@ -14,6 +14,22 @@ and the cost (eq. 6) is
 N - 1 because ``Lambda(N)`` would act after the task.) The orientation error is the
 plain difference, which is smooth; the trajectories here never wrap.
 
+With ``optimizer.slide_weight`` w > 0 [s^2/m^2] (for no-slip, differential robots, SPEC
+11.1) the cost gains
+
+    J_slide = w/2 sum_{k=0..N-1} sum_i s_ik^2,    s_ik = a_i(Theta)' U(k),
+    a_i = [t_i; p_BR_i x t_i],
+
+the speed [m/s] along robot i's contact tangent ``t_i`` of the object's material point at
+the robot's centre ``p_BR_i``, ``v_ik = U_xy(k) + U_z(k) J p_BR_i``. A no-slip robot keeps
+its place only while heading along ``v_ik``, and pushes only while that heading stays
+near its inward normal ``z_i``: the term keeps ``v_ik`` along ``z_i``. It is a sum over
+knots like the tracking term (not scaled by dt): ``w = 1 / v^2`` weighs a slide speed
+``v`` as much as ``q_position = 1 / e^2`` weighs a position error ``e`` at one knot.
+It is linear least squares in ``Lambda`` (rows ``sqrt(w) a_i' M`` per knot, the
+``B_k`` of :meth:`PushingProblem.slide_blocks`), so it is part of the inner problem and
+the envelope theorem keeps giving the exact outer gradient.
+
 :meth:`PushingProblem.tracking_and_gradient` gives the tracking term and its exact
 gradient by a reverse (adjoint) pass over the two cumulative sums of
 :func:`~drake_push.model.dynamics.rollout`: this is what makes the optimiser fast.
@@ -63,6 +79,45 @@ def orientation_weight(scenario: Scenario) -> float:
         return opt.q_position * PAPER_ORIENTATION_RATIO
     a = max(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
     return opt.q_position * a**2
+
+
+def slide_weight(scenario: Scenario) -> float:
+    """The weight of the contacts' slide speed ``J_slide`` [s^2/m^2]:
+    ``optimizer.slide_weight`` (0, the default, leaves the paper's program unchanged)."""
+    return scenario.optimizer.slide_weight
+
+
+def slide_rows(contacts) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, da)``: the rows ``a_i = [t_i; p_BR_i x t_i]`` (..., 3) that give the speed
+    ``a_i' U`` [m/s] of the object's material point at robot i's centre along its contact
+    tangent for a body twist ``U``, and their derivatives with respect to ``theta_i``."""
+    t, dt, p, dp = contacts.t, contacts.dt, contacts.p_BR, contacts.dp_BR
+
+    def cross(u, v):
+        return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+    a = np.concatenate([t, cross(p, t)[..., None]], axis=-1)
+    da = np.concatenate([dt, (cross(dp, t) + cross(p, dt))[..., None]], axis=-1)
+    return a, da
+
+
+def contact_motion_angles(shape: Shape, theta, robot_radius: float, poses, dt: float):
+    """``gamma`` (N, n) [rad]: the angle, from each robot's inward normal ``z_i``, of the
+    velocity of the object's material point at the robot's centre, on each step of the
+    poses ``x_o(0..N)`` ((N+1) x 3, W) taken dt [s] apart; positive towards ``t_i``.
+    ``theta`` is (n,) or, with one row per step, (N, n). This is the heading a no-slip
+    robot must hold to keep its place (SPEC 11.1); past about 60 degrees it slides."""
+    poses = np.asarray(poses, dtype=float)
+    U = np.empty((len(poses) - 1, 3))
+    U[:, :2] = np.einsum("kji,kj->ki", rotation(poses[:-1, 2]), np.diff(poses[:, :2], axis=0))
+    U[:, :2] /= dt
+    U[:, 2] = np.diff(poses[:, 2]) / dt
+    geo = shape.contact(theta, robot_radius)
+    p = geo.p_BR if geo.p_BR.ndim == 3 else geo.p_BR[None]
+    v = U[:, None, :2] + U[:, None, 2:] * np.stack([-p[..., 1], p[..., 0]], axis=-1)
+    t = geo.t if geo.t.ndim == 3 else geo.t[None]
+    z = geo.z if geo.z.ndim == 3 else geo.z[None]
+    return np.arctan2(np.sum(v * t, axis=-1), np.sum(v * z, axis=-1))
 
 
 def preload_lambda(scenario: Scenario) -> float:
@@ -119,6 +174,8 @@ class PushingProblem:
     # contact schedules (SPEC 12): the segment of each knot, (N,) integers 0..K-1, with
     # Theta then (K, n), one row per segment; None = the paper's fixed contacts
     segments: np.ndarray | None = None
+    # weight of the contacts' slide speeds J_slide (module docstring); 0 = off [s^2/m^2]
+    slide_weight: float = 0.0
 
     @staticmethod
     def from_scenario(scenario: Scenario, task: Task | None = None) -> PushingProblem:
@@ -143,6 +200,7 @@ class PushingProblem:
             r=np.full(2 * n, opt.r_effort),
             lambda_min=preload_lambda(scenario),
             segments=segment_of_knots(N, opt.segments) if opt.segments > 1 else None,
+            slide_weight=slide_weight(scenario),
         )
 
     @property
@@ -185,7 +243,65 @@ class PushingProblem:
         return 0.5 * float(np.sum(self.r * lam**2))
 
     def cost(self, theta: np.ndarray, lam: np.ndarray) -> float:
+        """``J = J_track + J_effort (+ J_slide when slide_weight > 0)``."""
+        if self.slide_weight > 0:
+            return self.tracking(theta, lam) + self.effort(lam) + self.slide(theta, lam)
         return self.tracking(theta, lam) + self.effort(lam)
+
+    def knot_slide_rows(self, theta: np.ndarray) -> np.ndarray:
+        """The rows ``a_i`` (:func:`slide_rows`) acting at each knot: (n, 3) for fixed
+        contacts, else the knots' segments' (N, n, 3)."""
+        a, _ = slide_rows(self.shape.contact(theta, self.robot_radius))
+        return a if a.ndim == 2 else a[self.segments]
+
+    def slide_speeds(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``s_ik`` (N x n) [m/s]: the speed of the object's point at each robot's centre
+        along the robot's contact tangent."""
+        U = self.twists(theta, lam)
+        a = self.knot_slide_rows(theta)
+        return U @ a.T if a.ndim == 2 else np.einsum("kij,kj->ki", a, U)
+
+    def slide(self, theta: np.ndarray, lam: np.ndarray) -> float:
+        """``J_slide = w/2 sum_k sum_i s_ik^2`` (0 when ``slide_weight`` is 0)."""
+        if self.slide_weight == 0:
+            return 0.0
+        return 0.5 * self.slide_weight * float(np.sum(self.slide_speeds(theta, lam) ** 2))
+
+    def slide_blocks(self, theta: np.ndarray) -> np.ndarray:
+        """``B_k = sqrt(w) a' M`` (N, n, 2n), one per knot: ``J_slide = 1/2 sum_k
+        |B_k Lambda(k)|^2``."""
+        M = self.knot_mobility(theta)
+        a = self.knot_slide_rows(theta)
+        if M.ndim == 2:
+            return np.broadcast_to(
+                np.sqrt(self.slide_weight) * a @ M, (self.num_knots, *a.shape[:1], M.shape[1])
+            )
+        return np.sqrt(self.slide_weight) * np.einsum("kij,kjm->kim", a, M)
+
+    def slide_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
+        """``(J_slide, dJ_slide/dTheta, dJ_slide/dLambda (N, 2n))``; dTheta has Theta's
+        shape, (n,) or a schedule's (K, n). Theta acts through ``M(Theta)`` and through
+        ``t_i(Theta)`` and ``p_BR_i(Theta)`` in the rows ``a_i``."""
+        theta = np.asarray(theta, dtype=float)
+        w = self.slide_weight
+        rows = theta if theta.ndim == 2 else theta[None]
+        knot_segment = self.segments if theta.ndim == 2 else np.zeros(self.num_knots, dtype=int)
+        J, dtheta, dlam = 0.0, np.zeros_like(rows), np.zeros_like(lam)
+        for s, row in enumerate(rows):
+            knots = knot_segment == s
+            geo = self.shape.contact(row, self.robot_radius)
+            a, da = slide_rows(geo)  # (n, 3)
+            M = self.H @ np.concatenate(list(grasp_blocks(geo)), axis=1) @ self.Fhat
+            L = lam[knots]
+            U = L @ M.T
+            S = U @ a.T  # (knots, n)
+            J += 0.5 * w * float(np.sum(S**2))
+            dS = w * S
+            dU = dS @ a  # (knots, 3)
+            dlam[knots] = dU @ M
+            dtheta[s] = self._dtheta(geo, grasp_block_derivatives(geo), dU.T @ L)
+            dtheta[s] += np.sum((dS.T @ U) * da, axis=1)
+        return J, (dtheta if theta.ndim == 2 else dtheta[0]), dlam
 
     def tracking_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
         """``(J_track, dJ/dTheta (n,), dJ/dLambda (N, 2n))`` by the adjoint of eq. 7."""
