@@ -212,6 +212,13 @@ def test_a_negative_slide_weight_is_refused():
         replace(load_scenario("paper_bspline_3"), optimizer={"slide_weight": float("nan")})
 
 
+def test_the_plain_transcription_refuses_the_slide_term():
+    from drake_push.planning.transcription import solve_transcription
+
+    with pytest.raises(ConfigError, match=r"optimizer\.slide_weight"):
+        solve_transcription(_scenario())
+
+
 def _worst_gamma(scenario, theta) -> float:
     """The plan's largest |angle| [deg] between the object's velocity at a robot's centre
     and the robot's inward normal, over knots and robots, from the plan's poses."""

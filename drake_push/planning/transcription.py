@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
 
+from drake_push.errors import ConfigError
 from drake_push.planning.clearance import (
     adjacent_distances_and_jacobian,
     adjacent_pairs,
@@ -54,7 +55,17 @@ class TranscriptionResult:
 def solve_transcription(
     scenario: Scenario, theta0=None, *, max_iterations: int = 3000
 ) -> TranscriptionResult:
-    """Solves eq. 6-9 by plain direct transcription with SNOPT (slow; for reference)."""
+    """Solves eq. 6-9 by plain direct transcription with SNOPT (slow; for reference).
+
+    Raises:
+        ConfigError: ``optimizer.slide_weight`` > 0 (this reference has no slide term).
+    """
+    if scenario.optimizer.slide_weight > 0:
+        raise ConfigError(
+            "optimizer.slide_weight",
+            "the plain direct transcription is the paper's program (eq. 6-9) and has no "
+            f"slide term; set it to 0, got {scenario.optimizer.slide_weight}",
+        )
     p = PushingProblem.from_scenario(scenario)
     n, N = p.num_robots, p.num_knots
     a, b = scenario.object.semi_axis_a, scenario.object.semi_axis_b
