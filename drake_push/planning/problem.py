@@ -81,10 +81,26 @@ def orientation_weight(scenario: Scenario) -> float:
     return opt.q_position * a**2
 
 
+DIFFERENTIAL_SLIDE_WEIGHT = (
+    1000.0  # [s^2/m^2]: docs/differential_drive.md, "Plans for no-slip robots"
+)
+
+
 def slide_weight(scenario: Scenario) -> float:
     """The weight of the contacts' slide speed ``J_slide`` [s^2/m^2]:
-    ``optimizer.slide_weight`` (0, the default, leaves the paper's program unchanged)."""
-    return scenario.optimizer.slide_weight
+    ``optimizer.slide_weight`` (0: none), or when it is null (the default) the drive's:
+
+    - holonomic robots: none (the paper's program);
+    - differential robots: ``DIFFERENTIAL_SLIDE_WEIGHT`` (1000: a slide of 3.2 cm/s along
+      a contact's tangent costs what a 1 cm position error does at ``q_position`` 1e4).
+      Their closed loop keeps every robot in contact on paper_bspline_3,
+      paper_polynomial_3 and paper_bspline_2 with these plans (0.07, 0.05, 0.10 cm RMS),
+      where the plans without the term put a contact at up to 78 deg from its motion
+      (docs/differential_drive.md).
+    """
+    if scenario.optimizer.slide_weight is not None:
+        return scenario.optimizer.slide_weight
+    return DIFFERENTIAL_SLIDE_WEIGHT if scenario.robots.drive == "differential" else 0.0
 
 
 def slide_rows(contacts) -> tuple[np.ndarray, np.ndarray]:

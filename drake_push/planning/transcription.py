@@ -27,7 +27,7 @@ from drake_push.planning.contact_optimizer import (
     _vector_autodiff,
     baseline_theta,
 )
-from drake_push.planning.problem import PushingProblem
+from drake_push.planning.problem import PushingProblem, slide_weight
 from drake_push.scenario import Scenario
 
 
@@ -58,13 +58,14 @@ def solve_transcription(
     """Solves eq. 6-9 by plain direct transcription with SNOPT (slow; for reference).
 
     Raises:
-        ConfigError: ``optimizer.slide_weight`` > 0 (this reference has no slide term).
+        ConfigError: a slide term (:func:`~drake_push.planning.problem.slide_weight` > 0,
+        e.g. differential robots by default): this reference has none.
     """
-    if scenario.optimizer.slide_weight > 0:
+    if slide_weight(scenario) > 0:
         raise ConfigError(
             "optimizer.slide_weight",
             "the plain direct transcription is the paper's program (eq. 6-9) and has no "
-            f"slide term; set it to 0, got {scenario.optimizer.slide_weight}",
+            f"slide term; set it to 0, got {slide_weight(scenario)}",
         )
     p = PushingProblem.from_scenario(scenario)
     n, N = p.num_robots, p.num_knots
