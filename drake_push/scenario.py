@@ -32,13 +32,23 @@ MAX_SEGMENTS = 20  # optimizer.segments and max_segments at most
 
 @dataclass
 class ObjectConfig:
-    """The pushed object: an elliptic prism (SPEC section 2)."""
+    """The pushed object: a convex prism (SPEC section 2), its outline chosen by ``shape``
+    (:mod:`drake_push.model.shape_factory`): ``ellipse`` (``semi_axis_a``, ``semi_axis_b``),
+    ``rectangle`` (``size``) or ``polygon`` (``vertices``, re-centred on their footprint's
+    centroid), corners of the last two rounded by ``corner_radius``."""
 
-    semi_axis_a: float = 0.25  # ellipse semi-axis along the body x axis [m]
-    semi_axis_b: float = 0.10  # ellipse semi-axis along the body y axis [m]
+    shape: str = "ellipse"  # ellipse | rectangle | polygon
+    semi_axis_a: float = 0.25  # ellipse: semi-axis along the body x axis [m]
+    semi_axis_b: float = 0.10  # ellipse: semi-axis along the body y axis [m]
+    size: list[float] = field(default_factory=list)  # rectangle: [length (B-x), width (B-y)] [m]
+    # polygon: [[x, y], ...] corners in the body frame [m], convex, counter-clockwise
+    vertices: list[list[float]] = field(default_factory=list)
+    corner_radius: float = 0.0  # rectangle, polygon: corner rounding inside the outline [m]
     height: float = 0.05  # prism height [m]
     mass: float = 0.3  # [kg]
-    inertia: float = 0.0072  # moment of inertia about the vertical axis through the CoM [kg m^2]
+    # moment of inertia about the vertical axis through the CoM [kg m^2]; null = the
+    # uniform lamina's, from the shape
+    inertia: float | None = 0.0072
 
 
 @dataclass

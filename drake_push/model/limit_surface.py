@@ -88,3 +88,40 @@ def footprint_radius(a: float, b: float, samples: int = 4096) -> float:
     phi = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
     rho = a * b / np.sqrt((b * np.cos(phi)) ** 2 + (a * np.sin(phi)) ** 2)
     return float(np.mean(rho**3) * 2 * np.pi / (3 * np.pi * a * b))
+
+
+@dataclass(frozen=True)
+class FootprintFriction:
+    """Floor friction of a uniformly pressed footprint (SPEC 3), computed numerically."""
+
+    max_force: float  # mu_f m g: the friction force of a pure translation [N]
+    max_moment: float  # mu_f m g c: the friction moment of a pure spin about the centroid [N m]
+    mean_radius: float  # c, the footprint's mean distance from the centroid: its gamma [m]
+
+
+def footprint_mean_radius(shape, nodes: int = 24, pieces: int = 64) -> float:
+    """Mean distance ``c`` [m] of a uniformly pressed footprint from its centroid, for any
+    :class:`~drake_push.model.shapes.Shape`: ``c = (1 / (3 A)) int_0^{2 pi} rho(phi)^3
+    dphi`` with ``rho`` the shape's radial function (:meth:`Shape.radial`), integrated by
+    ``nodes``-point Gauss-Legendre on ``pieces`` equal arcs further split at the shape's
+    corners and junctions (:meth:`Shape.radial_breakpoints`), where ``rho`` is smooth.
+    For an ellipse it agrees with :func:`footprint_radius`."""
+    cuts = np.concatenate(
+        [np.linspace(0.0, 2 * np.pi, pieces + 1), np.mod(shape.radial_breakpoints(), 2 * np.pi)]
+    )
+    cuts = np.unique(cuts)
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    lo, hi = cuts[:-1, None], cuts[1:, None]
+    phi = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
+    weights = 0.5 * (hi - lo) * w
+    integral = float(np.sum(weights * shape.radial(phi) ** 3))
+    return integral / (3.0 * shape.area)
+
+
+def footprint_friction(shape, mass: float, mu_floor: float) -> FootprintFriction:
+    """The uniform-pressure footprint's limit-surface extremes (SPEC 3) for an object of
+    ``mass`` [kg] on a floor of friction ``mu_floor``: ``mu_f m g``, ``mu_f m g c`` and
+    ``c`` (:func:`footprint_mean_radius`)."""
+    c = footprint_mean_radius(shape)
+    force = mu_floor * mass * GRAVITY
+    return FootprintFriction(max_force=force, max_moment=force * c, mean_radius=c)

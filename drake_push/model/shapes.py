@@ -1,16 +1,35 @@
-"""Planar convex shapes parametrised by the polar angle of the contact point.
+"""Planar convex shapes behind one interface: contact frames by a contact angle.
 
-Conventions (SPEC section 2): the object frame B sits at the centre of mass; a contact
-angle ``theta`` is the polar angle, seen from the CoM in B, of the perimeter point
-``p_BC(theta)``. At each contact point the contact frame C has its x axis along the
+Conventions (SPEC section 2): the object frame B sits at the centroid of the footprint
+(the centre of mass of the uniform object); a contact angle ``theta`` [rad] names one
+place round the object. At each contact the contact frame C has its x axis along the
 counter-clockwise tangent ``t`` and its z axis along the *inward* unit normal ``z``;
 ``R_BC = [t z]`` is a proper 2-D rotation. The outward normal is ``n = -z``; a disc
 robot of radius ``r`` touching the object has its centre at ``p_BR = p_BC + r n``.
 
-A shape only has to supply the perimeter point and its first two derivatives with
-respect to ``theta`` (:meth:`Shape.perimeter`); the contact frame, the robot centre
-and their derivatives follow generically in :class:`ContactGeometry`. All functions
-are vectorised over arrays of angles.
+**The contact angle.** Every shape maps ``theta`` to a contact through
+:meth:`Shape.contact` ``(theta, robot_radius)``, which returns the contact point, frame
+and robot centre together with their derivatives with respect to ``theta``
+(:class:`ContactGeometry`). What ``theta`` measures is the shape's choice, with three
+properties every caller relies on: it is unique (one contact per angle in [0, 2 pi)),
+continuous, and increasing counter-clockwise round the object, so that robots numbered
+in decreasing angle stand clockwise round it.
+
+- :class:`Ellipse` (smooth, strictly convex): ``theta`` is the polar angle, seen from
+  the centre, of the *contact point* ``p_BC`` (the paper's, SPEC 2). Such a shape only
+  supplies the perimeter point and its first two derivatives (:meth:`SmoothShape.perimeter`);
+  the frame and the robot centre follow generically (:meth:`ContactGeometry.of`).
+- :class:`~drake_push.model.polygon.Polygon` (rectangles and convex polygons, sharp or
+  rounded corners): the contact point's polar angle stands still while a robot rolls
+  round a sharp corner, so it cannot be the parameter. ``theta`` is instead the polar
+  angle of the *robot centre* ``p_BR``, which lies on the offset curve (the object grown
+  by the robot's disc, convex, C1 and containing the centroid): unique and continuous,
+  but a function of ``r`` (hence ``contact`` takes ``robot_radius``).
+
+Through a sharp corner ``p_BC`` stays at the vertex (``dp_BC = 0``) while the frame
+turns; across an edge/arc junction ``p_BR``, ``t`` and ``z`` are continuous and their
+derivatives jump (the curvature does). All functions are vectorised over arrays of
+angles.
 """
 
 from __future__ import annotations
@@ -25,7 +44,56 @@ _J = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
 class Shape(abc.ABC):
-    """A smooth, strictly convex planar shape star-shaped about its CoM."""
+    """A convex planar footprint whose centroid is the origin of B."""
+
+    @abc.abstractmethod
+    def contact(self, theta, robot_radius: float = 0.0) -> ContactGeometry:
+        """Contact geometry at the contact angle(s) ``theta`` [rad] for a robot of radius
+        ``robot_radius`` [m]; see the module docstring and :class:`ContactGeometry`."""
+
+    @abc.abstractmethod
+    def outline(self, num_points: int) -> np.ndarray:
+        """About ``num_points`` x 2 boundary points in B, counter-clockwise [m] (polygons
+        return every corner, hence at least one point per side)."""
+
+    @property
+    @abc.abstractmethod
+    def area(self) -> float:
+        """Area of the footprint [m^2]."""
+
+    @property
+    @abc.abstractmethod
+    def polar_moment(self) -> float:
+        """``int |x|^2 dA`` over the footprint about the centroid [m^4]."""
+
+    @abc.abstractmethod
+    def radial(self, phi) -> np.ndarray:
+        """Distance [m] from the centroid to the boundary along the polar angle(s) ``phi``."""
+
+    def radial_breakpoints(self) -> np.ndarray:
+        """Polar angles [rad] at which :meth:`radial` is not smooth (corners and
+        edge/arc junctions); empty for a smooth shape."""
+        return np.zeros(0)
+
+    @property
+    @abc.abstractmethod
+    def max_radius(self) -> float:
+        """Largest distance of the boundary from the centroid [m]."""
+
+    @property
+    @abc.abstractmethod
+    def min_radius(self) -> float:
+        """Smallest distance of the boundary from the centroid [m]."""
+
+    def lamina_inertia(self, mass: float) -> float:
+        """Moment of inertia [kg m^2] about the vertical axis through the centroid of a
+        uniform lamina (or prism) of ``mass`` [kg] with this footprint."""
+        return float(mass * self.polar_moment / self.area)
+
+
+class SmoothShape(Shape):
+    """A smooth, strictly convex shape parametrised by the polar angle of its contact
+    point: it supplies :meth:`perimeter`, the rest follows in :meth:`ContactGeometry.of`."""
 
     @abc.abstractmethod
     def perimeter(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -35,22 +103,13 @@ class Shape(abc.ABC):
         its first and second derivatives with respect to ``theta`` [m/rad, m/rad^2].
         """
 
-    @abc.abstractmethod
-    def outline(self, num_points: int) -> np.ndarray:
-        """Returns ``num_points`` x 2 perimeter points in B, counter-clockwise [m]."""
-
-    @property
-    @abc.abstractmethod
-    def area(self) -> float:
-        """Area enclosed by the perimeter [m^2]."""
-
     def contact(self, theta, robot_radius: float = 0.0) -> ContactGeometry:
-        """Contact geometry at the given angle(s); see :class:`ContactGeometry`."""
+        """Contact geometry at the polar angle(s) ``theta`` of the contact point."""
         return ContactGeometry.of(self, np.asarray(theta, dtype=float), robot_radius)
 
 
 @dataclass(frozen=True)
-class Ellipse(Shape):
+class Ellipse(SmoothShape):
     """Ellipse ``x^2/a^2 + y^2/b^2 = 1`` in B (a along B-x).
 
     Polar form: ``rho(theta) = a b / sqrt(b^2 cos^2 theta + a^2 sin^2 theta)``.
@@ -97,6 +156,27 @@ class Ellipse(Shape):
     def area(self):
         return float(np.pi * self.a * self.b)
 
+    @property
+    def polar_moment(self):
+        return float(np.pi * self.a * self.b * (self.a**2 + self.b**2) / 4.0)
+
+    def radial(self, phi):
+        return self.radius(phi)[0]
+
+    @property
+    def max_radius(self):
+        return max(self.a, self.b)
+
+    @property
+    def min_radius(self):
+        return min(self.a, self.b)
+
+    def rim(self, sectors: int) -> np.ndarray:
+        """The mesh's rim: ``sectors`` x 2 points at the parameter angles ``2 pi j /
+        sectors`` [m] (:mod:`drake_push.sim.mesh`)."""
+        phi = 2.0 * np.pi * np.arange(sectors) / sectors
+        return np.column_stack([self.a * np.cos(phi), self.b * np.sin(phi)])
+
 
 @dataclass(frozen=True)
 class ContactGeometry:
@@ -122,7 +202,7 @@ class ContactGeometry:
     dp_BR: np.ndarray
 
     @staticmethod
-    def of(shape: Shape, theta: np.ndarray, robot_radius: float) -> ContactGeometry:
+    def of(shape: SmoothShape, theta: np.ndarray, robot_radius: float) -> ContactGeometry:
         p, dp, ddp = shape.perimeter(theta)
         speed = np.linalg.norm(dp, axis=-1, keepdims=True)
         t = dp / speed
@@ -154,3 +234,24 @@ class ContactGeometry:
     def n(self) -> np.ndarray:
         """Outward unit normal."""
         return -self.z
+
+    @property
+    def turn_rate(self) -> np.ndarray:
+        """``d psi / d theta`` [rad/rad], ``psi`` the normal's direction: ``z . dt``."""
+        return np.sum(self.z * self.dt, axis=-1)
+
+    @property
+    def curvature(self) -> np.ndarray:
+        """Curvature of the object's boundary at the contact [1/m]: ``turn_rate /
+        |dp_BC|``; ``inf`` at a sharp corner (the contact stands still as the frame turns),
+        0 along a straight edge."""
+        speed = np.linalg.norm(self.dp_BC, axis=-1)
+        rate = self.turn_rate
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(speed > 0, rate / np.where(speed > 0, speed, 1.0), np.inf)
+
+    @property
+    def centre_curvature(self) -> np.ndarray:
+        """Curvature of the robot centre's curve (the offset curve) [1/m]:
+        ``turn_rate / |dp_BR|``, finite for every shape (at most ``1 / r``)."""
+        return self.turn_rate / np.linalg.norm(self.dp_BR, axis=-1)
