@@ -45,7 +45,22 @@ def _load(args):
     from drake_push.feasibility import check_feasible
 
     check_feasible(scenario)
+    _report_recentring(scenario)
     return scenario
+
+
+def _report_recentring(scenario) -> None:
+    """Says (on stderr) by how much a polygon's vertices were moved to put B's origin at
+    the footprint's centroid (``object.vertices`` re-centred, SPEC 2)."""
+    from drake_push.model.shape_factory import make_shape
+
+    shift = getattr(make_shape(scenario.object), "shift", None)
+    if shift is not None and np.any(np.abs(shift) > 0):
+        print(
+            f"object.vertices re-centred on the footprint's centroid: the body origin is at "
+            f"[{shift[0]:.6g}, {shift[1]:.6g}] m in the given vertices' frame",
+            file=sys.stderr,
+        )
 
 
 def _cmd_optimize(args) -> int:
@@ -206,6 +221,7 @@ def _cmd_diagram(args) -> int:
 def _cmd_table(args) -> int:
     """Optimises every shipped scenario that has a ``paper_theta`` (both readings of the
     paper's object, SPEC 2) and prints Theta* beside the paper's."""
+    from drake_push.model.shape_factory import describe_shape
     from drake_push.planning.contact_optimizer import compare_with_paper, optimize_contacts
     from drake_push.scenario import load_scenario, replace, scenario_names
 
@@ -226,6 +242,7 @@ def _cmd_table(args) -> int:
             {
                 "scenario": name,
                 "semi_axes_m": [scenario.object.semi_axis_a, scenario.object.semi_axis_b],
+                "shape": describe_shape(scenario.object),
                 "theta": result.theta.tolist(),
                 "paper_theta": comparison["paper_theta"],
                 "theta_difference": comparison["theta_difference"],
@@ -244,14 +261,14 @@ def _cmd_table(args) -> int:
         print(json.dumps(rows))
         return EXIT_OK
     print(
-        "| scenario | semi-axes [m] | Theta* (ours) | Theta* (paper) | ours - paper | "
+        "| scenario | object [m] | Theta* (ours) | Theta* (paper) | ours - paper | "
         "mean \\|diff\\| | cost ours | cost at paper Theta* | cost baseline | "
         "clearance ours / paper [mm] | time [s] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['scenario']} | {r['semi_axes_m'][0]:g} x {r['semi_axes_m'][1]:g} | "
+            f"| {r['scenario']} | {r['shape']} | "
             f"{_fmt(r['theta'])} | {_fmt(r['paper_theta'])} | {_fmt(r['theta_difference'])} | "
             f"{r['mean_abs_theta_difference']:.3f} | {r['cost']:.2f} | "
             f"{r['paper_theta_cost']:.2f} | {r['baseline_cost']:.2f} | "

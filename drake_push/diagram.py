@@ -47,7 +47,7 @@ from pydrake.systems.primitives import (
 from drake_push.errors import ConfigError
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
-from drake_push.model.shapes import Ellipse
+from drake_push.model.shape_factory import make_shape
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface, switch_times
 from drake_push.planning.replan import Replanner
@@ -114,7 +114,7 @@ def check_theta(scenario: Scenario, theta) -> np.ndarray:
         return np.array([check_theta(scenario, row) for row in theta])
     if theta.shape != (n,) or not np.all(np.isfinite(theta)):
         raise ConfigError("theta", f"needs {n} finite angles [rad], got {theta.tolist()}")
-    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    shape = make_shape(scenario.object)
     clearance = min_robot_clearance(shape, theta, scenario.robots.radius)
     if clearance < 0:
         raise ConfigError(
@@ -134,7 +134,7 @@ class _Assembly:
         self.c, self.n = scenario.controller, scenario.robots.count
         self.period = self.c.period
         self.differential = scenario.robots.drive == "differential"
-        self.shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+        self.shape = make_shape(scenario.object)
         self.contacts = self.shape.contact(theta, scenario.robots.radius)
         self.builder = DiagramBuilder()
         self.handles = add_pushing_plant(self.builder, scenario)

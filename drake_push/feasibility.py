@@ -5,9 +5,9 @@ field named) when
 
 - the task is faster than the robots: a robot in contact moves with its contact point,
   whose speed is at most ``|v_d| + |omega_d| rho_max`` (``rho_max`` the largest distance
-  of a robot centre from the CoM, ``a + r``; ``omega_d`` the task's, not a plan's turn
-  rate); if that peak exceeds ``robots.max_speed`` no controller can keep up (a 3 m path
-  in 2 s was accepted before and ended 160 cm off);
+  of a robot centre from the CoM, the outline's largest radius + ``r``; ``omega_d`` the
+  task's, not a plan's turn rate); if that peak exceeds ``robots.max_speed`` no
+  controller can keep up (a 3 m path in 2 s was accepted before and ended 160 cm off);
 - the robots cannot fit around the object (checked by the optimiser's own fit test,
   :meth:`~drake_push.planning.contact_optimizer.ContactOptimizer`);
 - a patch floor's grid is too fine (:func:`drake_push.sim.floor.floor_patch_grid`);
@@ -30,10 +30,12 @@ SPEED_SAMPLES = 1001  # samples of the task when looking for its peak speed [-]
 
 def peak_contact_speed(scenario: Scenario, task: Task | None = None) -> float:
     """An upper bound of the speed a robot in contact must reach [m/s]:
-    ``max_t |v_d(t)| + |omega_d(t)| (a + r)``."""
+    ``max_t |v_d(t)| + |omega_d(t)| (rho_max + r)``."""
     task = task or make_task(scenario.task)
     _, V = task.sample(np.linspace(0.0, task.duration, SPEED_SAMPLES))
-    reach = max(scenario.object.semi_axis_a, scenario.object.semi_axis_b) + scenario.robots.radius
+    from drake_push.model.shape_factory import make_shape
+
+    reach = make_shape(scenario.object).max_radius + scenario.robots.radius
     return float(np.max(np.linalg.norm(V[:, :2], axis=1) + np.abs(V[:, 2]) * reach))
 
 

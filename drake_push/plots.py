@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from drake_push.model.dynamics import rotation
-from drake_push.model.shapes import Ellipse
+from drake_push.model.shapes import Shape
 
 
 def _outline(pose, shape, num=60):
@@ -19,7 +19,7 @@ def _outline(pose, shape, num=60):
     return np.vstack([pts, pts[:1]])
 
 
-def plot_run(result, out_dir: Path, shape: Ellipse | None = None) -> list[Path]:
+def plot_run(result, out_dir: Path, shape: Shape | None = None) -> list[Path]:
     """Writes path.png, error.png, forces.png and residual.png; returns their paths."""
     logs, m = result.logs, result.metrics
     t = logs["time"] - result.task_start_time

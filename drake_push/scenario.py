@@ -120,6 +120,8 @@ class OptimizerConfig:
     gap_constraint: str = "clearance"  # angular (paper eq. 8) | clearance (exact, SPEC 4)
     min_angular_gap: float = 0.0  # eps of eq. 8; 0 = the smallest always-safe gap [rad]
     clearance_margin: float = 0.005  # extra robot-robot distance beyond 2 r [m]
+    # polygons: every robot centre at least this far from a corner, along the side [m]
+    corner_margin: float = 0.03
     starts: int = 1  # number of initial Theta tried (the first is initial_theta) [-]
     seed: int = 0  # random seed of the multi-start initial Theta [-]
     max_iterations: int = 3000  # solver iteration limit [-]
@@ -374,8 +376,14 @@ def load_scenario(name_or_path: str | None = None, *, data: str | None = None) -
 
 
 def dump_scenario(scenario: Scenario) -> str:
-    """The resolved scenario as YAML."""
-    return yaml_dump_typed(scenario)
+    """The resolved scenario as YAML (``object.inertia: null``, the lamina's, written out:
+    ``yaml_dump_typed`` omits a None, which would load back as the default 0.0072)."""
+    text = yaml_dump_typed(scenario)
+    if scenario.object.inertia is None:
+        data = yaml.safe_load(text)
+        data.setdefault("object", {})["inertia"] = None
+        text = yaml.safe_dump(data, sort_keys=False)
+    return text
 
 
 def replace(scenario: Scenario, **sections) -> Scenario:
@@ -426,6 +434,42 @@ def _theta_list(name: str, values: list[float], count: int):
         raise ConfigError(name, f"must be finite angles [rad], got {values}")
 
 
+def _validate_object(o: ObjectConfig) -> None:
+    from drake_push.model.shape_factory import SHAPES, make_shape
+
+    _choice("object.shape", o.shape, SHAPES)
+    if o.shape == "ellipse":
+        _positive("object.semi_axis_a", o.semi_axis_a, "m")
+        _positive("object.semi_axis_b", o.semi_axis_b, "m")
+    elif not _finite(o.corner_radius) or o.corner_radius < 0:
+        raise ConfigError("object.corner_radius", f"must be >= 0 m, got {o.corner_radius}")
+    if o.shape == "rectangle" and (
+        len(o.size) != 2 or not all(_finite(v) and v > 0 for v in o.size)
+    ):
+        raise ConfigError("object.size", f"must be [length, width] > 0 m, got {o.size}")
+    if o.shape == "polygon":
+        for i, vertex in enumerate(o.vertices):
+            if len(vertex) != 2 or not all(_finite(v) for v in vertex):
+                raise ConfigError(
+                    f"object.vertices[{i}]", f"must be a finite [x, y] in m, got {vertex}"
+                )
+    make_shape(o)  # convexity, orientation, degeneracy, corner radius (ConfigError)
+    _positive("object.height", o.height, "m")
+    _positive("object.mass", o.mass, "kg")
+    if o.inertia is not None:
+        _positive("object.inertia", o.inertia, "kg m^2")
+
+
+def object_inertia(o: ObjectConfig) -> float:
+    """The nominal moment of inertia [kg m^2]: ``object.inertia``, or with null the
+    uniform lamina's of the object's shape and mass."""
+    if o.inertia is not None:
+        return float(o.inertia)
+    from drake_push.model.shape_factory import make_shape
+
+    return make_shape(o).lamina_inertia(o.mass)
+
+
 def validate(s: Scenario) -> None:
     """Range checks; raises :class:`ConfigError` naming the field and its allowed range."""
     o, r, f, t, opt, c, p = (
@@ -437,11 +481,7 @@ def validate(s: Scenario) -> None:
         s.controller,
         s.plant,
     )
-    _positive("object.semi_axis_a", o.semi_axis_a, "m")
-    _positive("object.semi_axis_b", o.semi_axis_b, "m")
-    _positive("object.height", o.height, "m")
-    _positive("object.mass", o.mass, "kg")
-    _positive("object.inertia", o.inertia, "kg m^2")
+    _validate_object(o)
     if not (isinstance(r.count, int) and r.count >= 1):
         raise ConfigError("robots.count", f"must be an integer >= 1, got {r.count}")
     _positive("robots.radius", r.radius, "m")
@@ -500,6 +540,7 @@ def validate(s: Scenario) -> None:
     _choice("optimizer.gap_constraint", opt.gap_constraint, GAP_CONSTRAINTS)
     _non_negative("optimizer.min_angular_gap", opt.min_angular_gap, "rad")
     _non_negative("optimizer.clearance_margin", opt.clearance_margin, "m")
+    _non_negative("optimizer.corner_margin", opt.corner_margin, "m")
     if not (isinstance(opt.starts, int) and opt.starts >= 1):
         raise ConfigError("optimizer.starts", f"must be an integer >= 1, got {opt.starts}")
     if not (isinstance(opt.max_iterations, int) and opt.max_iterations >= 1):
@@ -644,7 +685,7 @@ def true_parameters(s: Scenario) -> TrueParameters:
 
     return TrueParameters(
         mass=pick(t.mass, s.object.mass),
-        inertia=pick(t.inertia, s.object.inertia),
+        inertia=pick(t.inertia, object_inertia(s.object)),
         com_offset=(float(t.com_offset[0]), float(t.com_offset[1])),
         object_floor=pick(t.object_floor, s.friction.object_floor),
         robot_object=pick(t.robot_object, s.friction.robot_object),
@@ -660,11 +701,14 @@ def _validate_truth(s: Scenario) -> None:
         _non_negative("truth.robot_object", t.robot_object, "")
     if len(t.com_offset) != 2 or not all(_finite(v) for v in t.com_offset):
         raise ConfigError("truth.com_offset", f"must be a finite [x, y] in m, got {t.com_offset}")
-    limit = min(s.object.semi_axis_a, s.object.semi_axis_b) / 2
+    from drake_push.model.shape_factory import make_shape
+
+    limit = make_shape(s.object).min_radius / 2
     if math.hypot(*t.com_offset) > limit:
         raise ConfigError(
             "truth.com_offset",
-            f"must lie within {limit:.3f} m of the centre (half the smaller semi-axis), "
+            f"must lie within {limit:.3f} m of the centre (half the object's smallest "
+            "centre-to-side distance, for an ellipse half the smaller semi-axis), "
             f"got {t.com_offset}",
         )
     p = t.floor_patches

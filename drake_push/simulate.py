@@ -15,7 +15,7 @@ from drake_push.diagram import PushingDiagram, build_diagram, check_theta
 from drake_push.errors import ConfigError, SimulationError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.grasp import grasp_matrix
-from drake_push.model.shapes import Ellipse
+from drake_push.model.shape_factory import make_shape
 from drake_push.scenario import Scenario
 from drake_push.sim.plant import set_initial_state
 from drake_push.tasks import Task, make_task
@@ -26,7 +26,7 @@ CONTACT_THRESHOLD_N = 0.02  # a robot pressing with less than this is "out of co
 def start_positions(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Robots start ``approach_standoff`` out along the outward normal of their contact
     point (W) [m], (n, 2): their approach is a straight drive inwards."""
-    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    shape = make_shape(scenario.object)
     geo = shape.contact(theta, scenario.robots.radius)
     R = rotation(pose[2])
     return pose[:2] + (geo.p_BR + scenario.controller.approach_standoff * geo.n) @ R.T
@@ -35,7 +35,7 @@ def start_positions(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> 
 def initial_headings(scenario: Scenario, theta: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Differential robots start facing their contact point along the inward normal
     (W) [rad], (n,)."""
-    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    shape = make_shape(scenario.object)
     inward = -shape.contact(theta, scenario.robots.radius).n @ rotation(pose[2]).T
     return np.arctan2(inward[:, 1], inward[:, 0])
 
@@ -273,7 +273,7 @@ def compute_metrics(scenario: Scenario, theta, logs, start: float, duration: flo
     residual = np.linalg.norm(logs["wrench_residual"][window], axis=1)
     # achieved wrench residual: achieved forces into the contact frames, through G (of
     # the contacts in use at each sample, when they can change)
-    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    shape = make_shape(scenario.object)
     f_W = logs["achieved_forces"][window].reshape(-1, n, 2)
     R_o = rotation(actual[:, 2])
     if "contact_angles" in logs:
@@ -358,7 +358,7 @@ def simulate(
     result = sim.result()
     result.metrics["plan_rms_position_error_m"] = plan_rms_position_error
     if out_dir is not None:
-        shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+        shape = make_shape(scenario.object)
         result.files = write_outputs(result, Path(out_dir), shape)
     return result
 

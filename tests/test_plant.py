@@ -17,7 +17,9 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 
 from drake_push.errors import ConfigError
-from drake_push.scenario import load_scenario, replace
+from drake_push.model.limit_surface import footprint_mean_radius
+from drake_push.model.shape_factory import make_shape
+from drake_push.scenario import load_scenario, object_inertia, replace
 from drake_push.sim.mesh import (
     bottom_face_cells,
     elliptic_prism_mesh,
@@ -90,6 +92,51 @@ def test_mesh_arrays_match_the_written_file_and_the_cache_is_keyed(tmp_path):
     assert elliptic_prism_mesh_path(A, B, H, 3, 16) != first
     with pytest.raises(ValueError, match="rings"):
         elliptic_prism_mesh(A, B, H, 0)
+
+
+@pytest.mark.parametrize(
+    "obj",
+    [
+        {"shape": "rectangle", "size": [0.6, 0.4]},
+        {
+            "shape": "polygon",
+            "corner_radius": 0.02,
+            "vertices": [[0.0, 0.0], [0.4, 0.05], [0.1, 0.3]],
+        },
+    ],
+)
+def test_polygon_prism_mesh_is_closed_with_the_shape_s_volume_and_corners(obj):
+    from drake_push.scenario import ObjectConfig
+    from drake_push.sim.mesh import footprint_cells, object_mesh_path
+
+    shape = make_shape(ObjectConfig(**obj))
+    v, f = _read_obj(object_mesh_path(shape, H, 3, 48))
+    directed = {(t[i], t[(i + 1) % 3]) for t in f for i in range(3)}
+    assert len(directed) == 3 * len(f) and all((j, i) in directed for i, j in directed)
+    p0, p1, p2 = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+    volume = np.einsum("ij,ij->i", p0, np.cross(p1, p2)).sum() / 6.0
+    # exact for sharp corners; rounded, the chords of the 48-point rim cut 0.18 % here
+    assert volume == pytest.approx(
+        shape.area * H, rel=1e-12 if obj["shape"] == "rectangle" else 3e-3
+    )
+    if obj["shape"] == "rectangle":  # every corner is a rim vertex
+        for corner in [[0.3, 0.2], [-0.3, 0.2], [-0.3, -0.2], [0.3, -0.2]]:
+            assert np.min(np.linalg.norm(v[:, :2] - corner, axis=1)) < 1e-15
+    centroids, areas = footprint_cells(shape, 3, 48)  # the bottom face of that mesh
+    bottom = v[np.isclose(v[:, 2], -H / 2)]
+    assert areas.min() > 0 and areas.sum() == pytest.approx(volume / H, rel=1e-9)
+    np.testing.assert_allclose(areas @ centroids / areas.sum(), 0.0, atol=2e-4)
+    assert len(bottom) == 1 + 3 * 48
+
+
+def test_the_ellipse_mesh_from_its_shape_is_the_elliptic_prism():
+    from drake_push.model.shapes import Ellipse
+    from drake_push.sim.mesh import object_mesh_path
+
+    v, f = _read_obj(object_mesh_path(Ellipse(A, B), H, 2, 48))
+    v2, f2 = elliptic_prism_mesh(A, B, H, 2, 48)
+    np.testing.assert_array_equal(v, v2)
+    np.testing.assert_array_equal(f, f2)
 
 
 def _mean_distance_over_ellipse(a: float, b: float) -> float:
@@ -195,7 +242,8 @@ def _probe_floor_friction(rig, yaw, v_body_xy, w_z, duration):
         v1 = rig.plant.GetVelocities(rig.pc, rig.h.object_instance)
         w = rig.object_wrench()
         if k == 0:  # free body: v = [w_WB; v_WB]; I dw/dt = tau, m dv/dt = f - m g
-            expected = np.array([o.inertia, o.mass, o.mass, o.mass]) * (v1 - v0)[2:] / rig.dt
+            inertia = object_inertia(o)
+            expected = np.array([inertia, o.mass, o.mass, o.mass]) * (v1 - v0)[2:] / rig.dt
             expected[3] += o.mass * GRAVITY
             np.testing.assert_allclose(w[2:], expected, rtol=2e-3, atol=2e-3)
         f_B = R.T @ w[3:]
@@ -207,14 +255,17 @@ def _probe_floor_friction(rig, yaw, v_body_xy, w_z, duration):
     return wrenches[0], wrenches.mean(axis=0), np.array(heights) - H / 2
 
 
-def _floor_friction_errors(rig):
+def _floor_friction_errors(rig, mean_radius=None):
     """Relative errors of the floor friction for a pure translation along body x, along
     body y (0.15 m/s, 15 ms of free sliding: it slows to 0.06 m/s) and a pure spin
     (1.5 rad/s, 30 ms: it slows to 0.6 rad/s), first step and averaged, against the
-    uniform-pressure values mu_f m g and mu_f m g mean|r|."""
+    uniform-pressure values mu_f m g and mu_f m g mean|r| (``mean_radius`` [m], by default
+    the ellipse's)."""
     o, mu_f = rig.scenario.object, rig.scenario.friction.object_floor
     force = mu_f * o.mass * GRAVITY
-    torque = force * _mean_distance_over_ellipse(o.semi_axis_a, o.semi_axis_b)
+    if mean_radius is None:
+        mean_radius = _mean_distance_over_ellipse(o.semi_axis_a, o.semi_axis_b)
+    torque = force * mean_radius
     yaw = 0.3
     rig.place([0.1, 0.2, yaw], settled=True)
     rig.step(round(0.05 / rig.dt))
@@ -270,6 +321,61 @@ def test_point_contact_floor_friction_with_area_weighted_spheres(time_step):
     np.testing.assert_allclose(e["mean"][:2], 0.0, atol=0.003)
     assert e["first"][2] == pytest.approx(-0.006, abs=0.003)
     assert e["mean"][2] == pytest.approx(-0.006, abs=0.003)
+    assert e["cross"] < 0.01
+    assert e["max_height"] < 0.0
+
+
+# a 0.6 x 0.4 m box: mean distance from the centre of a 2a x 2b rectangle, closed form
+_A, _B = 0.3, 0.2
+_D = math.hypot(_A, _B)
+BOX_MEAN_RADIUS = (
+    (2 / 3)
+    * (2 * _A * _B * _D + _A**3 * math.log((_B + _D) / _A) + _B**3 * math.log((_A + _D) / _B))
+) / (4 * _A * _B)
+BOX = {"shape": "rectangle", "size": [0.6, 0.4], "mass": 0.4, "inertia": None}
+HEXAGON = {
+    "shape": "polygon",
+    "vertices": [
+        [0.25 * math.cos(k * math.pi / 3), 0.25 * math.sin(k * math.pi / 3)] for k in range(6)
+    ],
+    "corner_radius": 0.03,
+    "inertia": None,
+}
+
+
+@pytest.mark.parametrize(
+    "obj,contact_model,expected_spin",
+    [
+        (BOX, "hydroelastic_with_fallback", -0.0004),
+        (HEXAGON, "hydroelastic_with_fallback", -0.0011),
+        (BOX, "point", -0.0064),
+    ],
+)
+def test_polygon_floor_friction_matches_the_uniform_pressure_limit_surface(
+    obj, contact_model, expected_spin
+):
+    """The prism mesh generated from a box's and a rounded hexagon's outline on the
+    hydroelastic floor (and the box's area-weighted spheres in ``point`` mode): translation
+    force ``mu_f m g`` and spin torque ``mu_f m g c``, ``c`` the box's closed form (the
+    hexagon's from :func:`footprint_mean_radius`).
+
+    Measured (pydrake 1.51.1, 1/128 s step, 2 rings; point: 2 x 16 cells): translation
+    within 0.01 %, spin torque -0.04 % (box: its corners are on the mesh's rim), -0.11 %
+    (rounded hexagon: the rim's chords cut the arcs), -0.64 % (point mode: the cells'
+    centroids), first step and mean; the object sinks 16-18 um (equilibrium)."""
+    s = replace(
+        load_scenario("small_bspline_3"),
+        object=obj,
+        plant={"contact_model": contact_model, "time_step": 1 / 128},
+    )
+    shape = make_shape(s.object)
+    c = BOX_MEAN_RADIUS if obj is BOX else footprint_mean_radius(shape)
+    if obj is BOX:
+        assert footprint_mean_radius(shape) == pytest.approx(BOX_MEAN_RADIUS, rel=1e-12)
+    e = _floor_friction_errors(_Rig(s), mean_radius=c)
+    np.testing.assert_allclose(e["first"][:2], 0.0, atol=0.003)
+    np.testing.assert_allclose(e["mean"][:2], 0.0, atol=0.003)
+    assert e["mean"][2] == pytest.approx(expected_spin, abs=0.002)
     assert e["cross"] < 0.01
     assert e["max_height"] < 0.0
 

@@ -325,3 +325,29 @@ def test_make_shape_names_the_field():
         make_shape(ObjectConfig(shape="rectangle", size=[0.6]))
     with pytest.raises(ConfigError, match=r"object\.shape: must be one of ellipse, rectangle"):
         make_shape(ObjectConfig(shape="disc"))
+
+
+def test_corner_distance_closed_form_and_derivative():
+    box = SHAPES["box"]
+    # robot centres on the bottom side (y = -0.25): distance to the nearer end x = +-0.3
+    x = np.array([0.2, -0.27, 0.05])
+    d, _ = box.corner_distance(np.arctan2(-0.25, x), R)
+    np.testing.assert_allclose(d, 0.3 - np.abs(x), atol=1e-12)
+    # on a corner's arc: minus the arc length to the nearer end, r times the angle
+    psi = 0.3  # from the bottom side's normal (0, -1) towards the right side's (1, 0)
+    p = np.array([0.3, -0.2]) + R * np.array([np.sin(psi), -np.cos(psi)])
+    d, _ = box.corner_distance(np.array([np.arctan2(p[1], p[0])]), R)
+    assert d[0] == pytest.approx(-R * psi, abs=1e-12)
+    for shape in SHAPES.values():
+        breaks = _junctions(shape, R + shape.corner_radius)
+        ends = np.append(breaks[1:], breaks[0] + 2 * np.pi)
+        # quarter points of each piece (the distance has kinks at the middles and ends)
+        theta = np.concatenate([breaks + 0.27 * (ends - breaks), breaks + 0.71 * (ends - breaks)])
+        value, rate = shape.corner_distance(theta, R)
+        h = 1e-6
+        fd = (shape.corner_distance(theta + h, R)[0] - shape.corner_distance(theta - h, R)[0]) / (
+            2 * h
+        )
+        np.testing.assert_allclose(rate, fd, atol=1e-7)
+        assert np.all(value[1::2] > 0) and np.all(value[0::2] < 0)  # sides +, corners -
+        np.testing.assert_allclose(shape.corner_distance(breaks, R)[0], 0.0, atol=1e-12)

@@ -99,3 +99,77 @@ def test_an_unsigned_exponent_is_explained(text, fix):
     with pytest.raises(ConfigError, match=r"task\.duration") as info:
         load_scenario(data=data)
     assert f"write {fix}" in str(info.value)
+
+
+TASK = "task: {kind: piecewise_linear, duration: 30, points: [[0, 0], [0, 1]]}\n"
+BOX = TASK + "object: {shape: rectangle, size: [0.6, 0.4], mass: 0.4, inertia: null}\n"
+
+
+def test_shapes_load_and_the_lamina_inertia_is_the_default_of_null():
+    from drake_push.model.shape_factory import make_shape
+    from drake_push.scenario import object_inertia
+
+    s = load_scenario(data=BOX)
+    assert object_inertia(s.object) == pytest.approx(0.4 * (0.6**2 + 0.4**2) / 12, rel=1e-14)
+    assert load_scenario(data=dump_scenario(s)) == s
+    tri = load_scenario(
+        data=TASK + "object: {shape: polygon, vertices: [[0, 0], [0.4, 0.05], [0.1, 0.3]], "
+        "corner_radius: 0.02}"
+    )
+    assert make_shape(tri.object).corner_radius == 0.02
+    # every ellipse file is unchanged: the default shape is the ellipse, inertia 0.0072
+    assert load_scenario(data=TASK + "object: {semi_axis_a: 0.3}").object.shape == "ellipse"
+    assert object_inertia(load_scenario("paper_bspline_3").object) == 0.0072
+
+
+@pytest.mark.parametrize(
+    "text,field,words",
+    [
+        ("{shape: disc}", "object.shape", "ellipse, rectangle, polygon"),
+        ("{shape: rectangle}", "object.size", "[length, width] > 0"),
+        ("{shape: rectangle, size: [0.6, -0.4]}", "object.size", "> 0"),
+        (
+            "{shape: rectangle, size: [0.6, 0.4], corner_radius: 0.25}",
+            "object.corner_radius",
+            "[0, 0.2)",
+        ),
+        (
+            "{shape: rectangle, size: [0.6, 0.4], corner_radius: -0.01}",
+            "object.corner_radius",
+            ">= 0",
+        ),
+        (
+            "{shape: polygon, vertices: [[0, 0], [0.1, 0.3], [0.4, 0.05]]}",
+            "object.vertices",
+            "counter-clockwise",
+        ),
+        (
+            "{shape: polygon, vertices: [[0, 0], [0.4, 0], [0.1, 0.1], [0.4, 0.4], [0, 0.4]]}",
+            "object.vertices",
+            "convex",
+        ),
+        ("{shape: polygon, vertices: [[0, 0], [0.4, 0]]}", "object.vertices", "at least 3"),
+        ("{shape: polygon, vertices: [[0, 0], [0.4], [0, 0.4]]}", "object.vertices[1]", "[x, y]"),
+        (
+            "{shape: polygon, vertices: [[0, 0], [0.4, 0], [0, 0.4]], corner_radius: 0.2}",
+            "object.corner_radius",
+            "must be in [0,",
+        ),
+    ],
+)
+def test_bad_shapes_name_the_field_and_range(text, field, words):
+    with pytest.raises(ConfigError) as info:
+        load_scenario(data=TASK + f"object: {text}\n")
+    assert info.value.field == field
+    assert words in str(info.value)
+
+
+def test_robots_that_cannot_fit_round_a_small_box_are_refused():
+    from drake_push.feasibility import check_feasible
+
+    s = load_scenario(
+        data=TASK + "object: {shape: rectangle, size: [0.04, 0.03]}\nrobots: {count: 6}\n"
+    )
+    with pytest.raises(ConfigError) as info:
+        check_feasible(s)
+    assert info.value.field == "robots.count"

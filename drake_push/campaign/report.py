@@ -11,6 +11,8 @@ import numpy as np
 
 from drake_push.campaign.config import CampaignConfig
 from drake_push.campaign.trial import FAILURE_MODES
+from drake_push.model.shape_factory import make_shape
+from drake_push.scenario import ObjectConfig
 
 
 def summarise(
@@ -132,12 +134,11 @@ def _plot_failure_paths(records, out: Path) -> list[str]:
         fig, ax = plt.subplots(figsize=(5.5, 5.5))
         ax.plot(desired[:, 0], desired[:, 1], "k--", label="desired")
         ax.plot(actual[:, 0], actual[:, 1], "C1-", label="object")
-        a, b = s["object"]["semi_axis_a"], s["object"]["semi_axis_b"]
-        phi = np.linspace(0, 2 * np.pi, 60)
+        outline = make_shape(ObjectConfig(**s["object"])).outline(60)
+        ex, ey = np.append(outline[:, 0], outline[0, 0]), np.append(outline[:, 1], outline[0, 1])
         for k in np.linspace(0, len(actual) - 1, 5).astype(int):
             x, y, th = actual[k]
             c, sn = np.cos(th), np.sin(th)
-            ex, ey = a * np.cos(phi), b * np.sin(phi)
             ax.plot(x + c * ex - sn * ey, y + sn * ex + c * ey, color="C1", lw=0.6)
         robots = np.asarray(path["robots"])
         n = robots.shape[1] // 2

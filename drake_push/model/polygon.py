@@ -227,9 +227,9 @@ class Polygon(Shape):
 
     def _hit(self, theta: np.ndarray, rho: float):
         """The ray at ``theta`` against the offset curve of radius ``rho``: returns
-        ``(s, s', n, psi', corner)`` (distance [m], its derivative [m/rad], outward
-        normal, the normal's turn rate [rad/rad], the index of the corner whose arc is hit
-        or -1 on an edge), each flattened."""
+        ``(s, s', n, psi', piece)`` (distance [m], its derivative [m/rad], outward
+        normal, the normal's turn rate [rad/rad], the piece hit: ``2 i`` corner i's arc,
+        ``2 i + 1`` edge i), each flattened."""
         rel, first = self._pieces(rho)
         th = np.ravel(theta)
         piece = np.searchsorted(rel, np.mod(th - first, 2 * np.pi), side="right") - 1
@@ -255,7 +255,7 @@ class Polygon(Shape):
         dp = ds[:, None] * u + s[:, None] * du
         t = n @ _J.T
         rate = np.where(is_arc, np.sum(t * dp, axis=1) / max(rho, 1e-300), 0.0)
-        return s, ds, n, rate, np.where(is_arc, index, -1)
+        return s, ds, n, rate, piece
 
     # --- the Shape interface -------------------------------------------------------------
 
@@ -270,7 +270,8 @@ class Polygon(Shape):
                 f"polar angle), got {robot_radius}"
             )
         theta = np.asarray(theta, dtype=float)
-        s, ds, n, rate, corner = self._hit(theta, rho)
+        s, ds, n, rate, piece = self._hit(theta, rho)
+        corner = np.where(piece % 2 == 0, piece // 2, -1)
         th = np.ravel(theta)
         u = np.column_stack([np.cos(th), np.sin(th)])
         du = np.column_stack([-np.sin(th), np.cos(th)])
@@ -296,6 +297,47 @@ class Polygon(Shape):
             p_BR=p_BR.reshape(shape2),
             dp_BR=dp_BR.reshape(shape2),
         )
+
+    def corner_distance(self, theta, robot_radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance [m] of the robot centre at ``theta`` from the nearest corner,
+        along the robots' offset curve, and its theta-derivative [m/rad]: on a side, the
+        distance to the nearer end of its straight piece (positive); on a corner's arc,
+        minus the arc length to the nearer end (a robot there touches the corner).
+
+        Contacts at a corner are fragile: its normal follows the robot's place (sharp: the
+        vertex pushes the robot round it), so the optimiser keeps every contact on a side
+        at least ``optimizer.corner_margin`` from its ends
+        (:class:`~drake_push.planning.contact_optimizer.ContactOptimizer`)."""
+        rho = float(robot_radius) + self.corner_radius
+        theta = np.asarray(theta, dtype=float)
+        s, ds, n, rate, piece = self._hit(theta, rho)
+        th = np.ravel(theta)
+        u = np.column_stack([np.cos(th), np.sin(th)])
+        du = np.column_stack([-np.sin(th), np.cos(th)])
+        p, dp = s[:, None] * u, ds[:, None] * u + s[:, None] * du
+        i = piece // 2
+        on_arc = piece % 2 == 0
+        # sides: the straight piece from q_i + rho n_i to q_{i+1} + rho n_i
+        q, q1 = self.core[i], np.roll(self.core, -1, axis=0)[i]
+        side = q1 - q
+        length = np.linalg.norm(side, axis=1)
+        d = side / length[:, None]
+        along = np.sum((p - q - rho * self._normals[i]) * d, axis=1)
+        d_along = np.sum(dp * d, axis=1)
+        first = along <= 0.5 * length
+        side_dist = np.where(first, along, length - along)
+        side_rate = np.where(first, d_along, -d_along)
+        # corner arcs, from the normal of side i-1 to that of side i
+        n_prev = np.roll(self._normals, 1, axis=0)[i]
+        start = np.arctan2(n_prev[:, 1], n_prev[:, 0])
+        span = np.mod(np.arctan2(self._normals[i, 1], self._normals[i, 0]) - start, 2 * np.pi)
+        angle = np.mod(np.arctan2(n[:, 1], n[:, 0]) - start, 2 * np.pi)
+        angle = np.where(angle > span + 0.5 * (2 * np.pi - span), angle - 2 * np.pi, angle)
+        near_start = angle <= 0.5 * span
+        arc_dist = -rho * np.where(near_start, angle, span - angle)
+        arc_rate = -rho * np.where(near_start, rate, -rate)
+        value = np.where(on_arc, arc_dist, side_dist).reshape(theta.shape)
+        return value, np.where(on_arc, arc_rate, side_rate).reshape(theta.shape)
 
     def radial(self, phi) -> np.ndarray:
         phi = np.asarray(phi, dtype=float)

@@ -44,3 +44,16 @@ def make_shape(obj) -> Shape:
         return Polygon(obj.vertices, obj.corner_radius)
     except ShapeError as error:
         raise ConfigError(f"object.{error.field}", str(error).split(": ", 1)[1]) from None
+
+
+def describe_shape(obj) -> str:
+    """A short label of an ``ObjectConfig``'s outline for tables: ``0.5 x 0.2 ellipse``
+    (semi-axes), ``0.6 x 0.4 rectangle`` (sides), ``6-gon`` [m]; ``, rc 0.01`` when rounded."""
+    if obj.shape == "ellipse":
+        return f"{obj.semi_axis_a:g} x {obj.semi_axis_b:g} ellipse"
+    text = (
+        f"{obj.size[0]:g} x {obj.size[1]:g} rectangle"
+        if obj.shape == "rectangle"
+        else f"{len(obj.vertices)}-gon"
+    )
+    return text + (f", rc {obj.corner_radius:g}" if obj.corner_radius > 0 else "")

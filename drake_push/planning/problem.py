@@ -29,9 +29,10 @@ from scipy.optimize import nnls
 from drake_push.model.dynamics import rollout, rotation, step, world_to_body
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_block_derivatives, grasp_blocks
-from drake_push.model.limit_surface import LimitSurface, footprint_radius
-from drake_push.model.shapes import Ellipse, Shape
-from drake_push.scenario import Scenario, contact_preload
+from drake_push.model.limit_surface import LimitSurface, footprint_mean_radius
+from drake_push.model.shape_factory import make_shape
+from drake_push.model.shapes import Shape
+from drake_push.scenario import Scenario, contact_preload, object_inertia
 from drake_push.tasks import Task, make_task
 
 
@@ -47,9 +48,10 @@ def orientation_weight(scenario: Scenario) -> float:
     (the default):
 
     - holonomic robots: ``q_position a^2``: an orientation error then costs what the
-      displacement ``a theta`` of the object's far end would (``a`` the major
-      semi-axis). With the paper's weight 1 the optimiser accepts turning the object by
-      up to 1.5 rad to save effort, which the holonomic loop cannot execute (README,
+      displacement ``a theta`` of the object's far end would (``a`` the largest
+      distance of the outline from the centroid, the major semi-axis of an ellipse).
+      With the paper's weight 1 the optimiser accepts turning the object by up to 1.5 rad
+      to save effort, which the holonomic loop cannot execute (README,
       "closed loop");
     - differential robots: the paper's ratio, ``q_position x 1e-4 m^2`` (1 for the
       default ``q_position``). The plans then let the object turn with its path, which
@@ -61,7 +63,7 @@ def orientation_weight(scenario: Scenario) -> float:
         return opt.q_orientation
     if scenario.robots.drive == "differential":
         return opt.q_position * PAPER_ORIENTATION_RATIO
-    a = max(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    a = make_shape(scenario.object).max_radius
     return opt.q_position * a**2
 
 
@@ -77,10 +79,11 @@ def preload_lambda(scenario: Scenario) -> float:
 def nominal_limit_surface(scenario: Scenario) -> LimitSurface:
     """The limit surface of the nominal model (the optimiser's and the wrench law's):
     ``gamma`` is the paper's ``sqrt(J / m)`` or, with ``friction.gamma: footprint``, the
-    footprint's mean radius (SPEC section 3)."""
+    footprint's mean radius (SPEC section 3), computed for the object's shape; the
+    inertia is ``object.inertia`` or, with null, the uniform lamina's."""
     o, f = scenario.object, scenario.friction
-    gamma = footprint_radius(o.semi_axis_a, o.semi_axis_b) if f.gamma == "footprint" else None
-    return LimitSurface(o.mass, o.inertia, f.object_floor, f.v_eps, gamma_override=gamma)
+    gamma = footprint_mean_radius(make_shape(o)) if f.gamma == "footprint" else None
+    return LimitSurface(o.mass, object_inertia(o), f.object_floor, f.v_eps, gamma_override=gamma)
 
 
 def segment_of_knots(num_knots: int, segments: int) -> np.ndarray:
@@ -131,7 +134,7 @@ class PushingProblem:
         times = np.linspace(0.0, task.duration, N + 1)
         X_d, _ = task.sample(times)
         return PushingProblem(
-            shape=Ellipse(o.semi_axis_a, o.semi_axis_b),
+            shape=make_shape(o),
             robot_radius=scenario.robots.radius,
             mu=scenario.friction.robot_object,
             limit_surface=ls,

@@ -57,6 +57,8 @@ def solve_transcription(
     """Solves eq. 6-9 by plain direct transcription with SNOPT (slow; for reference)."""
     p = PushingProblem.from_scenario(scenario)
     n, N = p.num_robots, p.num_knots
+    if scenario.object.shape != "ellipse":
+        raise ValueError("the reference transcription is written for an ellipse only")
     a, b = scenario.object.semi_axis_a, scenario.object.semi_axis_b
     dt = p.dt
     H, Fhat = p.H, p.Fhat

@@ -52,8 +52,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_push.diagram import add_differential_drive
 from drake_push.errors import ConfigError
 from drake_push.model.dynamics import rotation, wrap_angle
-from drake_push.model.shapes import Ellipse
-from drake_push.scenario import Scenario, contact_preload, replace
+from drake_push.model.shape_factory import make_shape
+from drake_push.scenario import Scenario, contact_preload, object_inertia, replace
 from drake_push.sim.plant import add_object_collision, add_robot, geometry_friction, plant_config
 from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import unicycle
@@ -218,7 +218,7 @@ def run_bench(
             "robots.drive", f"the contact bench needs differential, got {robots.drive}"
         )
     f_d = 3.0 * contact_preload(scenario) if desired_force is None else desired_force
-    shape = Ellipse(obj.semi_axis_a, obj.semi_axis_b)
+    shape = make_shape(obj)
     contacts = shape.contact(np.array([CONTACT_ANGLE]), robots.radius)
     contact_B, t_B, z_B = contacts.p_BC[0], contacts.t[0], contacts.z[0]
     place_B = contacts.p_BR[0]
@@ -235,6 +235,7 @@ def run_bench(
         )
     )
     # the object on an x, y, heading chain with stiff servos
+    inertia = object_inertia(obj)
     instance = plant.AddModelInstance("object")
     small = SpatialInertia.SolidSphereWithMass(1e-3, 0.01)
     bodies = [plant.AddRigidBody(f"object_{k}", instance, small) for k in "xy"]
@@ -242,7 +243,7 @@ def run_bench(
         "object",
         instance,
         SpatialInertia.MakeFromCentralInertia(
-            obj.mass, np.zeros(3), RotationalInertia(obj.inertia, obj.inertia, obj.inertia)
+            obj.mass, np.zeros(3), RotationalInertia(inertia, inertia, inertia)
         ),
     )
     joints = [

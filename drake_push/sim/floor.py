@@ -104,9 +104,10 @@ def floor_region(scenario: Scenario) -> tuple[float, float, float, float]:
     task = make_task(scenario.task)
     times = np.linspace(task.pose.start_time(), task.pose.end_time(), 2001)
     path = task.sample(times)[0][:, :2]
-    o = scenario.object
+    from drake_push.model.shape_factory import make_shape
+
     grow = (
-        max(o.semi_axis_a, o.semi_axis_b)
+        make_shape(scenario.object).max_radius
         + 2.0 * scenario.robots.radius
         + scenario.controller.approach_standoff
         + FLOOR_REGION_MARGIN

@@ -75,7 +75,8 @@ Model:
   object rocks, creeps into the floor by millimetres and the friction is wrong by
   factors. So in ``point`` mode the mesh does not touch the floor; instead
   ``mesh_rings x`` :data:`POINT_CONTACT_SECTORS` small spheres at the centroids of an
-  exact polar partition of the ellipse (:func:`~drake_push.sim.mesh.bottom_face_cells`)
+  exact polar partition of the ellipse, or of the polygon's bottom-face mesh
+  (:func:`~drake_push.sim.mesh.footprint_cells`)
   do, each with a point-contact stiffness proportional to its cell's area (total
   :func:`floor_vertical_stiffness`, the same as the hydroelastic floor's), which
   reproduces a uniform pressure and hence the same limit surface.
@@ -149,9 +150,10 @@ from pydrake.multibody.tree import (
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_push.errors import ConfigError
+from drake_push.model.shape_factory import make_shape
 from drake_push.scenario import Scenario, true_parameters
 from drake_push.sim.floor import floor_patch_grid, patch_friction, patch_geometry_friction
-from drake_push.sim.mesh import bottom_face_cells, elliptic_prism_mesh_path
+from drake_push.sim.mesh import footprint_cells, object_mesh_path
 
 GRAVITY = 9.81  # [m/s^2]
 FLOOR_SLAB_THICKNESS = 1.0  # compliant floor slab: pressure = modulus * depth / thickness [m]
@@ -249,9 +251,10 @@ def floor_vertical_stiffness(scenario: Scenario) -> float:
     """Vertical stiffness of the object on the hydroelastic floor, ``E A / slab`` [N/m].
 
     The floor's pressure is ``E depth / slab_thickness``, so a flat face of area
-    ``A = pi a b`` sinks ``m g / (E A / slab)`` (37.5 um for the paper's object).
+    ``A`` (the shape's: ``pi a b`` for an ellipse) sinks ``m g / (E A / slab)`` (37.5 um
+    for the paper's object).
     """
-    area = math.pi * scenario.object.semi_axis_a * scenario.object.semi_axis_b
+    area = make_shape(scenario.object).area
     return scenario.plant.floor_hydroelastic_modulus * area / FLOOR_SLAB_THICKNESS
 
 
@@ -279,13 +282,11 @@ def plant_config(
 
 
 def add_object_collision(plant: MultibodyPlant, body, scenario: Scenario, mu_object: float):
-    """The object's rigid hydroelastic elliptic-prism mesh on ``body``, with friction
+    """The object's rigid hydroelastic prism mesh (over its shape) on ``body``, with friction
     coefficient ``mu_object`` (per geometry): returns its ``GeometryId`` and the mesh
     path (the loop's plant and the contact bench)."""
     obj, cfg = scenario.object, scenario.plant
-    mesh_path = elliptic_prism_mesh_path(
-        obj.semi_axis_a, obj.semi_axis_b, obj.height, cfg.mesh_rings, MESH_SECTORS
-    )
+    mesh_path = object_mesh_path(make_shape(obj), obj.height, cfg.mesh_rings, MESH_SECTORS)
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
     AddContactMaterial(
@@ -555,14 +556,12 @@ def _add_contact_spheres(
     """Area-weighted point-contact spheres on the object's bottom face ("point" mode).
 
     Each sphere touches the plane z = -height/2 of B from above, at the centroid of one
-    cell of :func:`~drake_push.sim.mesh.bottom_face_cells`; its point stiffness is the
+    cell of :func:`~drake_push.sim.mesh.footprint_cells`; its point stiffness is the
     cell's share of :func:`floor_vertical_stiffness`, so a flat object presses with
     uniform pressure.
     """
     obj, cfg = scenario.object, scenario.plant
-    centroids, areas = bottom_face_cells(
-        obj.semi_axis_a, obj.semi_axis_b, cfg.mesh_rings, POINT_CONTACT_SECTORS
-    )
+    centroids, areas = footprint_cells(make_shape(obj), cfg.mesh_rings, POINT_CONTACT_SECTORS)
     k_total = floor_vertical_stiffness(scenario)
     z = -0.5 * obj.height + POINT_CONTACT_SPHERE_RADIUS
     geometries = []
