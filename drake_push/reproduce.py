@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from drake_push.animation import animate_run
-from drake_push.model.shapes import Ellipse
+from drake_push.model.shape_factory import describe_shape, make_shape
 from drake_push.planning.contact_optimizer import (
     baseline_theta,
     compare_with_paper,
@@ -41,6 +41,12 @@ SMALL_SCENARIOS = ("small_bspline_3", "small_bspline_2", "small_polynomial_3", "
 # contact schedules beside fixed contacts: scenario -> segments (README "Contact
 # schedules and robot loss": both tasks are already trackable with fixed contacts)
 SCHEDULES = {"figure_eight_3": 4, "hairpin_3": 2}
+# beyond the paper: boxes and polygons (diagrams/box_bspline_3.yaml, ...), one figure
+SHAPES = (
+    ("box_bspline_3", "Fig. 6 path"),
+    ("hexagon_arc_3", "-"),
+    ("real_box_diagonal_2", "Fig. 11 task"),
+)
 
 
 @dataclass
@@ -88,6 +94,8 @@ def _experiments() -> list[Run]:
             drop_robot=(0, 20.0),
         )
     )
+    for name, figure in SHAPES:  # boxes and polygons
+        runs.append(Run(name, load_scenario(name), "optimal", figure))
     for name, segments in SCHEDULES.items():
         scenario = load_scenario(name)
         runs.append(Run(f"{name}_fixed", scenario, "optimal", "-"))
@@ -133,7 +141,7 @@ def run_all(out: Path, *, animate: bool = True) -> dict:
         plan = evaluate_plan(run.scenario, run.theta)  # what the model predicts
         run.metrics["plan_rms_position_error_m"] = plan.rms_position_error()
         folder = out / run.key
-        shape = Ellipse(run.scenario.object.semi_axis_a, run.scenario.object.semi_axis_b)
+        shape = make_shape(run.scenario.object)
         write_outputs(run.result, folder, shape)
         if animate:
             animate_run(run.result, shape, run.scenario.robots.radius, folder / "animation.gif")
@@ -225,7 +233,33 @@ def _figures(runs: dict, out: Path) -> list[str]:
         fig.savefig(out / fig_name, dpi=100)
         plt.close(fig)
         names.append(fig_name)
+    names.append(_shapes_figure(runs, out))
     return names
+
+
+def _shapes_figure(runs: dict, out: Path) -> str:
+    """shapes.png: the box and polygon runs, each object's outline drawn every few seconds."""
+    fig, axes = plt.subplots(1, len(SHAPES), figsize=(5.5 * len(SHAPES), 5.5), squeeze=False)
+    for ax, (key, _) in zip(axes[0], SHAPES, strict=True):
+        run = runs[key]
+        res, outline = run.result, make_shape(run.scenario.object).outline(80)
+        outline = np.vstack([outline, outline[:1]])
+        pose = res.logs["true_pose"]
+        ax.plot(
+            res.logs["desired_pose"][:, 0], res.logs["desired_pose"][:, 1], "b--", label="desired"
+        )
+        ax.plot(pose[:, 0], pose[:, 1], color="orange", label="object")
+        for k in np.linspace(0, len(pose) - 1, 6).astype(int):
+            c, s = np.cos(pose[k, 2]), np.sin(pose[k, 2])
+            pts = outline @ np.array([[c, s], [-s, c]]) + pose[k, :2]
+            ax.plot(pts[:, 0], pts[:, 1], color="0.5", lw=0.7)
+        ax.set_aspect("equal")
+        ax.set_title(f"{key}: RMS {res.metrics['rms_position_error_m'] * 100:.2f} cm")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "shapes.png", dpi=100)
+    plt.close(fig)
+    return "shapes.png"
 
 
 def _fmt(v):
@@ -317,7 +351,7 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "paper's Theta* is the smallest robot-robot gap it leaves on that object (negative: "
         "the robots overlap).",
         "",
-        "| scenario | semi-axes [m] | Theta* (ours) [rad] | Theta* (paper) [rad] | ours - paper "
+        "| scenario | object [m] | Theta* (ours) [rad] | Theta* (paper) [rad] | ours - paper "
         "[rad] | mean \\|diff\\| [rad] | cost ours | cost at the paper's Theta* | cost baseline | "
         "robot clearance ours / paper [mm] | solve [s] |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
@@ -333,7 +367,7 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         if res.baseline_converged is False:
             base += " (upper bound)"
         lines.append(
-            f"| {name} | {s.object.semi_axis_a:g} x {s.object.semi_axis_b:g} | "
+            f"| {name} | {describe_shape(s.object)} | "
             f"{_fmt(res.theta)} | {_fmt(c['paper_theta'])} | {_fmt(c['theta_difference'])} | "
             f"{c['mean_abs_theta_difference']:.3f} | {res.cost:.2f} | "
             f"{paper_cost} | {base} | {c['clearance_m'] * 1000:.1f} / "

@@ -208,7 +208,7 @@ class ContactOptimizer:
         # the robots' centre curve [m]: the fit check's room and the travel cost's radius
         self._perimeter = centre_curve_perimeter(self.problem.shape, self.problem.robot_radius)
         self._check_fit()
-        self._program = None
+        self._program = self._free_program = None
         self._cache: list[tuple[np.ndarray, ForceSolution]] = []  # recent inner solutions
         self._evaluations = self._inner_iterations = self._inner_failures = 0
 
@@ -314,9 +314,44 @@ class ContactOptimizer:
     def _clearance_value_and_jacobian(self, theta):
         return adjacent_distances_and_jacobian(self.problem.shape, theta, self.problem.robot_radius)
 
-    def _build(self):
-        if self._program is not None:
-            return self._program
+    def _corner_value_and_jacobian(self, theta):
+        value, rate = self.problem.shape.corner_distance(theta, self.problem.robot_radius)
+        return value, np.diag(rate)
+
+    @property
+    def _keeps_off_corners(self) -> bool:
+        return hasattr(self.problem.shape, "corner_distance") and self.config.corner_margin > 0
+
+    def off_corners(self, theta) -> np.ndarray:
+        """``theta`` with every angle closer than ``optimizer.corner_margin`` to a corner
+        moved to the nearest angle that is not (on a 0.1 degree grid) [rad]: the start
+        of the corner-margin solve, on the sides the unconstrained optimum chose."""
+        theta = np.array(theta, dtype=float)
+        if not self._keeps_off_corners:
+            return theta
+        grid = np.linspace(0.0, 2 * np.pi, 3600, endpoint=False)
+        value, _ = self.problem.shape.corner_distance(grid, self.problem.robot_radius)
+        ok = grid[value >= self.config.corner_margin * (1 + 1e-6)]
+        if ok.size == 0:
+            return theta
+        flat = theta.ravel()
+        value, _ = self.problem.shape.corner_distance(flat, self.problem.robot_radius)
+        for k in np.flatnonzero(value < self.config.corner_margin):
+            step = np.mod(ok - flat[k] + np.pi, 2 * np.pi) - np.pi  # signed, wrapped
+            flat[k] += step[np.argmin(np.abs(step))]
+        return flat.reshape(theta.shape)
+
+    def _build(self, corners: bool = True):
+        """The program (cached); ``corners=False`` without the corner-margin constraint."""
+        if not corners:
+            if self._free_program is None:
+                self._free_program = self._build_program(corners=False)
+            return self._free_program
+        if self._program is None:
+            self._program = self._build_program(corners=True)
+        return self._program
+
+    def _build_program(self, corners: bool):
         n, K = self.n, self.K
         prog = MathematicalProgram()
         theta = prog.NewContinuousVariables(K * n, "theta")  # segment by segment
@@ -338,8 +373,18 @@ class ContactOptimizer:
                     vars=segment,
                     description=f"clearance (segment {s})",
                 )
-        self._program = (prog, theta)
-        return self._program
+        if corners and self._keeps_off_corners:
+            # polygons: keep every contact on a side, corner_margin from its ends (a corner
+            # pushes a robot round it: Polygon.corner_distance)
+            for s in range(K):
+                prog.AddConstraint(
+                    _vector_autodiff(self._corner_value_and_jacobian),
+                    lb=np.full(n, self.config.corner_margin),
+                    ub=np.full(n, np.inf),
+                    vars=theta[s * n : (s + 1) * n],
+                    description=f"corner margin (segment {s})",
+                )
+        return (prog, theta)
 
     def _solver_and_options(self):
         cfg = self.config
@@ -421,7 +466,16 @@ class ContactOptimizer:
         self._evaluations = self._inner_iterations = self._inner_failures = 0
         start = time.perf_counter()
         with threadpool_limits(1, user_api="blas"):  # small dense systems: threads only contend
-            result = solver.Solve(prog, theta0.ravel(), options)
+            first = theta0.ravel()
+            if self._keeps_off_corners:
+                # polygons: the optimum without the corner margin chooses the sides (its
+                # robots often sit at corners, the ends of the largest lever arms); moved
+                # off the corners it starts the solve with the margin, which cannot cross
+                # a corner (Polygon.corner_distance)
+                free, free_theta = self._build(corners=False)
+                loose = solver.Solve(free, first, options)
+                first = self.off_corners(loose.GetSolution(free_theta))
+            result = solver.Solve(prog, first, options)
             if self._stalled(result):
                 # SNOPT info 41 ("current point cannot be improved"): its line search met
                 # the inner solve's round-off (~1e-10 of J). A restart from that point
