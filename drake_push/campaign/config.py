@@ -82,6 +82,9 @@ class GeneratorConfig:
     object_floor: Range = field(default_factory=lambda: Range(0.3, 0.8))  # mu_f [-]
     robot_object: Range = field(default_factory=lambda: Range(0.15, 0.4))  # mu [-]
     robots: list[int] = field(default_factory=lambda: [2, 3, 4])  # robot counts, drawn evenly
+    # object outlines, drawn evenly: ellipse (semi-axes from semi_axes), rectangle (half
+    # sides from semi_axes), polygon (3-8 corners on such an ellipse); sharp corners
+    shapes: list[str] = field(default_factory=lambda: ["ellipse"])
 
 
 @dataclass
@@ -193,6 +196,12 @@ def validate_campaign(c: CampaignConfig, base_dir: Path | None = None) -> None:
         if not g.robots or not all(isinstance(n, int) and 1 <= n <= 8 for n in g.robots):
             raise ConfigError(
                 "generator.robots", f"must list robot counts in [1, 8], got {g.robots}"
+            )
+        from drake_push.model.shape_factory import SHAPES
+
+        if not g.shapes or not all(kind in SHAPES for kind in g.shapes):
+            raise ConfigError(
+                "generator.shapes", f"must list some of {', '.join(SHAPES)}, got {g.shapes}"
             )
     for i, p in enumerate(c.perturbations):
         where = f"perturbations[{i}]"

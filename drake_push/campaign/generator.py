@@ -17,6 +17,12 @@ task is smooth (continuous velocity) and its curvature stays near the drawn boun
 The object is held at orientation 0 (the paper's setting) while the path's direction is
 random, so every side of the object meets the task. The object's inertia is that of a
 uniform elliptic lamina, ``m (a^2 + b^2) / 4``.
+
+Object outlines (``generator.shapes``, drawn evenly after everything above, so that a
+campaign of ellipses only draws what it always drew): an ellipse with the drawn
+semi-axes ``a >= b``; a rectangle ``2a x 2b``; or a random convex polygon of 3-8 corners
+on that ellipse (:func:`random_polygon`), re-centred on its centroid, sharp. A box's or
+polygon's inertia is its uniform lamina's (:meth:`~drake_push.model.shapes.Shape.lamina_inertia`).
 """
 
 import dataclasses
@@ -26,6 +32,7 @@ import numpy as np
 
 from drake_push.campaign.config import PERTURBABLE, CampaignConfig, GeneratorConfig, Perturbation
 from drake_push.errors import ConfigError
+from drake_push.model.shape_factory import make_shape
 from drake_push.scenario import Scenario, replace, validate
 from drake_push.tasks import bspline_task
 
@@ -128,6 +135,47 @@ def random_path(g: GeneratorConfig, rng) -> tuple[np.ndarray, dict]:
     return control, drawn
 
 
+POLYGON_CORNERS = (3, 8)  # a random polygon's corner count, drawn evenly [-]
+
+
+def random_polygon(a: float, b: float, rng, corners: int | None = None) -> list[list[float]]:
+    """Corners [m] of a random convex polygon on the ellipse ``(a cos phi, b sin phi)``,
+    counter-clockwise: ``corners`` (or 3-8, evenly) parameter angles from a uniform
+    random start, their gaps half the even spacing ``2 pi / corners`` plus a flat
+    Dirichlet share of the other half of the turn, redrawn until no gap exceeds 1.6
+    times the even spacing (no sliver sides, no side across the centre; accepted in 25 %
+    of the draws at 8 corners, 78 % at 3)."""
+    k = (
+        int(rng.integers(POLYGON_CORNERS[0], POLYGON_CORNERS[1] + 1))
+        if corners is None
+        else corners
+    )
+    even = 2 * math.pi / k
+    for _ in range(MAX_DRAWS):
+        gaps = 0.5 * even + math.pi * rng.dirichlet(np.ones(k))
+        if gaps.max() <= 1.6 * even:
+            break
+    else:  # (1 - 0.25)^50: once in 1.8 million draws at 8 corners
+        gaps = np.full(k, even)
+    phi = rng.uniform(0.0, 2 * math.pi) + np.concatenate([[0.0], np.cumsum(gaps[:-1])])
+    return np.column_stack([a * np.cos(phi), b * np.sin(phi)]).tolist()
+
+
+def _random_outline(g: GeneratorConfig, a: float, b: float, rng) -> tuple[dict, dict]:
+    """``(object fields, drawn)`` of a random outline from ``generator.shapes``."""
+
+    kind = str(rng.choice(g.shapes))
+    fields: dict = {"shape": kind}
+    if kind == "rectangle":
+        fields["size"] = [2 * a, 2 * b]
+    elif kind == "polygon":
+        fields["vertices"] = random_polygon(a, b, rng)
+    drawn = {"shape": kind}
+    if kind == "polygon":
+        drawn["polygon_corners"] = len(fields["vertices"])
+    return fields, drawn
+
+
 def _get(scenario: Scenario, dotted: str):
     value = scenario
     for part in dotted.split("."):
@@ -210,6 +258,13 @@ def make_trial(campaign: CampaignConfig, base: Scenario, index: int) -> tuple[Sc
             paper_theta=[],
             description=f"random task {index} of campaign {campaign.name}",
         )
+        if g.shapes != ["ellipse"]:  # drawn last: an ellipse campaign's draws are unchanged
+            fields, outline = _random_outline(g, float(a), float(b), rng)
+            obj = dataclasses.replace(scenario.object, **fields)
+            if obj.shape != "ellipse":
+                obj = dataclasses.replace(obj, inertia=make_shape(obj).lamina_inertia(obj.mass))
+            scenario = dataclasses.replace(scenario, object=obj)
+            drawn.update(outline)
     for p in campaign.perturbations:
         value = draw(p, rng)
         if p.mode == "relative":
