@@ -2,10 +2,10 @@
 ``imageio-ffmpeg`` wheel ships, so no system ffmpeg is needed).
 
 Frames are drawn from the logged poses with the simulation's own geometry: the
-object's ellipse and the robots' discs, as a planar (top-down) view, like Drake's
-``PlanarSceneGraphVisualizer`` but without a SceneGraph query per frame. Differential
-robots (logs with ``robot_headings``) get a line from the centre to the bumper along
-their heading.
+object's outline (``Shape.outline``) and the robots' discs, as a planar (top-down) view,
+like Drake's ``PlanarSceneGraphVisualizer`` but without a SceneGraph query per frame.
+Differential robots (logs with ``robot_headings``) get a line from the centre to the
+bumper along their heading.
 """
 
 from __future__ import annotations

@@ -42,3 +42,14 @@ def test_differential_runs_draw_the_headings(tmp_path):
     heads = animate_run(_run(True), Ellipse(0.25, 0.1), 0.05, tmp_path / "h.gif", frames=2)[0]
     with Image.open(plain) as a, Image.open(heads) as b:
         assert np.any(np.asarray(a.convert("RGB")) != np.asarray(b.convert("RGB")))
+
+
+def test_a_box_is_drawn_as_a_box(tmp_path):
+    """The outline drawn is the shape's: a box's frames differ from an ellipse's of the
+    same extent."""
+    from drake_push.model.polygon import rectangle
+
+    box = animate_run(_run(False), rectangle(0.5, 0.2), 0.05, tmp_path / "b.gif", frames=2)[0]
+    oval = animate_run(_run(False), Ellipse(0.25, 0.1), 0.05, tmp_path / "e.gif", frames=2)[0]
+    with Image.open(box) as a, Image.open(oval) as b:
+        assert np.any(np.asarray(a.convert("RGB")) != np.asarray(b.convert("RGB")))

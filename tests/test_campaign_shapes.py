@@ -64,3 +64,42 @@ def test_unknown_generator_shapes_are_refused():
     text = "name: x\nbase_scenario: paper_bspline_3\ngenerator: {enabled: true, shapes: [disc]}\n"
     with pytest.raises(ConfigError, match=r"generator\.shapes"):
         load_campaign(data=text)
+
+
+def test_the_report_breaks_the_results_down_by_outline():
+    from drake_push.campaign.report import _markdown, summarise
+
+    def record(i, shape, rms, success):
+        return {
+            "trial": i,
+            "failure": None if success else "diverged",
+            "success": success,
+            "trackable": True,
+            "drawn": {"shape": shape},
+            "metrics": {"rms_position_error_m": rms, "sim_time_s": 10.0},
+        }
+
+    records = [
+        record(0, "rectangle", 0.001, True),
+        record(1, "rectangle", 0.003, True),
+        record(2, "polygon", 0.05, False),
+        record(3, "ellipse", 0.002, True),
+    ]
+    c = load_campaign("random_shapes")
+    s = summarise(c, records, wall_time_s=1.0, workers=1, engine="local", ran_now={0, 1, 2, 3})
+    assert s["by_shape"]["rectangle"] == {
+        "run": 2,
+        "succeeded": 2,
+        "success_rate": 1.0,
+        "rms_median_m": pytest.approx(0.002),
+        "rms_p90_m": pytest.approx(0.0028),
+    }
+    assert s["by_shape"]["polygon"]["success_rate"] == 0.0
+    text = _markdown(s, records, c, [])
+    assert "| rectangle | 2 | 2 | 100.0 % | 0.20 / 0.28 |" in text
+    # a campaign without outlines keeps its summary
+    for r in records:
+        r["drawn"] = {}
+    assert "by_shape" not in summarise(
+        c, records, wall_time_s=1.0, workers=1, engine="local", ran_now=set()
+    )

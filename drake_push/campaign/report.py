@@ -35,7 +35,7 @@ def summarise(
     simulated = sum(
         (r.get("metrics") or {}).get("sim_time_s", 0.0) for r in records if r["trial"] in ran_now
     )
-    return {
+    summary = {
         "campaign": campaign.name,
         "trials": len(records),
         "refused": failures["refused"],
@@ -62,6 +62,27 @@ def summarise(
             "trackable_plan_rms_m": campaign.success.trackable_plan_rms,
         },
     }
+    if any("shape" in (r.get("drawn") or {}) for r in records):  # generator.shapes
+        summary["by_shape"] = _by_shape(ran)
+    return summary
+
+
+def _by_shape(ran: list[dict]) -> dict:
+    """Per drawn outline: trials run, succeeded, success rate, median and 90th-percentile
+    RMS position error [m] of those simulated."""
+    table = {}
+    for kind in sorted({(r.get("drawn") or {}).get("shape", "ellipse") for r in ran}):
+        mine = [r for r in ran if (r.get("drawn") or {}).get("shape", "ellipse") == kind]
+        rms = [r["metrics"]["rms_position_error_m"] for r in mine if r.get("metrics")]
+        ok = sum(bool(r["success"]) for r in mine)
+        table[kind] = {
+            "run": len(mine),
+            "succeeded": ok,
+            "success_rate": ok / len(mine),
+            "rms_median_m": float(np.median(rms)) if rms else None,
+            "rms_p90_m": float(np.percentile(rms, 90)) if rms else None,
+        }
+    return table
 
 
 def _pct(x) -> str:
@@ -193,6 +214,24 @@ def _markdown(summary: dict, records: list[dict], campaign: CampaignConfig, figu
             f"cm, 90th percentile {np.percentile(rms, 90):.2f} cm, max {rms.max():.2f} cm.",
             "",
         ]
+    if "by_shape" in s:
+        lines += [
+            "By outline:",
+            "",
+            "| shape | run | succeeded | success rate | RMS median / 90th pct. [cm] |",
+            "|---|---|---|---|---|",
+        ]
+        for kind, row in s["by_shape"].items():
+            rms = (
+                f"{row['rms_median_m'] * 100:.2f} / {row['rms_p90_m'] * 100:.2f}"
+                if row["rms_median_m"] is not None
+                else "-"
+            )
+            lines.append(
+                f"| {kind} | {row['run']} | {row['succeeded']} | {_pct(row['success_rate'])} | "
+                f"{rms} |"
+            )
+        lines.append("")
     errors = [r for r in records if r["failure"] in ("error", "refused")]
     if errors:
         lines += ["Errors and refusals:", ""]

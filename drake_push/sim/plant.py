@@ -1,8 +1,9 @@
 """The Drake ``MultibodyPlant`` that stands in for the paper's CoppeliaSim scene (SPEC section 6).
 
 Frames and units: world W has z up and the floor surface at z = 0; gravity is
-``-9.81 m/s^2`` along W-z. The object frame B sits at the geometric centre of the
-ellipse, at mid-height, x along the semi-axis ``a``; its pose is reported as
+``-9.81 m/s^2`` along W-z. The object frame B sits at the footprint's centroid (an
+ellipse's centre), at mid-height, x along the body x axis (an ellipse's semi-axis ``a``,
+a rectangle's length); its pose is reported as
 ``[x, y, yaw]`` in W (m, m, rad): what the pose sensor measures, like motion-capture
 markers. The centre of mass is at ``truth.com_offset`` in B (default: at Bo). Robots are
 reported by the world x-y position of their cylinder's axis (m). Forces in N, torques in
