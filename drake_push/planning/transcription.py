@@ -69,6 +69,8 @@ def solve_transcription(
         )
     p = PushingProblem.from_scenario(scenario)
     n, N = p.num_robots, p.num_knots
+    if scenario.object.shape != "ellipse":
+        raise ValueError("the reference transcription is written for an ellipse only")
     a, b = scenario.object.semi_axis_a, scenario.object.semi_axis_b
     dt = p.dt
     H, Fhat = p.H, p.Fhat
