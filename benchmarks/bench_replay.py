@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from drake_push.cli import resolve_contacts
-from drake_push.model.shapes import Ellipse
+from drake_push.model.shape_factory import make_shape
 from drake_push.replay import DEFAULT_FPS, write_replay
 from drake_push.scenario import load_scenario
 from drake_push.simulate import simulate
@@ -53,7 +53,7 @@ def main() -> None:
 
     scenario = load_scenario(args.scenario)
     result = simulate(scenario, resolve_contacts(scenario, args.contacts))
-    shape = Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b)
+    shape = make_shape(scenario.object)
     print(
         f"{scenario.name}: {result.metrics['sim_time_s']:.1f} s simulated, "
         f"{len(result.logs['time'])} log samples"

@@ -376,7 +376,7 @@ def write_run_replay(result: SimulationResult, scenario: Scenario, out_dir: Path
 
     return write_replay(
         result,
-        Ellipse(scenario.object.semi_axis_a, scenario.object.semi_axis_b),
+        make_shape(scenario.object),
         out_dir / "replay.html",
         robot_radius=scenario.robots.radius,
         object_height=scenario.object.height,
