@@ -139,9 +139,8 @@ class OptimizerConfig:
     travel_weight: float = 100.0  # cost of the robots' way round between segments [1/m^2]
     # cost of the contacts' motion along the object's boundary (no-slip robots,
     # planning/problem.py): w/2 sum_k sum_i s_ik^2, s_ik the object's velocity at robot i's
-    # centre along its contact tangent [s^2/m^2]; 0 = none (the paper's program); null =
-    # the drive's: none for holonomic robots, 1000 for differential ones
-    slide_weight: float | None = None
+    # centre along its contact tangent; 0 = off (the paper's program) [s^2/m^2]
+    slide_weight: float = 0.0
 
 
 @dataclass
@@ -582,8 +581,7 @@ def validate(s: Scenario) -> None:
             f"must be at most optimizer.knots = {opt.knots} (segments: 0), got {opt.max_segments}",
         )
     _non_negative("optimizer.travel_weight", opt.travel_weight, "1/m^2")
-    if opt.slide_weight is not None:
-        _non_negative("optimizer.slide_weight", opt.slide_weight, "s^2/m^2")
+    _non_negative("optimizer.slide_weight", opt.slide_weight, "s^2/m^2")
     _theta_list("baseline_theta", s.baseline_theta, r.count)
     _theta_list("paper_theta", s.paper_theta, r.count)
 

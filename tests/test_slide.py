@@ -261,16 +261,3 @@ def test_the_slide_weight_keeps_the_contacts_moving_along_their_normals():
         )
     assert worst[0.0] > 60.0
     assert worst[300.0] < 45.0
-
-
-def test_the_slide_weight_is_the_drives_unless_set():
-    """null (the default): none for holonomic robots, DIFFERENTIAL_SLIDE_WEIGHT for
-    differential ones; 0 turns it off for either, a value sets it."""
-    from drake_push.planning.problem import DIFFERENTIAL_SLIDE_WEIGHT, slide_weight
-
-    holonomic = load_scenario("paper_bspline_3")
-    differential = replace(holonomic, robots={"drive": "differential"})
-    assert slide_weight(holonomic) == 0.0
-    assert slide_weight(differential) == DIFFERENTIAL_SLIDE_WEIGHT > 0
-    assert slide_weight(replace(differential, optimizer={"slide_weight": 0.0})) == 0.0
-    assert slide_weight(replace(holonomic, optimizer={"slide_weight": 50.0})) == 50.0

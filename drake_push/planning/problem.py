@@ -83,26 +83,15 @@ def orientation_weight(scenario: Scenario) -> float:
     return opt.q_position * a**2
 
 
-DIFFERENTIAL_SLIDE_WEIGHT = (
-    1000.0  # [s^2/m^2]: docs/differential_drive.md, "Plans for no-slip robots"
-)
-
-
 def slide_weight(scenario: Scenario) -> float:
     """The weight of the contacts' slide speed ``J_slide`` [s^2/m^2]:
-    ``optimizer.slide_weight`` (0: none), or when it is null (the default) the drive's:
-
-    - holonomic robots: none (the paper's program);
-    - differential robots: ``DIFFERENTIAL_SLIDE_WEIGHT`` (1000: a slide of 3.2 cm/s along
-      a contact's tangent costs what a 1 cm position error does at ``q_position`` 1e4).
-      Their closed loop keeps every robot in contact on paper_bspline_3,
-      paper_polynomial_3 and paper_bspline_2 with these plans (0.07, 0.05, 0.10 cm RMS),
-      where the plans without the term put a contact at up to 78 deg from its motion
-      (docs/differential_drive.md).
-    """
-    if scenario.optimizer.slide_weight is not None:
-        return scenario.optimizer.slide_weight
-    return DIFFERENTIAL_SLIDE_WEIGHT if scenario.robots.drive == "differential" else 0.0
+    ``optimizer.slide_weight`` (0, the default for both drives, leaves the paper's program
+    unchanged). For differential robots 1000 keeps every robot of paper_bspline_3,
+    paper_polynomial_3 and paper_bspline_2 in contact (0.07, 0.05, 0.10 cm RMS), but it
+    packs the robots where the contacts move along their normals and on random tasks the
+    loop lost the object more often: 36 of the first 58 random_tasks_differential trials
+    succeeded against 48 without it (docs/differential_drive.md), so it is not a default."""
+    return scenario.optimizer.slide_weight
 
 
 def slide_rows(contacts) -> tuple[np.ndarray, np.ndarray]:
