@@ -310,8 +310,10 @@ class RobotController(LeafSystem):
         ``desired_headings`` for robots within ``place_tolerance`` [m] of their places,
         NaN otherwise; no tangential position term in contact); ``shape`` (the
         object's): follow the supervisor's contacts and re-position after a robot loss,
-        along paths ``reposition = (standoff [m], speed [m/s])``. See the class
-        docstring."""
+        along paths ``reposition = (standoff [m], speed [m/s])``; ``twist_gains`` =
+        ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist"),
+        ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist"). See the
+        class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
