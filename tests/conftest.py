@@ -62,3 +62,24 @@ class PlantRig:
 
     def step(self, n=1):
         self.sim.AdvanceTo(self.ctx.get_time() + n * self.dt)
+
+
+def differential_controller(law, theta, *, kv=0.02, control_point=0.01):
+    """A RobotController for differential robots on the paper's ellipse (0.5 x 0.2 m,
+    5 cm robots) at contact angles ``theta`` [rad] under ``law``, and its contacts."""
+    from drake_push.systems.robot_controller import RobotController
+
+    contacts = Ellipse(0.5, 0.2).contact(np.asarray(theta, dtype=float), 0.05)
+    controller = RobotController(
+        contacts,
+        period=1 / 128,
+        kp=0.5,
+        kv=kv,
+        max_speed=10.0,
+        standoff=0.1,
+        headings=True,
+        law=law,
+        control_point=control_point,
+        friction=0.2,
+    )
+    return controller, contacts

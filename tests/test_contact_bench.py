@@ -3,30 +3,18 @@
 import numpy as np
 import pytest
 
-from drake_push.model.shapes import Ellipse
 from drake_push.scenario import load_scenario, replace
 from drake_push.sim.contact_bench import BenchCase, figures, run_bench, spec_cases
 from drake_push.systems.differential_drive import linearise
-from drake_push.systems.robot_controller import PHASE_PUSH, RobotController
+from drake_push.systems.robot_controller import PHASE_PUSH
+
+from .conftest import differential_controller
 
 D = 0.01  # the e-puck default control point [m]
 
 
 def _controller(law, theta=4.2, kv=0.02):
-    contacts = Ellipse(0.5, 0.2).contact(np.array([theta]), 0.05)
-    c = RobotController(
-        contacts,
-        period=1 / 128,
-        kp=0.5,
-        kv=kv,
-        max_speed=10.0,
-        standoff=0.1,
-        headings=True,
-        law=law,
-        control_point=D,
-        friction=0.2,
-    )
-    return c, contacts
+    return differential_controller(law, [theta], kv=kv, control_point=D)
 
 
 def _at_place(contacts, pose, velocity):

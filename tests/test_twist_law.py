@@ -3,37 +3,24 @@
 import numpy as np
 import pytest
 
-from drake_push.model.shapes import Ellipse
 from drake_push.systems.differential_drive import linearise
 from drake_push.systems.robot_controller import (
     PHASE_PUSH,
     RAY_GATE,
     TWIST_FADE_SPEED,
     TWIST_HEADING_GAIN,
-    RobotController,
     commanded_twist,
     heading_servo,
     shared_slide,
 )
 
+from .conftest import differential_controller
+
 D = 0.01  # the e-puck default control point [m]
 
 
 def _controller(theta, kv=0.02):
-    contacts = Ellipse(0.5, 0.2).contact(np.asarray(theta, dtype=float), 0.05)
-    c = RobotController(
-        contacts,
-        period=1 / 128,
-        kp=0.5,
-        kv=kv,
-        max_speed=10.0,
-        standoff=0.1,
-        headings=True,
-        law="twist",
-        control_point=D,
-        friction=0.2,
-    )
-    return c, contacts
+    return differential_controller("twist", theta, kv=kv, control_point=D)
 
 
 def _unit(angle):
