@@ -614,7 +614,7 @@ class RobotController(LeafSystem):
             velocity = commanded_twist(
                 velocity,
                 self._desired_pose.Eval(context),
-                self._pose.Eval(context),
+                pose,
                 self._twist_gains,
             )
         headings = self._robot_headings.Eval(context) if self._law != "centre" else None
