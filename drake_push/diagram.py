@@ -313,6 +313,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             twist_gains=(c.position_bandwidth, c.orientation_bandwidth),
             control_point=scenario.robots.control_point,
             friction=scenario.friction.robot_object,
+            object_shape=a.shape if a.differential else None,
         ),
     )
     if a.differential:

@@ -66,10 +66,12 @@ class PlantRig:
 
 def differential_controller(law, theta, *, kv=0.02, control_point=0.01):
     """A RobotController for differential robots on the paper's ellipse (0.5 x 0.2 m,
-    5 cm robots) at contact angles ``theta`` [rad] under ``law``, and its contacts."""
+    5 cm robots) at contact angles ``theta`` [rad] under ``law``, and its contacts (the
+    places follow the robots along the ellipse, as in the loop)."""
     from drake_push.systems.robot_controller import RobotController
 
-    contacts = Ellipse(0.5, 0.2).contact(np.asarray(theta, dtype=float), 0.05)
+    shape = Ellipse(0.5, 0.2)
+    contacts = shape.contact(np.asarray(theta, dtype=float), 0.05)
     controller = RobotController(
         contacts,
         period=1 / 128,
@@ -81,5 +83,6 @@ def differential_controller(law, theta, *, kv=0.02, control_point=0.01):
         law=law,
         control_point=control_point,
         friction=0.2,
+        object_shape=shape,
     )
     return controller, contacts

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from drake_push.model.shapes import Ellipse
+from drake_push.model.polygon import Polygon
+from drake_push.model.shapes import Ellipse, nearest_places
 
 
 def test_perimeter_points_lie_on_the_ellipse_at_their_polar_angle(ellipse):
@@ -65,3 +66,34 @@ def test_circle_reduces_to_polar_frame():
 def test_bad_axes_are_rejected(a, b):
     with pytest.raises(ValueError, match="semi-axis"):
         Ellipse(a, b)
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [
+        Ellipse(0.5, 0.2),
+        Polygon([[0.2, 0.15], [-0.2, 0.15], [-0.2, -0.15], [0.2, -0.15]], corner_radius=0.01),
+    ],
+    ids=["ellipse", "box"],
+)
+def test_nearest_places_are_the_nearest_points_of_the_centres_curve(shape):
+    """nearest_places against a brute-force search of the robot centres' curve: points
+    a few centimetres along and off the curve from each start angle (the box's include
+    its rounded corners), and the arc-length limit."""
+    r = 0.05
+    rng = np.random.default_rng(3)
+    theta = rng.uniform(0.0, 2 * np.pi, 40)
+    g = shape.contact(theta, r)
+    speed = np.linalg.norm(g.dp_BR, axis=1)
+    along = shape.contact(theta + rng.uniform(-0.04, 0.04, 40) / speed, r)
+    q = along.p_BR + rng.uniform(-0.005, 0.01, 40)[:, None] * along.n  # off the curve
+    got = nearest_places(shape, theta, q, r, 0.06)
+    fine = np.linspace(0.0, 2 * np.pi, 200001)
+    curve = shape.contact(fine, r).p_BR
+    for k in range(40):
+        window = np.abs(np.angle(np.exp(1j * (fine - theta[k])))) < 0.12 / speed[k]
+        best = curve[window][np.argmin(np.linalg.norm(curve[window] - q[k], axis=1))]
+        found = shape.contact(got[k : k + 1], r).p_BR[0]
+        assert np.linalg.norm(found - q[k]) <= np.linalg.norm(best - q[k]) + 1e-6
+    limited = nearest_places(shape, theta, q, r, 0.01)
+    np.testing.assert_array_less(np.abs(limited - theta) * speed, 0.01 + 1e-12)

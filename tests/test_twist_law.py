@@ -3,15 +3,16 @@
 import numpy as np
 import pytest
 
+from drake_push.model.shapes import Ellipse
 from drake_push.systems.differential_drive import linearise
 from drake_push.systems.robot_controller import (
     PHASE_PUSH,
     RAY_GATE,
     TWIST_FADE_SPEED,
     TWIST_HEADING_GAIN,
+    TWIST_SLIDE_MAX,
     commanded_twist,
     heading_servo,
-    shared_slide,
 )
 
 from .conftest import differential_controller
@@ -59,13 +60,6 @@ def test_the_heading_servo_fades_below_its_speed():
     np.testing.assert_allclose(omega[0], 0.25 * TWIST_HEADING_GAIN * 0.1, rtol=1e-12)
 
 
-def test_the_shared_slide_is_the_part_every_robot_has():
-    np.testing.assert_allclose(shared_slide([-0.012, -0.004, -0.02], 0.03), -0.004)
-    np.testing.assert_allclose(shared_slide([0.05, 0.04], 0.03), 0.03)  # within the limit
-    assert shared_slide([0.01, -0.002, 0.01], 0.03) == 0.0  # not the same way round
-    assert shared_slide([0.01], 0.03) == 0.0  # one robot: its own
-
-
 def test_a_robot_at_its_place_moves_and_turns_with_the_object():
     """A robot at its place headed along its place's velocity, with no force to make, is
     commanded exactly that velocity and the object's turn rate."""
@@ -95,22 +89,37 @@ def test_the_motors_make_the_allocated_forces_part_along_the_heading():
     np.testing.assert_allclose(u[0], kv * (f_W @ h) * h, atol=1e-12)
 
 
-def test_a_shared_slide_keeps_the_team_at_its_contacts():
-    """Three robots slid 15 mm the same way along the object are at their (slid) places:
-    standing, with no force to make, they are commanded nothing. One robot slid that far
-    alone is off its ray, and the funnel takes it back out and round to it."""
+def test_a_place_follows_its_robot_along_the_object():
+    """A robot the object has slid 3 cm along (on the robot centres' curve) is at its
+    place: standing, with no force to make, it is commanded nothing, whichever way its
+    neighbours slid. Pressing, it presses along the normal where it is, not at the plan's
+    place. Slid further than TWIST_SLIDE_MAX, its place stops there: it is off its ray,
+    and the funnel takes it back out along the ray, towards the plan's place."""
     theta = np.array([5.0, 4.6, 4.2])
     c, contacts = _controller(theta)
-    pose, velocity, f = np.zeros(3), np.zeros(3), np.zeros(6)
-    slide = 1.5 * RAY_GATE
-    headings = np.arctan2(contacts.z[:, 1], contacts.z[:, 0])
+    shape = Ellipse(0.5, 0.2)
+    pose, velocity, f0 = np.zeros(3), np.zeros(3), np.zeros(6)
+    speed = np.linalg.norm(contacts.dp_BR, axis=1)  # [m/rad] along the centres' curve
 
-    def commands(shift):
-        p = contacts.p_BR + shift[:, None] * contacts.t
-        return c.commands(p, pose, velocity, f, PHASE_PUSH, headings=headings)
+    def slid(arc):
+        return shape.contact(theta + np.asarray(arc) / speed, 0.05)
 
-    np.testing.assert_allclose(commands(np.full(3, slide)), 0.0, atol=1e-12)
-    alone = commands(np.array([slide, 0.0, 0.0]))
-    np.testing.assert_allclose(alone[1:], 0.0, atol=1e-12)
-    assert alone[0] @ contacts.n[0] > 0  # out along its normal ...
-    assert alone[0] @ contacts.t[0] < 0  # ... and back towards its ray
+    for arc in ([0.03, 0.03, 0.03], [0.03, -0.02, 0.0]):
+        g = slid(arc)
+        heads = np.arctan2(g.z[:, 1], g.z[:, 0])
+        u = c.commands(g.p_BR, pose, velocity, f0, PHASE_PUSH, headings=heads)
+        np.testing.assert_allclose(u, 0.0, atol=1e-9)
+    g = slid([0.03, 0.0, 0.0])
+    out = g.p_BR + 0.003 * g.n  # robot 0 is also 3 mm outside the object, turned 0.5 rad
+    heads = np.arctan2(g.z[:, 1], g.z[:, 0]) + np.array([0.5, 0.0, 0.0])
+    f = np.array([0.0, 0.4, 0.0, 0.0, 0.0, 0.0])  # and has 0.4 N to make
+    u = c.commands(out, pose, velocity, f, PHASE_PUSH, headings=heads)
+    # it closes the gap along its normal where it is (the plan's is 0.025 rad away)
+    np.testing.assert_allclose(u[0, 0] * g.z[0, 1] - u[0, 1] * g.z[0, 0], 0.0, atol=1e-9)
+    assert u[0] @ g.z[0] > 0 and abs(contacts.z[0] @ g.t[0]) > 0.02
+    far = slid([TWIST_SLIDE_MAX + 1.5 * RAY_GATE, 0.0, 0.0])
+    u = c.commands(far.p_BR, pose, velocity, f0, PHASE_PUSH, headings=heads)
+    np.testing.assert_allclose(u[1:], 0.0, atol=1e-9)
+    stop = slid([TWIST_SLIDE_MAX, 0.0, 0.0])
+    assert u[0] @ stop.n[0] > 0  # out along its normal ...
+    assert u[0] @ stop.t[0] < 0  # ... and back towards its ray

@@ -255,3 +255,26 @@ class ContactGeometry:
         """Curvature of the robot centre's curve (the offset curve) [1/m]:
         ``turn_rate / |dp_BR|``, finite for every shape (at most ``1 / r``)."""
         return self.turn_rate / np.linalg.norm(self.dp_BR, axis=-1)
+
+
+def nearest_places(shape: Shape, theta, q_B, robot_radius: float, limit: float) -> np.ndarray:
+    """Contact angles (n,) [rad] of the points of the robot centres' curve (``p_BR``,
+    the boundary offset by ``robot_radius``) nearest the points ``q_B`` (n, 2) (B) [m],
+    each searched near its ``theta`` and at most ``limit`` [m] of arc length from it.
+
+    Three Gauss-Newton steps on ``|p_BR(a) - q|^2``, each ``da = (q - p_BR) . dp_BR /
+    |dp_BR|^2``: exact to far below a millimetre within a few centimetres of ``theta``
+    on a smooth curve, and at a polygon's rounded corner (its offset curve is a circle
+    of radius ``robot_radius`` there). The arc length is measured as ``|a - theta|``
+    times ``|dp_BR|`` at ``theta``."""
+    theta = np.asarray(theta, dtype=float)
+    q = np.asarray(q_B, dtype=float)
+    speed0 = np.linalg.norm(shape.contact(theta, robot_radius).dp_BR, axis=-1)
+    reach = limit / np.maximum(speed0, 1e-9)
+    a = theta.copy()
+    for _ in range(3):
+        g = shape.contact(a, robot_radius)
+        dp = g.dp_BR
+        step = np.sum((q - g.p_BR) * dp, axis=-1) / np.maximum(np.sum(dp * dp, axis=-1), 1e-12)
+        a = np.clip(a + step, theta - reach, theta + reach)
+    return a

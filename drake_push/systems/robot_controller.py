@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_push.model.dynamics import rotation, wrap_angle
-from drake_push.model.shapes import ContactGeometry, Shape
+from drake_push.model.shapes import ContactGeometry, Shape, nearest_places
 from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import DIFFERENTIAL_LAWS
 
@@ -31,7 +31,7 @@ TWIST_HEADING_GAIN = 20.0  # the heading servo's rate [1/s], in full from ...
 TWIST_FADE_SPEED = 0.01  # ... this speed of the robot's place up, in proportion below [m/s]
 TWIST_PLACE_GAIN = 0.1  # a robot's place error along the object made good at this rate [1/s]
 TWIST_PLACE_TILT = 0.17  # ... by tilting its heading at most this far off its place's motion [rad]
-SHARED_SLIDE_MAX = 0.03  # a team's shared slide along the object is followed up to this [m]
+TWIST_SLIDE_MAX = 0.06  # a robot's place follows it along the object up to this far [m]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -65,7 +65,8 @@ class _Geometry(NamedTuple):
     n_W: np.ndarray  # outward normals (n, 2)
     off_ray: np.ndarray  # distance from the normal ray (cross product with n_i) (n,) [m]
     near: np.ndarray  # off_ray < RAY_GATE: at the contact (n,)
-    shared: np.ndarray | float = 0.0  # law "twist": target less the place (n, 2) [m]
+    t_W: np.ndarray  # tangents (CCW) (n, 2)
+    shared: np.ndarray | float = 0.0  # law "twist": target less the plan's place (n, 2) [m]
 
 
 def desired_headings(contact_velocities, n_W) -> np.ndarray:
@@ -105,17 +106,6 @@ def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
     error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
     error[2] = wrap_angle(error[2])
     return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
-
-
-def shared_slide(along, limit: float) -> float:
-    """The part of the robots' place errors ``along`` the object (n,) [m] that every robot
-    shares: the one nearest zero when all lie the same way round, else 0; within
-    ``+-limit`` [m]. A no-slip team can make a shared slide good only by sliding all
-    together, against the orientation loop; law "twist" follows it instead."""
-    along = np.asarray(along, dtype=float)
-    if len(along) < 2 or not (np.all(along > 0) or np.all(along < 0)):
-        return 0.0
-    return float(np.clip(along[np.argmin(np.abs(along))], -limit, limit))
 
 
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
@@ -235,9 +225,11 @@ class RobotController(LeafSystem):
       shorter turn, against it, driving backwards), pressing with ``K_VR (f_ci . h)``
       (the allocated force's part along the heading), the robot's own place error made
       good by tilting the heading (``TWIST_PLACE_GAIN``, at most ``TWIST_PLACE_TILT``),
-      and the places following the team's shared slide along the object
-      (:func:`shared_slide`, up to ``SHARED_SLIDE_MAX``) so that only each robot's own
-      part of its place error counts against its ray gate;
+      and each place following its robot along the object (``object_shape``: the
+      nearest point of the robot centres' curve, at most ``TWIST_SLIDE_MAX`` from the
+      plan's, :func:`~drake_push.model.shapes.nearest_places`), so that a robot the
+      object has slid along keeps its contact, its gap and its normal measured where it
+      is, while the tilt above brings it back to the plan's place;
     - ``centre``: ``u_i`` as above, for the robot's centre, applied to the
       linearised point ``B = p + d h`` (``d = control_point``, ``h`` the heading from the
       ``robot_headings`` input);
@@ -302,6 +294,7 @@ class RobotController(LeafSystem):
         twist_gains=(1.0, 1.0),
         control_point: float = 0.0,
         friction: float = 0.2,
+        object_shape: Shape | None = None,
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
@@ -312,10 +305,13 @@ class RobotController(LeafSystem):
         object's): follow the supervisor's contacts and re-position after a robot loss,
         along paths ``reposition = (standoff [m], speed [m/s])``; ``twist_gains`` =
         ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist"),
-        ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist"). See the
-        class docstring."""
+        ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist");
+        ``object_shape``: law "twist" lets each place follow its robot along this shape
+        (:func:`~drake_push.model.shapes.nearest_places`). See the class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
+        self._object_shape = object_shape
+        self._theta = np.asarray(contacts.theta, dtype=float)  # the places' angles in use
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
         self._path_memo = (None, None)
         self._p_BR = np.asarray(contacts.p_BR)
@@ -405,17 +401,26 @@ class RobotController(LeafSystem):
         r_W = self._p_BR @ R_o.T
         target = pose[:2] + r_W
         n_W = self._n_B @ R_o.T
-        offset = p - target
+        t_W = self._t_B @ R_o.T
         shared = 0.0
-        if pushing and self._law == "twist":
-            # the team's shared slide along the object: the places follow it, and only each
-            # robot's own part of its place error counts against its ray
-            t_W = self._t_B @ R_o.T
-            shared = shared_slide(np.sum(offset * t_W, axis=1), SHARED_SLIDE_MAX) * t_W
+        if pushing and self._law == "twist" and self._object_shape is not None:
+            # each robot's place follows it along the object (up to TWIST_SLIDE_MAX): its
+            # contact is where it is, and its gap, normal and tangent are measured there
+            angles = nearest_places(
+                self._object_shape,
+                self._theta,
+                (p - pose[:2]) @ R_o,
+                self._radius,
+                TWIST_SLIDE_MAX,
+            )
+            geo = self._object_shape.contact(angles, self._radius)
+            r_W = geo.p_BR @ R_o.T
+            shared = pose[:2] + r_W - target
             target = target + shared
-            offset = p - target
+            n_W, t_W = geo.n @ R_o.T, geo.t @ R_o.T
+        offset = p - target
         off_ray = np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0])
-        return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE, shared)
+        return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE, t_W, shared)
 
     def commands(
         self, positions, pose, velocity, forces, phase, keep=None, headings=None
@@ -430,7 +435,7 @@ class RobotController(LeafSystem):
         """The saturated commands (n, 2) and the part of them that presses rather than
         moves, ``K_VR R_o R_ci f_ci - w_i n_i`` (n, 2): a robot in sticking contact that
         presses as commanded moves at ``u_i`` less that (its *expected velocity*)."""
-        p, R_o, r_W, target, n_W, off_ray, near, _ = g
+        p, R_o, r_W, target, n_W, off_ray, near = g[:7]
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
@@ -478,11 +483,10 @@ class RobotController(LeafSystem):
         place adds ``K_PR`` times the gap along the normal and, from ``CONTACT_SLACK`` out,
         presses along the normal too.
         """
-        p, R_o, target, n_W, near = g.p, g.R_o, g.target, g.n_W, g.near
-        t_W = self._t_B @ R_o.T
+        p, target, n_W, near, t_W = g.p, g.target, g.n_W, g.near, g.t_W
         z_W = -n_W
         e = target - p
-        e_t = np.sum((e - g.shared) * t_W, axis=1)  # from the place (law "twist": unshifted)
+        e_t = np.sum((e - g.shared) * t_W, axis=1)  # from the plan's place
         # the place correction turns the robot only (its part across the heading): along
         # the heading it would change the forward speed, i.e. the motors' force
         h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
@@ -535,6 +539,7 @@ class RobotController(LeafSystem):
             return
         geo = self._shape.contact(np.where(np.isfinite(angles), angles, 0.0), self._radius)
         self._p_BR, self._t_B, self._n_B = geo.p_BR, geo.t, geo.n
+        self._theta = np.asarray(geo.theta, dtype=float)
         self._contacts_key = key
 
     def _path(self, start, end) -> RepositioningPath:
