@@ -9,10 +9,12 @@ from drake_push.systems.robot_controller import (
     PHASE_PUSH,
     RAY_GATE,
     TWIST_FADE_SPEED,
+    TWIST_FOLLOW_ANGLE,
     TWIST_HEADING_GAIN,
     TWIST_SLIDE_MAX,
     commanded_twist,
     heading_servo,
+    motion_angles,
 )
 
 from .conftest import differential_controller
@@ -123,3 +125,44 @@ def test_a_place_follows_its_robot_along_the_object():
     stop = slid([TWIST_SLIDE_MAX, 0.0, 0.0])
     assert u[0] @ stop.n[0] > 0  # out along its normal ...
     assert u[0] @ stop.t[0] < 0  # ... and back towards its ray
+
+
+def test_motion_angles_against_closed_forms():
+    """gamma* of a translation along the inward normal is 0, along the tangent 90 deg;
+    a spin about the object's origin moves a point at p along J p."""
+    shape = Ellipse(0.5, 0.2)
+    g = shape.contact(np.array([0.3, 2.0, 4.4]), 0.05)
+    R = np.array([[np.cos(0.7), -np.sin(0.7)], [np.sin(0.7), np.cos(0.7)]])
+    for i in range(3):
+        for direction, want in ((g.z[i], 0.0), (g.t[i], np.pi / 2), (-g.t[i], np.pi / 2)):
+            v = np.r_[R @ direction * 0.04, 0.0]
+            got = motion_angles(v, R, g.p_BR[i : i + 1], g.t[i : i + 1], g.z[i : i + 1])
+            np.testing.assert_allclose(got, want, atol=1e-12)
+    p = g.p_BR
+    spin = np.stack([-p[:, 1], p[:, 0]], axis=1)  # J p, in B
+    want = np.abs(np.arctan2(np.sum(spin * g.t, 1), np.sum(spin * g.z, 1)))
+    np.testing.assert_allclose(motion_angles([0, 0, 0.3], R, p, g.t, g.z), want, atol=1e-12)
+
+
+def test_a_place_does_not_follow_into_a_steeper_motion():
+    """The object translating at 69 deg from robot 0's normal (past TWIST_FOLLOW_ANGLE):
+    robot 0 slid 3 cm towards where its place moves still further from the normal keeps
+    the plan's place (it is off its ray: the funnel takes it back); slid 3 cm the other
+    way (less steep), or with the object standing, its place follows it (it is at its
+    contact)."""
+    theta = np.array([4.0])
+    c, contacts = _controller(theta)
+    shape = Ellipse(0.5, 0.2)
+    speed = np.linalg.norm(contacts.dp_BR[0])
+    a = 1.2
+    v = np.r_[0.04 * (np.cos(a) * contacts.z[0] + np.sin(a) * contacts.t[0]), 0.0]
+    seen = set()
+    for arc in (0.03, -0.03):
+        g = shape.contact(theta + arc / speed, 0.05)
+        angle = motion_angles(v, np.eye(2), g.p_BR, g.t, g.z)[0]
+        steep = angle > TWIST_FOLLOW_ANGLE and angle > a
+        seen.add(bool(steep))
+        near = c._geometry(g.p_BR, np.zeros(3), True, v).near[0]
+        assert near != steep
+        assert c._geometry(g.p_BR, np.zeros(3), True, np.zeros(3)).near[0]
+    assert seen == {True, False}  # the case covers both sides

@@ -31,7 +31,9 @@ TWIST_HEADING_GAIN = 20.0  # the heading servo's rate [1/s], in full from ...
 TWIST_FADE_SPEED = 0.01  # ... this speed of the robot's place up, in proportion below [m/s]
 TWIST_PLACE_GAIN = 0.1  # a robot's place error along the object made good at this rate [1/s]
 TWIST_PLACE_TILT = 0.17  # ... by tilting its heading at most this far off its place's motion [rad]
-TWIST_SLIDE_MAX = 0.06  # a robot's place follows it along the object up to this far [m]
+TWIST_SLIDE_MAX = 0.06  # a robot's place follows it along the object up to this far [m] ...
+TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
+# (65 deg) and further than at the plan's place [rad]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -82,6 +84,14 @@ def contact_velocities(velocity, r_W) -> np.ndarray:
     (relative to the object's origin, W) when the object moves at ``[v_x, v_y, omega]``."""
     v = np.asarray(velocity, dtype=float)
     return v[:2] + v[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+
+
+def motion_angles(velocity, R_o, p_BR, t_B, z_B) -> np.ndarray:
+    """``|gamma*|`` (n,) [rad]: the angle from each inward normal ``z_B`` (B) of the
+    velocity of the object's point ``p_BR`` (B), the object turned by ``R_o`` and moving
+    at ``velocity`` (W) [m/s, m/s, rad/s]; ``t_B`` the tangents (SPEC 11.1)."""
+    v = contact_velocities(velocity, np.asarray(p_BR) @ R_o.T) @ R_o  # in B
+    return np.abs(np.arctan2(np.sum(v * t_B, axis=1), np.sum(v * z_B, axis=1)))
 
 
 def start_headings(pose, p_BR, n_B, start_velocity) -> np.ndarray:
@@ -229,7 +239,10 @@ class RobotController(LeafSystem):
       nearest point of the robot centres' curve, at most ``TWIST_SLIDE_MAX`` from the
       plan's, :func:`~drake_push.model.shapes.nearest_places`), so that a robot the
       object has slid along keeps its contact, its gap and its normal measured where it
-      is, while the tilt above brings it back to the plan's place;
+      is, while the tilt above brings it back to the plan's place; but a place does not
+      follow into where its motion is further than ``TWIST_FOLLOW_ANGLE`` from its
+      normal and further than at the plan's place (:func:`motion_angles`): there the
+      robot keeps the plan's place, and leaving its ray, is taken back to it;
     - ``centre``: ``u_i`` as above, for the robot's centre, applied to the
       linearised point ``B = p + d h`` (``d = control_point``, ``h`` the heading from the
       ``robot_headings`` input);
@@ -394,7 +407,7 @@ class RobotController(LeafSystem):
     def get_desired_headings_output_port(self):
         return self._headings_output
 
-    def _geometry(self, positions, pose, pushing: bool = False) -> _Geometry:
+    def _geometry(self, positions, pose, pushing: bool = False, velocity=None) -> _Geometry:
         """Where the robots are against their places on the object (one pass per tick)."""
         p = np.reshape(positions, (self._n, 2))
         R_o = rotation(pose[2])
@@ -414,6 +427,16 @@ class RobotController(LeafSystem):
                 TWIST_SLIDE_MAX,
             )
             geo = self._object_shape.contact(angles, self._radius)
+            if velocity is not None:
+                # ... but not into where its motion turns past TWIST_FOLLOW_ANGLE from the
+                # normal (towards 90 deg a no-slip robot slides ever faster: SPEC 11.1)
+                steep = motion_angles(velocity, R_o, geo.p_BR, geo.t, geo.z)
+                plan = motion_angles(velocity, R_o, self._p_BR, self._t_B, -self._n_B)
+                back = (steep > TWIST_FOLLOW_ANGLE) & (steep > plan)
+                if np.any(back):
+                    geo = self._object_shape.contact(
+                        np.where(back, self._theta, angles), self._radius
+                    )
             r_W = geo.p_BR @ R_o.T
             shared = pose[:2] + r_W - target
             target = target + shared
@@ -428,7 +451,7 @@ class RobotController(LeafSystem):
         """The (n, 2) saturated velocity commands for the given inputs (W) [m/s];
         ``keep`` are the contact keeper's extra inward speeds (n,) [m/s], ``headings``
         the differential robots' (n,) [rad] (the laws "at_b" and "heading")."""
-        g = self._geometry(positions, pose, phase >= PHASE_PUSH)
+        g = self._geometry(positions, pose, phase >= PHASE_PUSH, velocity)
         return self._commands_and_pressing(g, velocity, forces, phase, keep, headings)[0]
 
     def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep, headings=None):
@@ -597,7 +620,15 @@ class RobotController(LeafSystem):
     def _update_push(self, context, discrete_state, phase, working):
         """The approach and push law of the class docstring (``working``: None = all)."""
         pose = self._pose.Eval(context)
-        g = self._geometry(self._positions.Eval(context), pose, phase >= PHASE_PUSH)
+        velocity = self._velocity.Eval(context)
+        if self._law == "twist":
+            velocity = commanded_twist(
+                velocity,
+                self._desired_pose.Eval(context),
+                pose,
+                self._twist_gains,
+            )
+        g = self._geometry(self._positions.Eval(context), pose, phase >= PHASE_PUSH, velocity)
         forces = self._forces.Eval(context)
         keep = None
         if self._keep_rate > 0:
@@ -613,14 +644,6 @@ class RobotController(LeafSystem):
                 damping=damping,
                 dt=self._period,
                 active=g.near & (phase >= PHASE_PUSH),
-            )
-        velocity = self._velocity.Eval(context)
-        if self._law == "twist":
-            velocity = commanded_twist(
-                velocity,
-                self._desired_pose.Eval(context),
-                pose,
-                self._twist_gains,
             )
         headings = self._robot_headings.Eval(context) if self._law != "centre" else None
         u, pressing = self._commands_and_pressing(g, velocity, forces, phase, keep, headings)
