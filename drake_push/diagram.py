@@ -18,6 +18,13 @@ feed the allocator and the robot controller, and it reads the robot controller's
 ``expected_velocities`` and the robots' velocities. ``drop_robot`` inserts an
 :class:`~drake_push.systems.robot_loss.ActuatorFailure` before the robots' servos.
 
+The plant side sits behind a **station** (the seam of Drake's ``hardware_sim``): the
+controller (estimator, supervisor, wrench law, allocator, robot law) is built against
+the ports a station gives, :class:`PlantStation` (the ``MultibodyPlant``, the default)
+or :class:`~drake_push.hardware.station.HardwareStation` (LCM to real robots, or to the
+fake hardware process). A station adds, in this order, its world, the object's
+measured pose, the robots' state, the robots' actuation and the force measurement.
+
 Measurement path, sensor to estimator: ``ObjectPoseSensor`` (true pose; NaN during an
 injected dropout), then, only when configured, Gaussian noise (``controller.pose_noise_*``),
 then :class:`~drake_push.systems.sensor_faults.PoseSensorFaults` (``controller.pose_rate``:
@@ -29,6 +36,7 @@ no systems, so the default diagram is the fault-free one.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common import RandomDistribution
@@ -94,7 +102,7 @@ class PushingDiagram:
     """The built diagram and handles to its parts."""
 
     diagram: Diagram
-    plant_handles: PlantHandles
+    plant_handles: PlantHandles | None  # None behind a hardware station
     task: Task
     theta: np.ndarray
     systems: dict  # name -> LeafSystem
@@ -102,7 +110,7 @@ class PushingDiagram:
 
     @property
     def plant(self):
-        return self.plant_handles.plant
+        return None if self.plant_handles is None else self.plant_handles.plant
 
 
 def check_theta(scenario: Scenario, theta) -> np.ndarray:
@@ -125,9 +133,18 @@ def check_theta(scenario: Scenario, theta) -> np.ndarray:
     return theta
 
 
+class RobotStatePorts(NamedTuple):
+    """The robots' state as a station gives it (W): ``positions`` (2n) [m], ``velocities``
+    (2n) [m/s] and, for differential robots, ``headings`` (n) [rad] (None otherwise)."""
+
+    positions: object  # OutputPort
+    velocities: object
+    headings: object | None
+
+
 class _Assembly:
     """What the parts of :func:`build_diagram` share: the builder, the named systems, the
-    scenario's derived quantities and the plant."""
+    scenario's derived quantities and the plant (None behind a hardware station)."""
 
     def __init__(self, scenario: Scenario, theta: np.ndarray, schedule, task: Task):
         self.scenario, self.theta, self.schedule, self.task = scenario, theta, schedule, task
@@ -137,8 +154,7 @@ class _Assembly:
         self.shape = make_shape(scenario.object)
         self.contacts = self.shape.contact(theta, scenario.robots.radius)
         self.builder = DiagramBuilder()
-        self.handles = add_pushing_plant(self.builder, scenario)
-        self.plant = self.handles.plant
+        self.handles = self.plant = None  # a PlantStation's add_world sets them
         self.systems = {}
 
     def add(self, name, system):
@@ -151,8 +167,8 @@ class _Assembly:
 
 
 def _add_sensing(a: _Assembly, pose_dropout):
-    """The measurement path, sensor to estimator (module docstring): returns the pose
-    sensor and the estimator."""
+    """The plant's measurement path, sensor to the estimator's input (module docstring):
+    returns the true and the measured pose output ports."""
     c, period = a.c, a.period
     true_pose = a.add("object_pose_sensor", ObjectPoseSensor(dropout=pose_dropout))
     a.connect(
@@ -174,6 +190,13 @@ def _add_sensing(a: _Assembly, pose_dropout):
         faults = a.add("pose_sensor_faults", PoseSensorFaults(period, every=every, delay=delay))
         a.connect(measured, faults.get_measured_pose_input_port())
         measured = faults.get_delivered_pose_output_port()
+    return true_pose.get_pose_output_port(), measured
+
+
+def _add_estimator(a: _Assembly, measured):
+    """The object's state estimator on the ``measured`` pose port (NaN: no measurement)."""
+    c, period = a.c, a.period
+    every, delay = pose_fault_ticks(c)  # rate and delay in whole control ticks
     estimator = a.add(
         "object_state_estimator",
         ObjectStateEstimator(
@@ -185,7 +208,7 @@ def _add_sensing(a: _Assembly, pose_dropout):
         ),
     )
     a.connect(measured, estimator.get_measured_pose_input_port())
-    return true_pose, estimator
+    return estimator
 
 
 def _add_robot_state(a: _Assembly):
@@ -242,12 +265,12 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
         ),
     )
     follow = loss is not None or a.schedule is not None  # the contacts in use can change
-    a.connect(positions.get_output_port(), supervisor.get_robot_positions_input_port())
+    a.connect(positions, supervisor.get_robot_positions_input_port())
     a.connect(
         estimator.get_estimated_pose_output_port(), supervisor.get_estimated_pose_input_port()
     )
     if a.differential:
-        a.connect(headings.get_output_port(), supervisor.get_robot_headings_input_port())
+        a.connect(headings, supervisor.get_robot_headings_input_port())
     return supervisor, follow, loss is not None
 
 
@@ -256,7 +279,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     (eq. 12-14) and the robot law (eq. 15), connected; returns ``(source, wrench,
     allocator, robots)``."""
     scenario, c, n, period = a.scenario, a.c, a.n, a.period
-    _, positions, velocities, headings = robot_state
+    positions, velocities, headings = robot_state
     gains = derive_gains(scenario, a.contacts)
     source = a.add("task_trajectory_source", TaskTrajectorySource(a.task))
     a.connect(supervisor.get_task_start_time_output_port(), source.get_task_start_time_input_port())
@@ -316,9 +339,9 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
         ),
     )
     if a.differential:
-        a.connect(headings.get_output_port(), robots.get_robot_headings_input_port())
-    a.connect(positions.get_output_port(), robots.get_robot_positions_input_port())
-    a.connect(velocities.get_output_port(), robots.get_robot_velocities_input_port())
+        a.connect(headings, robots.get_robot_headings_input_port())
+    a.connect(positions, robots.get_robot_positions_input_port())
+    a.connect(velocities, robots.get_robot_velocities_input_port())
     a.connect(estimator.get_estimated_pose_output_port(), robots.get_estimated_pose_input_port())
     a.connect(source.get_desired_velocity_output_port(), robots.get_desired_velocity_input_port())
     a.connect(source.get_desired_pose_output_port(), robots.get_desired_pose_input_port())
@@ -343,7 +366,7 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities
             robots.get_expected_velocities_output_port(),
             supervisor.get_expected_velocities_input_port(),
         )
-        a.connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
+        a.connect(velocities, supervisor.get_robot_velocities_input_port())
 
 
 def add_differential_drive(
@@ -445,6 +468,53 @@ def _add_logging(a: _Assembly, sources: dict, follow: bool) -> dict:
     return loggers
 
 
+class PlantStation:
+    """The simulated side of the station seam (module docstring): the ``MultibodyPlant``
+    (:func:`~drake_push.sim.plant.add_pushing_plant`) with its pose sensor and sensing
+    faults, the robots' plant state, their servos (and wheels) and the contact meter.
+
+    Args:
+        pose_dropout: optional ``(t0, t1)`` during which the pose measurement is NaN.
+        drop_robot: optional ``(i, tau)``: robot i's actuators die at task time tau.
+    """
+
+    def __init__(self, *, pose_dropout=None, drop_robot=None):
+        self._pose_dropout, self._drop_robot = pose_dropout, drop_robot
+        self._robot_state = None
+
+    def add_world(self, a: _Assembly) -> None:
+        a.handles = add_pushing_plant(a.builder, a.scenario)
+        a.plant = a.handles.plant
+
+    def add_measurement(self, a: _Assembly):
+        """``(true_pose, measured_pose)`` output ports (W; measured NaN when none)."""
+        return _add_sensing(a, self._pose_dropout)
+
+    def add_robot_state(self, a: _Assembly) -> RobotStatePorts:
+        self._robot_state = _add_robot_state(a)
+        _, positions, velocities, headings = self._robot_state
+        return RobotStatePorts(
+            positions.get_output_port(),
+            velocities.get_output_port(),
+            None if headings is None else headings.get_output_port(),
+        )
+
+    def add_actuation(self, a: _Assembly, robots, supervisor):
+        """The robot controller's commands to the servos; returns the wheel speeds'
+        output port (differential robots) or None."""
+        linearization = _add_actuation(a, robots, supervisor, self._robot_state, self._drop_robot)
+        return None if linearization is None else linearization.get_wheel_speeds_output_port()
+
+    def add_force_measurement(self, a: _Assembly):
+        """``(achieved_forces, max_penetration)`` output ports, from the contact results."""
+        meter = a.add(
+            "contact_force_meter",
+            ContactForceMeter(a.plant, a.handles.object_body, a.handles.robot_bodies),
+        )
+        a.connect(a.plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+        return meter.get_robot_forces_output_port(), meter.get_max_penetration_output_port()
+
+
 def build_diagram(
     scenario: Scenario,
     theta,
@@ -452,10 +522,12 @@ def build_diagram(
     task: Task | None = None,
     pose_dropout: tuple[float, float] | None = None,
     drop_robot: tuple[int, float] | None = None,
+    station=None,
 ) -> PushingDiagram:
     """Builds plant + controller for contact angles ``theta``, one part per concern:
-    the plant (:func:`~drake_push.sim.plant.add_pushing_plant`), sensing and estimation
-    (:func:`_add_sensing`), the robots' state (:func:`_add_robot_state`), supervision
+    the station's world (:func:`~drake_push.sim.plant.add_pushing_plant` for the
+    default :class:`PlantStation`), sensing (:func:`_add_sensing`) and estimation
+    (:func:`_add_estimator`), the robots' state (:func:`_add_robot_state`), supervision
     (:func:`_add_supervisor`), the paper's controller (:func:`_add_control`), the contact
     set in use (:func:`_connect_contact_set`), actuation and faults
     (:func:`_add_actuation`), the contact meter and logging (:func:`_add_logging`).
@@ -469,6 +541,9 @@ def build_diagram(
         pose_dropout: optional ``(t0, t1)`` during which the pose measurement is NaN.
         drop_robot: optional ``(i, tau)``: robot i's actuators die at task time tau
             (:class:`~drake_push.systems.robot_loss.ActuatorFailure`).
+        station: what the controller drives: None = a :class:`PlantStation` (with
+            ``pose_dropout`` and ``drop_robot``), or e.g. a
+            :class:`~drake_push.hardware.station.HardwareStation`.
 
     Returns:
         A :class:`PushingDiagram`. The diagram exports the output ports
@@ -486,53 +561,53 @@ def build_diagram(
         theta = theta[0]
     task = task or make_task(scenario.task)
     a = _Assembly(scenario, theta, schedule, task)
+    if station is None:
+        station = PlantStation(pose_dropout=pose_dropout, drop_robot=drop_robot)
+    station.add_world(a)
 
-    true_pose, estimator = _add_sensing(a, pose_dropout)
-    robot_state = _add_robot_state(a)
-    _, positions, velocities, headings = robot_state
+    true_pose, measured_pose = station.add_measurement(a)
+    estimator = _add_estimator(a, measured_pose)
+    robot_state = station.add_robot_state(a)
+    positions, velocities, headings = robot_state
     supervisor, follow, loss = _add_supervisor(a, estimator, positions, headings)
     source, wrench, allocator, robots = _add_control(a, estimator, supervisor, follow, robot_state)
     if follow:
         _connect_contact_set(a, supervisor, allocator, robots, velocities, loss)
-    linearization = _add_actuation(a, robots, supervisor, robot_state, drop_robot)
-    meter = a.add(
-        "contact_force_meter",
-        ContactForceMeter(a.plant, a.handles.object_body, a.handles.robot_bodies),
-    )
-    a.connect(a.plant.get_contact_results_output_port(), meter.get_contact_results_input_port())
+    wheel_speeds = station.add_actuation(a, robots, supervisor)
+    achieved_forces, max_penetration = station.add_force_measurement(a)
 
     sources = {
         "desired_pose": source.get_desired_pose_output_port(),
-        "true_pose": true_pose.get_pose_output_port(),
+        "true_pose": true_pose,
         "estimated_pose": estimator.get_estimated_pose_output_port(),
         "estimated_velocity": estimator.get_estimated_velocity_output_port(),
-        "robot_positions": positions.get_output_port(),
+        "robot_positions": positions,
         "velocity_commands": robots.get_velocity_commands_output_port(),
         "commanded_forces": allocator.get_contact_forces_output_port(),
-        "achieved_forces": meter.get_robot_forces_output_port(),
+        "achieved_forces": achieved_forces,
         "desired_body_wrench": wrench.get_desired_body_wrench_output_port(),
         "wrench_residual": allocator.get_wrench_residual_output_port(),
         "phase": supervisor.get_phase_output_port(),
         "task_start_time": supervisor.get_task_start_time_output_port(),
         "allocator_failures": allocator.get_allocator_failures_output_port(),
         "rejected_measurements": estimator.get_rejected_measurements_output_port(),
-        "max_penetration": meter.get_max_penetration_output_port(),
+        "max_penetration": max_penetration,
     }
     if follow:
         sources["contact_events"] = supervisor.get_contact_events_output_port()
         sources["contact_angles"] = supervisor.get_contact_angles_output_port()
     if a.differential:
-        sources["robot_headings"] = headings.get_output_port()
-        sources["wheel_speeds"] = linearization.get_wheel_speeds_output_port()
+        sources["robot_headings"] = headings
+        sources["wheel_speeds"] = wheel_speeds
     loggers = _add_logging(a, sources, follow)
 
     builder = a.builder
-    builder.ExportOutput(true_pose.get_pose_output_port(), "object_pose")
+    builder.ExportOutput(true_pose, "object_pose")
     builder.ExportOutput(source.get_desired_pose_output_port(), "desired_pose")
-    builder.ExportOutput(positions.get_output_port(), "robot_positions")
+    builder.ExportOutput(positions, "robot_positions")
     builder.ExportOutput(robots.get_velocity_commands_output_port(), "velocity_commands")
     builder.ExportOutput(allocator.get_contact_forces_output_port(), "contact_forces")
-    builder.ExportOutput(meter.get_robot_forces_output_port(), "achieved_forces")
+    builder.ExportOutput(achieved_forces, "achieved_forces")
     diagram = builder.Build()
     diagram.set_name(f"drake_push_{scenario.name or 'scenario'}")
     return PushingDiagram(diagram, a.handles, task, theta, a.systems, loggers)
