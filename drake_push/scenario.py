@@ -239,6 +239,48 @@ class TruthConfig:
 
 
 @dataclass
+class HardwareConfig:
+    """The robots and motion capture behind LCM (``drake-push run --hardware``,
+    :mod:`drake_push.hardware`): the channels, the watchdog and the wall clock's pace.
+
+    Every tracked body has its own pose channel (``drake_push_lcm.pose2d_t``: the object
+    and each robot), every robot its own command channel (``wheel_command_t`` for
+    differential robots, ``velocity_command_t`` for holonomic ones), see
+    ``drake_push/hardware/lcmtypes/``. Empty channel lists mean the default names
+    ``PUSH_ROBOT_<i>_POSE`` and ``PUSH_ROBOT_<i>_COMMAND``, ``i`` from 0.
+    """
+
+    lcm_url: str = ""  # "" = LCM's default (LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
+    object_channel: str = "PUSH_OBJECT_POSE"  # the object's pose channel
+    robot_pose_channels: list[str] = field(default_factory=list)  # one per robot; [] = defaults
+    command_channels: list[str] = field(default_factory=list)  # one per robot; [] = defaults
+    # the watchdog: a pose stream whose newest valid pose is older than this stops every
+    # robot (zero commands) and ends the run [s of the scenario's time]
+    max_pose_age: float = 0.1
+    startup_timeout: float = 10.0  # every pose stream must deliver within this [s, wall]
+    start_tolerance: float = 0.05  # the object must start this near the task's start [m]
+    start_orientation_tolerance: float = 0.2  # ... and turned this near it [rad]
+    # the wall clock's pace, the same in the controller and the fake hardware: 1 = real
+    # time, 0.5 = every second of the scenario takes 2 s [-], in (0, 1]
+    rate: float = 1.0
+    # the fake hardware (and a robot driver): a robot whose newest command is older than
+    # this stops [s of the scenario's time]
+    command_timeout: float = 0.1
+
+
+def robot_pose_channels(s: "Scenario") -> list[str]:
+    """The robots' pose channels: ``hardware.robot_pose_channels`` or the defaults."""
+    names = s.hardware.robot_pose_channels
+    return list(names) if names else [f"PUSH_ROBOT_{i}_POSE" for i in range(s.robots.count)]
+
+
+def command_channels(s: "Scenario") -> list[str]:
+    """The robots' command channels: ``hardware.command_channels`` or the defaults."""
+    names = s.hardware.command_channels
+    return list(names) if names else [f"PUSH_ROBOT_{i}_COMMAND" for i in range(s.robots.count)]
+
+
+@dataclass
 class Scenario:
     """Everything one run needs."""
 
@@ -252,6 +294,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
     truth: TruthConfig = field(default_factory=TruthConfig)  # the plant's true parameters
+    hardware: HardwareConfig = field(default_factory=HardwareConfig)  # run --hardware (LCM)
     baseline_theta: list[float] = field(default_factory=list)  # non-optimised Theta [rad]
     paper_theta: list[float] = field(default_factory=list)  # the paper's Theta*, for reports [rad]
 
@@ -382,8 +425,19 @@ def load_scenario(name_or_path: str | None = None, *, data: str | None = None) -
 
 def dump_scenario(scenario: Scenario) -> str:
     """The resolved scenario as YAML (``object.inertia: null``, the lamina's, written out:
-    ``yaml_dump_typed`` omits a None, which would load back as the default 0.0072)."""
+    ``yaml_dump_typed`` omits a None, which would load back as the default 0.0072). A
+    ``hardware`` section at its defaults is left out (it loads back the same), so the
+    dump of a simulated scenario, e.g. a campaign's identity, is what it was before the
+    section existed."""
     text = yaml_dump_typed(scenario)
+    if scenario.hardware == HardwareConfig():  # the top-level block, up to the next key
+        lines, kept, inside = text.splitlines(keepends=True), [], False
+        for line in lines:
+            if not line.startswith((" ", "-")):
+                inside = line.startswith("hardware:")
+            if not inside:
+                kept.append(line)
+        text = "".join(kept)
     if scenario.object.inertia is None:
         data = yaml.safe_load(text)
         data.setdefault("object", {})["inertia"] = None
@@ -634,6 +688,7 @@ def validate(s: Scenario) -> None:
             f"got {p.wheel_lateral_stiffness}",
         )
     _validate_truth(s)
+    _validate_hardware(s)
     _non_negative("controller.pose_delay", c.pose_delay, "s")
     if c.pose_delay > 10.0:
         raise ConfigError("controller.pose_delay", f"must be in [0, 10] s, got {c.pose_delay}")
@@ -725,3 +780,46 @@ def _validate_truth(s: Scenario) -> None:
         raise ConfigError(
             "truth.floor_patches.size", f"must be 0 (uniform) or >= 0.02 m, got {p.size}"
         )
+
+
+def _validate_hardware(s: Scenario) -> None:
+    h, n = s.hardware, s.robots.count
+    if not isinstance(h.lcm_url, str) or any(ch.isspace() for ch in h.lcm_url):
+        raise ConfigError(
+            "hardware.lcm_url", f"must be an LCM URL without spaces, got {h.lcm_url!r}"
+        )
+    for name in ("robot_pose_channels", "command_channels"):
+        given = getattr(h, name)
+        if given and len(given) != n:
+            raise ConfigError(
+                f"hardware.{name}",
+                f"must name robots.count = {n} channels (or be [] for the defaults), "
+                f"got {len(given)}",
+            )
+    channels = [h.object_channel, *robot_pose_channels(s), *command_channels(s)]
+    for channel in channels:
+        if not channel or any(ch.isspace() for ch in channel):
+            raise ConfigError(
+                "hardware", f"channel names must be non-empty, no spaces: {channel!r}"
+            )
+    if len(set(channels)) != len(channels):
+        raise ConfigError(
+            "hardware", f"every pose and command channel must have its own name, got {channels}"
+        )
+    _positive("hardware.max_pose_age", h.max_pose_age, "s")
+    interval = 1.0 / s.controller.pose_rate if s.controller.pose_rate > 0 else 0.0
+    least = 2 * s.controller.period + interval + s.controller.pose_delay
+    if h.max_pose_age < least:
+        raise ConfigError(
+            "hardware.max_pose_age",
+            f"must be at least two control periods plus the pose interval and delay, "
+            f"{least:.4g} s (else fresh poses trip the watchdog), got {h.max_pose_age}",
+        )
+    _positive("hardware.startup_timeout", h.startup_timeout, "s")
+    _positive("hardware.start_tolerance", h.start_tolerance, "m")
+    _positive("hardware.start_orientation_tolerance", h.start_orientation_tolerance, "rad")
+    if not (_finite(h.rate) and 0 < h.rate <= 1):
+        raise ConfigError(
+            "hardware.rate", f"must be in (0, 1] (1 = real time, below = slower), got {h.rate}"
+        )
+    _positive("hardware.command_timeout", h.command_timeout, "s")

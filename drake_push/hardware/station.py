@@ -1,0 +1,179 @@
+"""The hardware side of :func:`drake_push.diagram.build_diagram`'s station seam.
+
+::
+
+    LcmSubscriberSystem (object, robot i) --> PoseReceiver --measured pose--> estimator
+                    robot i's frames --> ObjectStateEstimator (robot i) --> velocities
+                    pose_utimes --> PoseWatchdog --stop--+
+    robot law --u--> [FeedbackLinearization] --> CommandSender --> LcmPublisherSystem (i)
+
+The controller (estimator, supervisor, wrench law, allocator, robot law) is the one
+:func:`~drake_push.diagram.build_diagram` builds for the plant; only this side differs.
+Differential robots get their wheel speeds from the same
+:class:`~drake_push.systems.differential_drive.FeedbackLinearization` as in simulation
+(it runs on the controller, so the command on the wire is the wheels'); holonomic
+robots get ``u_i``. The robots' positions and headings are their newest valid poses;
+their velocities (the robot law's contact keeper and the loss detection read them; the
+plant gives them exactly) come from one constant-velocity Kalman filter per robot on
+its pose stream. No contact force is measured: ``achieved_forces`` and
+``max_penetration`` are NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+)
+
+from drake_push.diagram import RobotStatePorts
+from drake_push.hardware.interface import CommandSender, PoseReceiver
+from drake_push.hardware.messages import command_type, pose2d_t
+from drake_push.hardware.watchdog import PoseWatchdog
+from drake_push.scenario import Scenario, command_channels, max_wheel_speed, robot_pose_channels
+from drake_push.systems.differential_drive import FeedbackLinearization
+from drake_push.systems.estimator import ObjectStateEstimator
+
+# The robots' velocity filters: a robot's velocity servo settles in milliseconds, so its
+# filter trusts the poses far more than the object's does (white acceleration noise).
+ROBOT_ACCELERATION_NOISE = (2.0, 10.0)  # x and y [m/s^2/sqrt(Hz)], heading [rad/s^2/sqrt(Hz)]
+
+
+class HardwareStation:
+    """Poses in and commands out over LCM, behind the ports of
+    :class:`~drake_push.diagram.PlantStation` (module docstring).
+
+    Args:
+        scenario: the validated scenario (channels and watchdog in ``hardware``).
+        lcm: the ``DrakeLcm`` the diagram talks on (``memq://`` in one process).
+        clock: a :mod:`~drake_push.hardware.clock` clock, the stamps' and ages' time.
+    """
+
+    def __init__(self, scenario: Scenario, lcm, clock):
+        self.scenario, self.lcm, self.clock = scenario, lcm, clock
+        self.pose_channels = [scenario.hardware.object_channel, *robot_pose_channels(scenario)]
+        self.command_channels = command_channels(scenario)
+        self.loggers = {}  # name -> VectorLogSink: command_stamps, sent_commands, watchdog
+        self.receiver = self.watchdog = self.sender = None
+
+    def add_world(self, a) -> None:
+        a.add("lcm_interface", LcmInterfaceSystem(self.lcm))
+        self.receiver = a.add("pose_receiver", PoseReceiver(a.n, period=a.period))
+        for k, channel in enumerate(self.pose_channels):
+            name = "object" if k == 0 else f"robot_{k - 1}"
+            subscriber = a.add(
+                f"{name}_pose_subscriber", LcmSubscriberSystem.Make(channel, pose2d_t, self.lcm)
+            )
+            a.connect(subscriber.get_output_port(), self.receiver.get_message_input_port(k))
+
+    def add_measurement(self, a):
+        """``(object_pose, measured_object_pose)``: the newest valid pose (logged as the
+        run's ``true_pose``: what the tracker saw) and each frame once (the estimator's)."""
+        return (
+            self.receiver.get_object_pose_output_port(),
+            self.receiver.get_measured_object_pose_output_port(),
+        )
+
+    def add_robot_state(self, a) -> RobotStatePorts:
+        c, n = a.c, a.n
+        mux = a.add("robot_estimate_mux", Multiplexer([3] * n))
+        for i in range(n):
+            estimator = a.add(
+                f"robot_{i}_state_estimator",
+                ObjectStateEstimator(
+                    a.period,
+                    measurement_noise=(c.pose_noise_position, c.pose_noise_orientation),
+                    accel_noise=ROBOT_ACCELERATION_NOISE,
+                ),
+            )
+            a.connect(
+                self.receiver.get_measured_robot_pose_output_port(i),
+                estimator.get_measured_pose_input_port(),
+            )
+            a.connect(estimator.get_estimated_velocity_output_port(), mux.get_input_port(i))
+        select = np.zeros((2 * n, 3 * n))
+        for i in range(n):
+            select[2 * i, 3 * i] = select[2 * i + 1, 3 * i + 1] = 1.0
+        velocities = a.add("robot_velocities", MatrixGain(select))
+        a.connect(mux.get_output_port(), velocities.get_input_port())
+        return RobotStatePorts(
+            self.receiver.get_robot_positions_output_port(),
+            velocities.get_output_port(),
+            self.receiver.get_robot_headings_output_port() if a.differential else None,
+        )
+
+    def add_actuation(self, a, robots, supervisor):
+        """The watchdog, the commands' messages and their publishers (every control
+        period); returns the wheel speeds' port (differential robots) or None."""
+        scenario, n = self.scenario, a.n
+        commands, wheels = robots.get_velocity_commands_output_port(), None
+        if a.differential:
+            r = scenario.robots
+            linearization = a.add(
+                "feedback_linearization",
+                FeedbackLinearization(
+                    n,
+                    control_point=r.control_point,
+                    wheel_radius=r.wheel_radius,
+                    axle_length=r.axle_length,
+                    max_wheel_speed=max_wheel_speed(scenario),
+                ),
+            )
+            a.connect(commands, linearization.get_velocity_commands_input_port())
+            a.connect(
+                robots.get_desired_headings_output_port(),
+                linearization.get_desired_headings_input_port(),
+            )
+            a.connect(
+                self.receiver.get_robot_headings_output_port(),
+                linearization.get_robot_headings_input_port(),
+            )
+            commands = wheels = linearization.get_wheel_speeds_output_port()
+        self.watchdog = a.add(
+            "pose_watchdog",
+            PoseWatchdog(
+                n + 1,
+                clock=self.clock,
+                max_age=scenario.hardware.max_pose_age,
+                period=a.period,
+            ),
+        )
+        a.connect(
+            self.receiver.get_pose_utimes_output_port(),
+            self.watchdog.get_pose_utimes_input_port(),
+        )
+        self.sender = a.add(
+            "command_sender",
+            CommandSender(scenario.robots.drive, n, clock=self.clock, period=a.period),
+        )
+        a.connect(commands, self.sender.get_commands_input_port())
+        a.connect(self.watchdog.get_stop_output_port(), self.sender.get_stop_input_port())
+        a.connect(
+            self.receiver.get_object_pose_utime_output_port(),
+            self.sender.get_object_pose_utime_input_port(),
+        )
+        lcm_type = command_type(scenario.robots.drive)
+        for i, channel in enumerate(self.command_channels):
+            publisher = a.add(
+                f"robot_{i}_command_publisher",
+                LcmPublisherSystem.Make(channel, lcm_type, self.lcm, publish_period=a.period),
+            )
+            a.connect(self.sender.get_command_output_port(i), publisher.get_input_port())
+        for name, port, period in (
+            ("command_stamps", self.sender.get_command_stamps_output_port(), a.period),
+            ("sent_commands", self.sender.get_sent_commands_output_port(), a.c.log_period),
+            ("watchdog", self.watchdog.get_status_output_port(), a.c.log_period),
+        ):
+            self.loggers[name] = LogVectorOutput(port, a.builder, period)
+            self.loggers[name].set_name(f"log_{name}")
+        return wheels
+
+    def add_force_measurement(self, a):
+        """No force sensing on the robots: NaN forces (2n) and penetration (1)."""
+        forces = a.add("no_force_sensing", ConstantVectorSource(np.full(2 * a.n, np.nan)))
+        depth = a.add("no_penetration_sensing", ConstantVectorSource([np.nan]))
+        return forces.get_output_port(), depth.get_output_port()
