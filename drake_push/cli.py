@@ -1,7 +1,9 @@
-"""Command-line interface: ``drake-push optimize | simulate | campaign | reproduce | table``.
+"""Command-line interface: ``drake-push optimize | simulate | run | fake-hardware |
+campaign | reproduce | table``.
 
-Exit codes: 0 success, 1 solver failure (message carries the solver status), 2 bad
-input (message names the field). Errors are printed without a traceback.
+Exit codes: 0 success, 1 solver failure (message carries the solver status) or a
+hardware run stopped (watchdog), 2 bad input (message names the field), 130
+interrupted (Ctrl-C). Errors are printed without a traceback.
 """
 
 from __future__ import annotations
@@ -201,6 +203,132 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK
 
 
+def _hardware_scenario(args):
+    """The scenario with ``--lcm-url`` and ``--rate`` applied to its ``hardware``
+    section, and the contacts of ``--contacts``."""
+    from drake_push.diagram import check_theta
+    from drake_push.scenario import replace
+
+    scenario = _load(args)
+    overrides = {}
+    if args.lcm_url is not None:
+        overrides["lcm_url"] = args.lcm_url
+    if args.rate is not None:
+        overrides["rate"] = args.rate
+    if overrides:
+        try:
+            scenario = replace(scenario, hardware=overrides)
+        except ConfigError as error:  # name the option, not only the field
+            flag = "--rate" if "rate" in error.field else "--lcm-url"
+            raise ConfigError(flag, str(error)) from None
+    theta = check_theta(scenario, resolve_contacts(scenario, args.contacts))
+    return scenario, theta
+
+
+def _lcm(scenario):
+    from pydrake.lcm import DrakeLcm
+
+    url = scenario.hardware.lcm_url
+    try:
+        return DrakeLcm(url) if url else DrakeLcm()
+    except RuntimeError as error:
+        raise ConfigError(
+            "hardware.lcm_url", f"LCM cannot open {url or 'its default'}: {error}"
+        ) from None
+
+
+def _cmd_run(args) -> int:
+    if not args.hardware:
+        return _cmd_simulate(args)
+    from pathlib import Path
+
+    from drake_push.hardware.clock import WallClock
+    from drake_push.hardware.run import HardwareRun, HardwareStop, write_run_outputs
+
+    scenario, theta = _hardware_scenario(args)
+    out = Path(args.out) if args.out else Path("results") / f"{scenario.name}_hardware"
+    if out.exists() and not out.is_dir():
+        raise ConfigError("--out", f"{out} exists and is not a directory")
+    lcm = _lcm(scenario)
+    run = HardwareRun(
+        scenario, theta, lcm=lcm, clock=WallClock(scenario.hardware.rate), progress=not args.quiet
+    )
+    print(
+        f"{scenario.name}: waiting for poses on {', '.join(run.station.pose_channels)} "
+        f"({lcm.get_lcm_url()}), commands on {', '.join(run.station.command_channels)}",
+        file=sys.stderr,
+    )
+    code, message = EXIT_OK, None
+    try:
+        run.run()
+    except HardwareStop as error:
+        code, message = EXIT_SOLVER, str(error)
+    except KeyboardInterrupt:
+        code, message = 130, "interrupted: every robot was sent zero commands"
+    if run.time <= 0:  # never started: nothing to write
+        print(f"error: {message}", file=sys.stderr)
+        return code
+    try:
+        result = run.result()
+    except SimulationError as error:  # e.g. interrupted before the task started
+        print(f"{message or 'stopped'}; no metrics: {error}", file=sys.stderr)
+        return code or EXIT_SOLVER
+    files = write_run_outputs(result, scenario, out)
+    m = result.metrics
+    latency = m["pose_to_command_latency_ms"]
+    print(
+        f"{scenario.name} on hardware, Theta {np.round(theta, 4).tolist()}: RMS position "
+        f"error {m['rms_position_error_m'] * 100:.2f} cm, max "
+        f"{m['max_position_error_m'] * 100:.2f} cm; pose-to-command latency median "
+        f"{latency['median']:.1f} ms, p99 {latency['p99']:.1f} ms; "
+        f"{m['command_ticks_late']} late command ticks of {m['commands_sent']}; "
+        f"{m['real_time_factor']:.2f} x real time (rate {m['rate']:g})"
+    )
+    print(f"wrote {', '.join(str(p) for p in files)}")
+    if message:
+        print(f"error: {message}", file=sys.stderr)
+    return code
+
+
+def _cmd_fake_hardware(args) -> int:
+    from pathlib import Path
+
+    from drake_push.hardware.clock import WallClock
+    from drake_push.hardware.fake import FakeHardware, serve
+
+    scenario, theta = _hardware_scenario(args)
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError("--duration", f"must be > 0 s, got {args.duration}")
+    if args.idle_exit is not None and not args.idle_exit > 0:
+        raise ConfigError("--idle-exit", f"must be > 0 s, got {args.idle_exit}")
+    lcm = _lcm(scenario)
+    clock = WallClock(scenario.hardware.rate)
+    fake = FakeHardware(scenario, theta, lcm=lcm, clock=clock, seed=args.seed)
+    print(
+        f"fake hardware {scenario.name}: poses on {', '.join(fake.pose_channels)}, commands "
+        f"on {', '.join(fake.command_channels)} ({lcm.get_lcm_url()}), "
+        f"{scenario.hardware.rate:g} x real time; Ctrl-C to stop",
+        file=sys.stderr,
+    )
+    code = EXIT_OK
+    try:
+        serve(fake, duration=args.duration, idle_exit=args.idle_exit)
+    except KeyboardInterrupt:
+        code = 130
+    summary = fake.summary()
+    print(
+        f"fake hardware: {summary['sim_time_s']:.2f} s simulated in {fake.elapsed:.2f} s "
+        f"({summary['achieved_rate']:.3f} x real time, asked {summary['rate']:g}, worst lag "
+        f"{fake.max_lag * 1000:.1f} ms, CPU {fake.cpu_time:.1f} s); commands received "
+        + ", ".join(f"{c} {v['received']}" for c, v in summary["commands"].items()),
+        file=sys.stderr,
+    )
+    if args.out:
+        files = fake.write(Path(args.out), summary)
+        print(f"wrote {', '.join(str(p) for p in files)}", file=sys.stderr)
+    return code
+
+
 def _cmd_reproduce(args) -> int:
     from pathlib import Path
 
@@ -354,6 +482,53 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=_cmd_simulate)
+
+    hw_help = {
+        "--lcm-url": "the LCM URL (default: hardware.lcm_url, else LCM's default)",
+        "--rate": "the wall clock's pace in (0, 1], the same for run and fake-hardware "
+        "(default: hardware.rate)",
+    }
+    run = sub.add_parser(
+        "run", help="the controller against the hardware over LCM (--hardware), or simulated"
+    )
+    run.add_argument("scenario", help="a name in diagrams/ or a path to a YAML file")
+    run.add_argument(
+        "--hardware",
+        action="store_true",
+        help="drive the robots over LCM (poses in, commands out); without it: simulate",
+    )
+    run.add_argument(
+        "--contacts",
+        default="optimal",
+        help="optimal (default), baseline, paper, or comma-separated angles [rad]",
+    )
+    run.add_argument("--lcm-url", help=hw_help["--lcm-url"])
+    run.add_argument("--rate", type=float, help=hw_help["--rate"])
+    run.add_argument("--out", help="output directory (default results/<scenario>_hardware)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run, drop_robot=None, html=False)
+
+    fake = sub.add_parser(
+        "fake-hardware",
+        help="the simulated plant as a separate process on the hardware's LCM channels",
+    )
+    fake.add_argument("scenario", help="a name in diagrams/ or a path to a YAML file")
+    fake.add_argument(
+        "--contacts",
+        default="optimal",
+        help="the contacts the controller uses (the robots start outside them): as for run",
+    )
+    fake.add_argument("--lcm-url", help=hw_help["--lcm-url"])
+    fake.add_argument("--rate", type=float, help=hw_help["--rate"])
+    fake.add_argument("--duration", type=float, help="stop after this much simulated time [s]")
+    fake.add_argument(
+        "--idle-exit",
+        type=float,
+        help="stop once no command has arrived for this many seconds (after the first)",
+    )
+    fake.add_argument("--seed", type=int, default=0, help="the pose noise's seed (default 0)")
+    fake.add_argument("--out", help="write fake_log.npz and fake_summary.json here")
+    fake.set_defaults(func=_cmd_fake_hardware)
 
     rep = sub.add_parser("reproduce", help="every paper experiment: figures, animations, report")
     rep.add_argument("--out", default="results", help="output directory (default results/)")

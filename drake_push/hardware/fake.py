@@ -160,7 +160,10 @@ class FakeHardware:
             initial_headings(scenario, first, x0),
         )
         self.wire = WireMonitor(lcm, {c: command_type(drive) for c in self.command_channels})
-        self.wall_time = 0.0
+        self.wall_time = 0.0  # in advance_to
+        self.elapsed = 0.0  # wall seconds since serve started the simulator
+        self.max_lag = 0.0  # its worst lag behind the wall clock [s of the scenario's time]
+        self.cpu_time = 0.0  # the process's CPU seconds meanwhile
 
     @staticmethod
     def _add_actuation(a, commands, station: PlantStation) -> None:
@@ -218,7 +221,7 @@ class FakeHardware:
             out["time"] = log.sample_times().copy()
         return out
 
-    def summary(self, wall_elapsed: float, max_lag: float) -> dict:
+    def summary(self) -> dict:
         """The fake hardware's own figures: how well it kept the wall clock, and every
         robot's commands as they arrived (:func:`~drake_push.hardware.wire.stream_stats`)."""
         rate = self.clock.rate
@@ -226,11 +229,11 @@ class FakeHardware:
         return {
             "scenario": self.scenario.name,
             "sim_time_s": self.time,
-            "wall_time_s": wall_elapsed,
+            "wall_time_s": self.elapsed,
             "rate": rate,
-            "achieved_rate": self.time / max(wall_elapsed, 1e-9),
-            "max_lag_s": max_lag,  # scenario time behind the wall clock (x rate), at worst
-            "step_wall_time_s": self.wall_time,  # the simulator's busy time (not sleeping)
+            "achieved_rate": self.time / max(self.elapsed, 1e-9),
+            "max_lag_s": self.max_lag,  # scenario time behind the wall clock, at worst
+            "cpu_time_s": self.cpu_time,  # the process's CPU time while it ran
             "commands": {
                 channel: stream_stats(self.wire.array(channel), interval=period_wall)
                 for channel in self.command_channels
@@ -253,25 +256,24 @@ def serve(
     duration: float | None = None,
     idle_exit: float | None = None,
     chunk: float = 0.05,
-    progress=None,
-) -> tuple[float, float]:
+) -> None:
     """Runs the fake hardware against the wall clock at ``fake.clock.rate`` until
     ``duration`` seconds of the scenario's time, or (``idle_exit``) that many wall
     seconds without a command after the first, or Ctrl-C (``KeyboardInterrupt`` goes
-    to the caller). Returns the wall time elapsed and the largest lag [s of the
-    scenario's time] of the simulator behind the wall clock."""
+    to the caller); ``fake.elapsed``, ``max_lag`` and ``cpu_time`` say how it went."""
     fake.initialize(realtime_rate=fake.clock.rate)
-    start = time.perf_counter()
-    max_lag = 0.0
-    while duration is None or fake.time < duration - 1e-9:
-        target = fake.time + chunk
-        fake.advance_to(target if duration is None else min(target, duration))
-        max_lag = max(max_lag, (time.perf_counter() - start) * fake.clock.rate - fake.time)
-        if progress is not None:
-            progress(fake)
-        if idle_exit is not None and _idle(fake, idle_exit):
-            break
-    return time.perf_counter() - start, max_lag
+    start, cpu = time.perf_counter(), time.process_time()
+    try:
+        while duration is None or fake.time < duration - 1e-9:
+            target = fake.time + chunk
+            fake.advance_to(target if duration is None else min(target, duration))
+            fake.elapsed = time.perf_counter() - start
+            fake.cpu_time = time.process_time() - cpu
+            fake.max_lag = max(fake.max_lag, fake.elapsed * fake.clock.rate - fake.time)
+            if idle_exit is not None and _idle(fake, idle_exit):
+                break
+    finally:
+        fake.wire.close()
 
 
 def _idle(fake: FakeHardware, seconds: float) -> bool:

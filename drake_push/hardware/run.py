@@ -44,6 +44,8 @@ from drake_push.simulate import (
 )
 from drake_push.systems.sensor_faults import pose_fault_ticks
 
+RATE_CHECK_FRAMES = 20  # object frames whose stamps are checked before the run starts
+RATE_TOLERANCE = 0.25  # their interval may be this far (relative) off the configured one
 STOP_REPEATS = 3  # zero commands are sent this many times on every channel (UDP may drop one)
 # metrics that need the contact forces, which the hardware does not measure
 FORCE_METRICS = (
@@ -89,6 +91,8 @@ class HardwareRun:
         self.wall_time = 0.0  # in advance_to
         self.elapsed = 0.0  # wall seconds since the simulator started
         self.max_lag = 0.0  # the simulator's worst lag behind the wall clock [s of scenario]
+        self.cpu_time = 0.0  # the process's CPU seconds while the simulator ran
+        self.lags = []  # (t, lag) after every chunk, against the wall clock
         self.stopped_at = None  # why the run ended early, if it did
 
     @property
@@ -114,7 +118,10 @@ class HardwareRun:
         while True:
             self.lcm.HandleSubscriptions(10)
             silent = [c for c in channels if not self.wire.seen(c)]
-            if not silent:
+            if not silent and self.companion is not None:
+                return pose_values(self.wire.latest[channels[0]])
+            if not silent and len(self.wire.records[channels[0]]) >= RATE_CHECK_FRAMES:
+                self.check_pose_rate()
                 return pose_values(self.wire.latest[channels[0]])
             if time.monotonic() > deadline or self.companion is not None:
                 raise SimulationError(
@@ -123,6 +130,25 @@ class HardwareRun:
                     f"(LCM URL {self.lcm.get_lcm_url()}): is the motion-capture bridge "
                     "(or drake-push fake-hardware) running on the same channels?"
                 )
+
+    def check_pose_rate(self) -> None:
+        """Refuses an object pose stream whose frame interval (from its stamps, in the
+        scenario's time at ``hardware.rate``) is off the configured one (``controller``:
+        every period, or ``pose_rate``) by more than ``RATE_TOLERANCE``: a fake hardware
+        at another ``--rate``, or a tracker at another frame rate than ``pose_rate``
+        (the estimator's gains assume it)."""
+        c = self.scenario.controller
+        utimes = self.wire.array(self.station.pose_channels[0])[:, 1]
+        seen = float(np.median(np.diff(utimes))) * 1e-6 * self.clock.rate
+        expected = pose_fault_ticks(c)[0] * c.period
+        if abs(seen / expected - 1.0) > RATE_TOLERANCE:
+            raise SimulationError(
+                f"the object's poses come every {seen * 1000:.2f} ms of the scenario's time "
+                f"(at hardware.rate {self.clock.rate:g}), the scenario expects every "
+                f"{expected * 1000:.2f} ms (controller.pose_rate {c.pose_rate:g} Hz, 0 = one "
+                f"per {c.period:g} s tick): give the fake hardware the same --rate, or set "
+                "controller.pose_rate to the tracker's frame rate"
+            )
 
     def check_start(self, pose) -> None:
         """Refuses to start with the object away from the task's start pose
@@ -189,7 +215,7 @@ class HardwareRun:
                 from tqdm import tqdm
 
                 bar = tqdm(total=round(T, 1), unit="task s", desc="approach", leave=True)
-            started = time.perf_counter()
+            started, cpu = time.perf_counter(), time.process_time()
             while True:
                 start = self.task_start_time()
                 if not np.isfinite(start) and self.time > max_approach_time:
@@ -202,8 +228,11 @@ class HardwareRun:
                     break
                 self.advance_to(min(self.time + chunk, end))
                 self.elapsed = time.perf_counter() - started
+                self.cpu_time = time.process_time() - cpu
                 if self.companion is None:
-                    self.max_lag = max(self.max_lag, self.elapsed * self.clock.rate - self.time)
+                    lag = self.elapsed * self.clock.rate - self.time
+                    self.lags.append((self.time, lag))
+                    self.max_lag = max(self.max_lag, lag)
                 status = self.watchdog_status()
                 if status[0] > 0:
                     self.stopped_at = dict(zip(STATUS, status.tolist(), strict=True))
@@ -221,6 +250,7 @@ class HardwareRun:
                     bar.refresh()
         finally:
             self.stop_robots()
+            self.wire.close()
             if bar is not None:
                 bar.close()
 
@@ -294,7 +324,11 @@ def hardware_metrics(run: HardwareRun, logs: dict) -> dict:
     out["wall_time_s"] = run.elapsed
     out["real_time_factor"] = run.time / max(run.elapsed, 1e-9)
     out["max_lag_s"] = run.max_lag
-    out["controller_busy_s"] = run.wall_time
+    if run.lags:
+        t, lag = np.array(run.lags).T
+        out["max_lag_at_s"] = float(t[np.argmax(lag)])
+        out["lag_p99_s"] = float(np.percentile(lag, 99))
+    out["cpu_time_s"] = run.cpu_time  # the controller process's CPU while it ran
     return out
 
 
