@@ -46,6 +46,7 @@ from drake_push.systems.sensor_faults import pose_fault_ticks
 
 RATE_CHECK_FRAMES = 20  # object frames whose stamps are checked before the run starts
 RATE_TOLERANCE = 0.25  # their interval may be this far (relative) off the configured one
+PER_TICK_LOGS = ("command_stamps", "sent_commands")  # logged every tick, at "command_time"
 STOP_REPEATS = 3  # zero commands are sent this many times on every channel (UDP may drop one)
 # metrics that need the contact forces, which the hardware does not measure
 FORCE_METRICS = (
@@ -258,7 +259,7 @@ class HardwareRun:
         out = {}
         for name, logger in {**self.built.loggers, **self.station.loggers}.items():
             log = logger.FindLog(self.context)
-            key = "time" if name not in ("command_stamps",) else "command_time"
+            key = "command_time" if name in PER_TICK_LOGS else "time"
             out[name] = log.data().T.copy()
             out[key] = log.sample_times().copy()
         return out

@@ -165,7 +165,7 @@ class HardwareStation:
             a.connect(self.sender.get_command_output_port(i), publisher.get_input_port())
         for name, port, period in (
             ("command_stamps", self.sender.get_command_stamps_output_port(), a.period),
-            ("sent_commands", self.sender.get_sent_commands_output_port(), a.c.log_period),
+            ("sent_commands", self.sender.get_sent_commands_output_port(), a.period),
             ("watchdog", self.watchdog.get_status_output_port(), a.c.log_period),
         ):
             self.loggers[name] = LogVectorOutput(port, a.builder, period)
