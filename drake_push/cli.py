@@ -268,19 +268,23 @@ def _cmd_run(args) -> int:
     if run.time <= 0:  # never started: nothing to write
         print(f"error: {message}", file=sys.stderr)
         return code
-    try:
-        result = run.result()
-    except SimulationError as error:  # e.g. interrupted before the task started
-        print(f"{message or 'stopped'}; no metrics: {error}", file=sys.stderr)
-        return code or EXIT_SOLVER
+    result = run.result()
     files = write_run_outputs(result, scenario, out)
     m = result.metrics
     latency = m["pose_to_command_latency_ms"]
+    tracking = (
+        f"RMS position error {m['rms_position_error_m'] * 100:.2f} cm, max "
+        f"{m['max_position_error_m'] * 100:.2f} cm"
+        if m["task_started"]
+        else "the task never started"
+    )
+
+    def ms(x):
+        return "-" if x is None else f"{x:.1f} ms"
+
     print(
-        f"{scenario.name} on hardware, Theta {np.round(theta, 4).tolist()}: RMS position "
-        f"error {m['rms_position_error_m'] * 100:.2f} cm, max "
-        f"{m['max_position_error_m'] * 100:.2f} cm; pose-to-command latency median "
-        f"{latency['median']:.1f} ms, p99 {latency['p99']:.1f} ms; "
+        f"{scenario.name} on hardware, Theta {np.round(theta, 4).tolist()}: {tracking}; "
+        f"pose-to-command latency median {ms(latency['median'])}, p99 {ms(latency['p99'])}; "
         f"{m['command_ticks_late']} late command ticks of {m['commands_sent']}; "
         f"{m['real_time_factor']:.2f} x real time (rate {m['rate']:g})"
     )

@@ -20,6 +20,7 @@ step, tick by tick, on the simulator's clock (:class:`~drake_push.hardware.clock
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -265,12 +266,18 @@ class HardwareRun:
         return out
 
     def result(self) -> SimulationResult:
-        """``simulate``'s metrics of what the run saw, with :func:`hardware_metrics`."""
+        """``simulate``'s metrics of what the run saw, with :func:`hardware_metrics`;
+        a run stopped before the task started has the hardware's figures only, and
+        ``task_started`` false."""
         logs = self.logs()
         start = self.task_start_time()
-        metrics = compute_metrics(self.scenario, self.theta, logs, start, self.built.task.duration)
-        if "contact_events" in logs:  # loss detection or a contact schedule
-            metrics.update(loss_metrics(self.scenario, logs, None))
+        metrics = {"scenario": self.scenario.name, "theta": self.theta.tolist()}
+        metrics["task_started"] = bool(np.isfinite(start))
+        if metrics["task_started"]:
+            duration = self.built.task.duration
+            metrics |= compute_metrics(self.scenario, self.theta, logs, start, duration)
+            if "contact_events" in logs:  # loss detection or a contact schedule
+                metrics.update(loss_metrics(self.scenario, logs, None))
         metrics.update(hardware_metrics(self, logs))
         return SimulationResult(metrics, logs, start, self.theta)
 
@@ -317,7 +324,8 @@ def hardware_metrics(run: HardwareRun, logs: dict) -> dict:
     }
     # the estimator's rejected measurements: here the ticks on which no new object frame
     # had arrived (or it was invalid) when one was due
-    out["ticks_without_fresh_object_pose"] = int(logs["rejected_measurements"][-1, 0])
+    rejected = logs["rejected_measurements"]
+    out["ticks_without_fresh_object_pose"] = int(rejected[-1, 0]) if len(rejected) else 0
     out["watchdog"] = run.stopped_at
     out["lcm_url"] = run.lcm.get_lcm_url()
     out["rate"] = rate
@@ -334,8 +342,15 @@ def hardware_metrics(run: HardwareRun, logs: dict) -> dict:
 
 
 def write_run_outputs(result: SimulationResult, scenario: Scenario, out_dir: Path, *, animate=True):
-    """``simulate``'s files (metrics.json, log.npz, plots) and the animation."""
+    """``simulate``'s files (metrics.json, log.npz, plots) and the animation; for a run
+    that never started its task, metrics.json and log.npz only."""
     shape = make_shape(scenario.object)
+    if not result.metrics["task_started"]:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+        np.savez_compressed(out_dir / "log.npz", **result.logs)
+        return [out_dir / "metrics.json", out_dir / "log.npz"]
     files = write_outputs(result, Path(out_dir), shape)
     if animate and len(result.logs["time"]) > 1:
         from drake_push.animation import animate_run
