@@ -49,14 +49,15 @@ def test_memq_closed_loop_tracks_like_simulate():
     sim = simulate(scenario, theta).metrics
     assert m["watchdog"] is None and m["robots_lost"] == []
     assert m["task_start_time_s"] == pytest.approx(sim["task_start_time_s"], abs=0.1)
-    # measured 1.557 cm against simulate's 1.561 cm (max 3.38 against 3.38)
+    # measured 1.570 cm against simulate's 1.561 cm (max 3.39 against 3.38)
     assert m["rms_position_error_m"] == pytest.approx(sim["rms_position_error_m"], abs=2e-3)
     assert m["max_position_error_m"] == pytest.approx(sim["max_position_error_m"], abs=4e-3)
     assert m["contact_force_mean_N"] is None  # not measured on hardware
-    # the pipeline (interface module docstring): a pose frame's command goes out two
-    # control ticks later, and every frame arrives (one per tick on the simulator's clock)
+    # a pose frame's command goes out three control ticks after it: the lock step hands
+    # the frame over on the next tick, then the diagram's two (interface module
+    # docstring); every frame arrives (one per tick on the simulator's clock)
     period_ms = 1000 * scenario.controller.period
-    assert m["pose_to_command_latency_ms"]["median"] == pytest.approx(2 * period_ms, abs=0.01)
+    assert m["pose_to_command_latency_ms"]["median"] == pytest.approx(3 * period_ms, abs=0.01)
     for stats in m["pose_streams"].values():
         assert stats["lost"] == 0 and stats["received"] >= m["commands_sent"] - 2
 

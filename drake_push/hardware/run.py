@@ -15,7 +15,12 @@ the "true" pose; no contact forces), with the hardware's figures beside them
 
 In one process (tests) a :class:`~drake_push.hardware.fake.FakeHardware` on the same
 ``memq://`` LCM can be given as ``companion``: both simulators then advance in lock
-step, tick by tick, on the simulator's clock (:class:`~drake_push.hardware.clock.ContextClock`).
+step, tick by tick, on the simulator's clock (:class:`~drake_push.hardware.clock.ContextClock`),
+the controller first: causal, the controller at time t knows the poses stamped before t
+(a frame published at the end of the fake's step to t is taken in on the next tick), so
+a pose's command goes out three ticks after it. The other order (the fake first) lets
+the controller take in, at t, the frame of t + period, and tracked worse
+(paper_bspline_3: 0.39 cm RMS against simulate's 0.22; this order 0.21).
 """
 
 from __future__ import annotations
@@ -185,12 +190,12 @@ class HardwareRun:
         start = time.perf_counter()
         if self.companion is None:
             self.simulator.AdvanceTo(t)
-        else:  # lock step, tick by tick
+        else:  # lock step, tick by tick, the controller first (module docstring)
             period = self.scenario.controller.period
             while self.time < t - 1e-12:
                 tick = min(t, (np.floor(self.time / period + 1e-9) + 1) * period)
-                self.companion.advance_to(tick)
                 self.simulator.AdvanceTo(tick)
+                self.companion.advance_to(tick)
         self.wall_time += time.perf_counter() - start
 
     def run(
