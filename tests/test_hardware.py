@@ -197,3 +197,28 @@ def test_hardware_section_defaults_and_errors_name_the_field():
         load_scenario(data=TASK + "hardware: {rate: 2.0}\n")
     with pytest.raises(ConfigError, match=r"hardware\.max_age"):
         load_scenario(data=TASK + "hardware: {max_age: 2.0}\n")
+
+
+def test_cli_refuses_bad_hardware_options(capsys):
+    from drake_push.cli import main
+
+    assert (
+        main(["run", "small_diagonal_2", "--hardware", "--contacts", "paper", "--rate", "3"]) == 2
+    )
+    assert "--rate" in capsys.readouterr().err
+    code = main(["fake-hardware", "small_diagonal_2", "--contacts", "paper", "--duration", "-1"])
+    assert code == 2 and "--duration" in capsys.readouterr().err
+
+
+def test_run_without_poses_names_the_silent_channels(tmp_path, capsys):
+    from drake_push.cli import main
+    from drake_push.scenario import dump_scenario
+
+    s = replace(load_scenario("small_diagonal_2"), hardware={"startup_timeout": 0.2})
+    path = tmp_path / "silent.yaml"
+    path.write_text(dump_scenario(s))
+    args = ["run", str(path), "--hardware", "--contacts", "paper", "--lcm-url", "memq://"]
+    assert main([*args, "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "no valid pose on PUSH_OBJECT_POSE, PUSH_ROBOT_0_POSE, PUSH_ROBOT_1_POSE" in err
+    assert not (tmp_path / "out").exists()

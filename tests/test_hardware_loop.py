@@ -90,7 +90,8 @@ def test_watchdog_stops_every_robot_when_the_pose_stream_stops():
         np.testing.assert_array_equal(command_values(msg), [0.0, 0.0])
 
 
-def test_ctrl_c_leaves_zero_commands():
+@pytest.mark.parametrize("error", [KeyboardInterrupt, RuntimeError])
+def test_ctrl_c_or_an_exception_leaves_zero_commands(error):
     scenario, theta = short_task()
     run, lcm = in_process(scenario, theta)
     listener = Listener(lcm, run)
@@ -100,9 +101,9 @@ def test_ctrl_c_leaves_zero_commands():
         lcm.HandleSubscriptions(0)
         seen_moving.append(max(np.abs(command_values(m)).max() for m in listener.last.values()))
         if np.isfinite(r.task_start_time()):
-            raise KeyboardInterrupt
+            raise error
 
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(error):
         run.run(on_chunk=interrupt)
     assert max(seen_moving) > 0.01  # the robots were driving when the Ctrl-C came
     lcm.HandleSubscriptions(0)
