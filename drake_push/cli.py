@@ -316,7 +316,12 @@ def _cmd_fake_hardware(args) -> int:
     )
     code = EXIT_OK
     try:
-        serve(fake, duration=args.duration, idle_exit=args.idle_exit)
+        serve(
+            fake,
+            duration=args.duration,
+            idle_exit=args.idle_exit,
+            warn=lambda text: print(f"warning: {text}", file=sys.stderr),
+        )
     except KeyboardInterrupt:
         code = 130
     summary = fake.summary()

@@ -46,6 +46,8 @@ from drake_push.sim.wheels import WheelDrive
 from drake_push.simulate import initial_headings, reference_task, start_positions
 from drake_push.systems.sensor_faults import pose_fault_ticks
 
+LAG_WARNING = 0.1  # the plant this far behind the wall clock [s of the scenario] is reported
+
 
 def _interleave(n: int) -> np.ndarray:
     """``[positions (2n); headings (n)]`` -> ``[x_i, y_i, phi_i]`` per robot (3n x 3n)."""
@@ -256,11 +258,15 @@ def serve(
     duration: float | None = None,
     idle_exit: float | None = None,
     chunk: float = 0.05,
+    warn=None,
 ) -> None:
     """Runs the fake hardware against the wall clock at ``fake.clock.rate`` until
     ``duration`` seconds of the scenario's time, or (``idle_exit``) that many wall
     seconds without a command after the first, or Ctrl-C (``KeyboardInterrupt`` goes
-    to the caller); ``fake.elapsed``, ``max_lag`` and ``cpu_time`` say how it went."""
+    to the caller); ``fake.elapsed``, ``max_lag`` and ``cpu_time`` say how it went.
+    ``warn(text)`` is told, once, when the plant falls more than ``LAG_WARNING``
+    behind the wall clock: its poses then no longer follow real time (the scenario's
+    time runs slow), which real robots never do."""
     fake.initialize(realtime_rate=fake.clock.rate)
     start, cpu = time.perf_counter(), time.process_time()
     try:
@@ -269,7 +275,14 @@ def serve(
             fake.advance_to(target if duration is None else min(target, duration))
             fake.elapsed = time.perf_counter() - start
             fake.cpu_time = time.process_time() - cpu
-            fake.max_lag = max(fake.max_lag, fake.elapsed * fake.clock.rate - fake.time)
+            lag = fake.elapsed * fake.clock.rate - fake.time
+            if warn is not None and lag > LAG_WARNING >= fake.max_lag:
+                warn(
+                    f"the plant is {lag:.2f} s behind the wall clock at t = {fake.time:.2f} s "
+                    f"(at rate {fake.clock.rate:g}): it cannot keep up; run both processes "
+                    "with a lower --rate"
+                )
+            fake.max_lag = max(fake.max_lag, lag)
             if idle_exit is not None and _idle(fake, idle_exit):
                 break
     finally:
