@@ -10,6 +10,7 @@ from drake_push.hardware.clock import ContextClock, WallClock
 from drake_push.hardware.interface import CommandReceiver, CommandSender, PoseReceiver
 from drake_push.hardware.messages import command_message, command_values, pose_message
 from drake_push.hardware.run import command_latency
+from drake_push.hardware.velocity import StampedVelocityEstimator, stamped_slope
 from drake_push.hardware.watchdog import PoseWatchdog
 from drake_push.hardware.wire import stream_stats
 from drake_push.scenario import command_channels, load_scenario, replace, robot_pose_channels
@@ -222,3 +223,25 @@ def test_run_without_poses_names_the_silent_channels(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no valid pose on PUSH_OBJECT_POSE, PUSH_ROBOT_0_POSE, PUSH_ROBOT_1_POSE" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_stamped_slope_is_exact_on_a_straight_line_at_uneven_stamps():
+    stamps = np.array([0.0, 0.007, 0.0165, 0.024])
+    positions = np.array([0.1, -0.2]) + np.outer(stamps, [0.05, 0.02])
+    np.testing.assert_allclose(stamped_slope(stamps, positions), [0.05, 0.02], atol=1e-12)
+    np.testing.assert_array_equal(stamped_slope(stamps[:1], positions[:1]), [0.0, 0.0])
+
+
+def test_velocity_estimator_uses_the_stamps_not_the_ticks():
+    # frames taken every 8 ms, arriving unevenly: two on one tick (the first never seen),
+    # none on the next; at half speed 8 ms of wall time is 4 ms of the scenario's time
+    estimator = StampedVelocityEstimator(1, period=PERIOD, rate=0.5, window=3)
+    context = estimator.CreateDefaultContext()
+    v = np.array([0.04, -0.01])  # [m/s] in the scenario's time
+    for k in (0, 1, 3, 4, 4, 6):  # frame numbers as they are there on each tick
+        t_wall = 0.008 * k
+        x, y = v * t_wall * 0.5
+        msg = pose_message([x, y, 0.0], utime=1_000_000 + round(t_wall * 1e6), seq=k)
+        estimator.get_message_input_port(0).FixValue(context, AbstractValue.Make(msg))
+        _update(estimator, context)
+    np.testing.assert_allclose(estimator.get_velocities_output_port().Eval(context), v, atol=1e-9)

@@ -9,6 +9,7 @@ One module, one job:
   the simulator's in tests);
 - :mod:`~drake_push.hardware.interface`: the systems between LCM messages and the
   controller's vectors (poses in, commands out; and the fake hardware's reverse);
+- :mod:`~drake_push.hardware.velocity`: the robots' velocities from their frames' stamps;
 - :mod:`~drake_push.hardware.watchdog`: stale poses stop every robot;
 - :mod:`~drake_push.hardware.station`: the hardware side of
   :func:`drake_push.diagram.build_diagram`'s station seam;

@@ -3,7 +3,7 @@
 ::
 
     LcmSubscriberSystem (object, robot i) --> PoseReceiver --measured pose--> estimator
-                    robot i's frames --> ObjectStateEstimator (robot i) --> velocities
+                    robot i's frames --> StampedVelocityEstimator --> robot velocities
                     pose_utimes --> PoseWatchdog --stop--+
     robot law --u--> [FeedbackLinearization] --> CommandSender --> LcmPublisherSystem (i)
 
@@ -14,8 +14,11 @@ Differential robots get their wheel speeds from the same
 (it runs on the controller, so the command on the wire is the wheels'); holonomic
 robots get ``u_i``. The robots' positions and headings are their newest valid poses;
 their velocities (the robot law's contact keeper and the loss detection read them; the
-plant gives them exactly) come from one constant-velocity Kalman filter per robot on
-its pose stream. No contact force is measured: ``achieved_forces`` and
+plant gives them exactly) are the slope of each robot's last frames over the frames' own
+stamps (:class:`~drake_push.hardware.velocity.StampedVelocityEstimator`: a filter that
+takes every frame as of the tick it arrived on turned the arrivals' jitter into velocity
+noise, and paper_bspline_3 at half speed tracked 1.50 cm RMS instead of 0.23).
+No contact force is measured: ``achieved_forces`` and
 ``max_penetration`` are NaN.
 """
 
@@ -26,21 +29,15 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 from pydrake.systems.primitives import (
     ConstantVectorSource,
     LogVectorOutput,
-    MatrixGain,
-    Multiplexer,
 )
 
 from drake_push.diagram import RobotStatePorts
 from drake_push.hardware.interface import CommandSender, PoseReceiver
 from drake_push.hardware.messages import command_type, pose2d_t
+from drake_push.hardware.velocity import StampedVelocityEstimator
 from drake_push.hardware.watchdog import PoseWatchdog
 from drake_push.scenario import Scenario, command_channels, max_wheel_speed, robot_pose_channels
 from drake_push.systems.differential_drive import FeedbackLinearization
-from drake_push.systems.estimator import ObjectStateEstimator
-
-# The robots' velocity filters: a robot's velocity servo settles in milliseconds, so its
-# filter trusts the poses far more than the object's does (white acceleration noise).
-ROBOT_ACCELERATION_NOISE = (2.0, 10.0)  # x and y [m/s^2/sqrt(Hz)], heading [rad/s^2/sqrt(Hz)]
 
 
 class HardwareStation:
@@ -59,6 +56,7 @@ class HardwareStation:
         self.command_channels = command_channels(scenario)
         self.loggers = {}  # name -> VectorLogSink: command_stamps, sent_commands, watchdog
         self.receiver = self.watchdog = self.sender = None
+        self._subscribers = []  # the pose streams' LcmSubscriberSystems, object first
 
     def add_world(self, a) -> None:
         a.add("lcm_interface", LcmInterfaceSystem(self.lcm))
@@ -69,6 +67,7 @@ class HardwareStation:
                 f"{name}_pose_subscriber", LcmSubscriberSystem.Make(channel, pose2d_t, self.lcm)
             )
             a.connect(subscriber.get_output_port(), self.receiver.get_message_input_port(k))
+            self._subscribers.append(subscriber)
 
     def add_measurement(self, a):
         """``(object_pose, measured_object_pose)``: the newest valid pose (logged as the
@@ -79,30 +78,15 @@ class HardwareStation:
         )
 
     def add_robot_state(self, a) -> RobotStatePorts:
-        c, n = a.c, a.n
-        mux = a.add("robot_estimate_mux", Multiplexer([3] * n))
-        for i in range(n):
-            estimator = a.add(
-                f"robot_{i}_state_estimator",
-                ObjectStateEstimator(
-                    a.period,
-                    measurement_noise=(c.pose_noise_position, c.pose_noise_orientation),
-                    accel_noise=ROBOT_ACCELERATION_NOISE,
-                ),
-            )
-            a.connect(
-                self.receiver.get_measured_robot_pose_output_port(i),
-                estimator.get_measured_pose_input_port(),
-            )
-            a.connect(estimator.get_estimated_velocity_output_port(), mux.get_input_port(i))
-        select = np.zeros((2 * n, 3 * n))
-        for i in range(n):
-            select[2 * i, 3 * i] = select[2 * i + 1, 3 * i + 1] = 1.0
-        velocities = a.add("robot_velocities", MatrixGain(select))
-        a.connect(mux.get_output_port(), velocities.get_input_port())
+        estimator = a.add(
+            "robot_velocity_estimator",
+            StampedVelocityEstimator(a.n, period=a.period, rate=self.clock.rate),
+        )
+        for i, subscriber in enumerate(self._subscribers[1:]):
+            a.connect(subscriber.get_output_port(), estimator.get_message_input_port(i))
         return RobotStatePorts(
             self.receiver.get_robot_positions_output_port(),
-            velocities.get_output_port(),
+            estimator.get_velocities_output_port(),
             self.receiver.get_robot_headings_output_port() if a.differential else None,
         )
 
