@@ -245,3 +245,28 @@ def test_velocity_estimator_uses_the_stamps_not_the_ticks():
         estimator.get_message_input_port(0).FixValue(context, AbstractValue.Make(msg))
         _update(estimator, context)
     np.testing.assert_allclose(estimator.get_velocities_output_port().Eval(context), v, atol=1e-9)
+
+
+def test_run_refuses_a_pose_stream_at_another_rate():
+    from pydrake.lcm import DrakeLcm
+
+    from drake_push.errors import SimulationError
+    from drake_push.hardware.run import RATE_CHECK_FRAMES, HardwareRun
+
+    s = load_scenario("small_diagonal_2")
+    lcm = DrakeLcm("memq://")
+    run = HardwareRun(s, s.paper_theta, lcm=lcm, clock=WallClock(0.5))
+    channel = s.hardware.object_channel
+
+    def frames(interval):  # stamps every ``interval`` wall seconds
+        for k in range(RATE_CHECK_FRAMES):
+            utime = 1_000_000 + round(k * interval * 1e6)
+            lcm.Publish(channel, pose_message([0, 0, 0], utime=utime, seq=k).encode())
+            lcm.HandleSubscriptions(0)
+
+    frames(s.controller.period / 0.5)  # what a fake hardware at rate 0.5 sends
+    run.check_pose_rate()
+    run.wire.records[channel].clear()
+    frames(s.controller.period)  # a fake hardware at rate 1
+    with pytest.raises(SimulationError, match="same --rate"):
+        run.check_pose_rate()
