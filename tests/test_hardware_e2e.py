@@ -51,7 +51,9 @@ def multicast():
 
 def _scenario(tmp_path):
     """small_diagonal_2 on a 0.25 m path in 10 s, on channels of its own (another run on
-    this machine's multicast group does not cross it)."""
+    this machine's multicast group does not cross it), at half speed and with a lenient
+    watchdog: the test is of the path, and a machine busy with other jobs must not fail
+    it (real time at rate 1 and the watchdog's stop are measured in docs/hardware.md)."""
     tag = uuid.uuid4().hex[:8].upper()
     s = load_scenario("small_diagonal_2")
     s = replace(
@@ -62,6 +64,8 @@ def _scenario(tmp_path):
             "object_channel": f"E2E_{tag}_OBJECT",
             "robot_pose_channels": [f"E2E_{tag}_ROBOT_{i}" for i in range(2)],
             "command_channels": [f"E2E_{tag}_COMMAND_{i}" for i in range(2)],
+            "rate": 0.5,
+            "max_pose_age": 0.5,
         },
     )
     path = tmp_path / "e2e.yaml"
