@@ -9,15 +9,12 @@ For a fixed ``Theta`` the program of eq. 6-9 reduces to an optimal-control probl
 Its residuals are ``sqrt(Q) (x_o(k) - x_d(k))`` and ``sqrt(R) Lambda(k)``; only the first
 depend non-linearly on ``Lambda`` (through the heading in ``Rbar(theta_o)``), so a
 projected Gauss-Newton method converges in a few iterations. Each step solves the
-bound-constrained quadratic model with a primal-dual active-set method (dense
-Cholesky; ``scipy.optimize.nnls`` as the fall-back) and is safeguarded by an Armijo line
-search on the true cost.
-
-The sensitivity ``S = d x_o(1..N) / d Lambda`` is lower block-triangular in time. With
-``C(k) = sum_{i<k} dt R'(theta_o(i)) u_xy(i)`` (``u = M Lambda``, ``M = H G Fhat``):
-
-    d theta_o(k) / d Lambda(j) = dt M_z                                    (j < k)
-    d p(k) / d Lambda(j)       = dt R(theta_o(j)) M_xy + (C(k) - C(j+1)) dt M_z
+bound-constrained quadratic model with a primal-dual active-set method and is
+safeguarded by an Armijo line search on the true cost. Every active-set system is
+solved in O(N) through the state-space form of the rollout's sensitivity
+(:meth:`~drake_push.planning.sensitivity.Sensitivity.woodbury`, one banded Cholesky
+solve); ``linear_algebra="dense"`` keeps the dense 3N x 3N Cholesky of the Gram matrix
+(O(N^3)) as the reference.
 """
 
 from __future__ import annotations
@@ -26,10 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
-from scipy.optimize import nnls
 
-from drake_push.model.dynamics import rollout, rotation
 from drake_push.planning.problem import PushingProblem
+from drake_push.planning.sensitivity import Sensitivity, sensitivity
+
+__all__ = ["ForceSolution", "Sensitivity", "sensitivity", "solve_forces"]
+
+LINEAR_ALGEBRA = ("banded", "dense")  # how the active-set systems are solved (module doc)
 
 
 @dataclass
@@ -42,114 +42,140 @@ class ForceSolution:
     active: np.ndarray  # boolean mask of Lambda entries at their bound
 
 
-def sensitivity(problem: PushingProblem, M: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """``S = d x_o(1..N) / d Lambda``, shape ``(N, 3, N, 2n)`` (row k is x_o(k+1))."""
-    dt = problem.dt
-    N, m = lam.shape
-    U = lam @ M.T
-    X = rollout(problem.X_d[0], U, dt)
-    R = rotation(X[:-1, 2])  # (N, 2, 2), R(theta_o(j))
-    V_W = np.einsum("nij,nj->ni", R, U[:, :2])
-    W = dt * np.stack([-V_W[:, 1], V_W[:, 0]], axis=1)  # dt R'(theta_o(i)) u_xy(i)
-    C = np.vstack([np.zeros(2), np.cumsum(W, axis=0)])  # C(0..N)
-    mask = np.tril(np.ones((N, N)))  # [k-1, j] = 1 where j < k, k = 1..N
-    S = np.zeros((N, 3, N, m))
-    RM = dt * np.einsum("jab,bm->jam", R, M[:2])  # dt R_j M_xy, (N, 2, m)
-    dC = C[1:, None, :] - C[None, 1:, :]  # [k-1, j] = C(k) - C(j+1), (N, N, 2)
-    S[:, :2] = (RM.transpose(1, 0, 2)[None] + dt * dC.transpose(0, 2, 1)[..., None] * M[2]) * mask[
-        :, None, :, None
-    ]
-    S[:, 2] = dt * mask[:, :, None] * M[2]
-    return S
+class _QuadraticModel:
+    """The Gauss-Newton model's Hessian ``H = D + A'A`` of the bound QP, with ``D = diag(r)``
+    or, with the slide term's ``B`` (N, p, m), the block-diagonal ``D = diag(r) + B'B``
+    (one m x m block ``diag(r_k) + B_k' B_k`` per knot).
 
-
-class Sensitivity:
-    """The weighted sensitivity ``A = sqrt(Q) S`` as a structured operator.
-
-    With ``gamma = dt M_z``, ``alpha_j = [dt R_j M_xy - C(j+1) gamma' ; gamma']`` (3 x m) and
-    ``beta_k = [C(k); 0]``, every block of ``S`` is ``S_kj = alpha_j + beta_k gamma'``
-    (j < k). Products with ``A`` and ``A'`` are then cumulative sums, and the Gram matrix
-    ``A D A'`` (D diagonal) follows from three prefix sums over j: O(N^2) work instead of
-    the O(N^3 m) of a dense product. :func:`sensitivity` is the dense reference.
+    ``A`` has fewer rows (3N) than columns (2nN), so the systems on a set F of free
+    entries are solved by the Woodbury identity, ``H_FF^{-1} v = d v - d A' (I + A d A')^{-1}
+    A d v`` with ``d`` the inverse of ``D_FF`` (zero outside F): O(N) by
+    :meth:`Sensitivity.woodbury` (``linear_algebra="banded"``) or with the dense 3N x 3N
+    Cholesky factor of ``I + A d A'`` (``"dense"``, the reference).
     """
 
-    def __init__(self, problem: PushingProblem, M: np.ndarray, lam: np.ndarray):
-        """``M``: the mobility ``H G Fhat`` (3 x m), or one per knot (N x 3 x m) for a
-        contact schedule (then ``gamma`` too is per knot, (N, m))."""
-        dt = problem.dt
-        N, m = lam.shape
-        per_knot = M.ndim == 3
-        U = np.einsum("kij,kj->ki", M, lam) if per_knot else lam @ M.T
-        X = rollout(problem.X_d[0], U, dt)
-        R = rotation(X[:-1, 2])
-        V_W = np.einsum("nij,nj->ni", R, U[:, :2])
-        W = dt * np.stack([-V_W[:, 1], V_W[:, 0]], axis=1)
-        C = np.vstack([np.zeros(2), np.cumsum(W, axis=0)])  # C(0..N)
-        alpha = np.empty((N, 3, m))
-        if per_knot:
-            gamma = dt * M[:, 2]  # (N, m)
-            alpha[:, :2] = (
-                dt * np.einsum("jab,jbm->jam", R, M[:, :2]) - C[1:, :, None] * gamma[:, None, :]
+    def __init__(self, A: Sensitivity, r: np.ndarray, B: np.ndarray | None, linear_algebra: str):
+        if linear_algebra not in LINEAR_ALGEBRA:
+            raise ValueError(
+                f"linear_algebra must be one of {LINEAR_ALGEBRA}, got {linear_algebra!r}"
             )
+        self.A, self.r, self.B, self.linear_algebra = A, r, B, linear_algebra
+        self.N, self.m = A.N, A.m
+        if B is None:
+            self.D = None
+            self.diagonal = r
         else:
-            gamma = dt * M[2]
-            alpha[:, :2] = dt * np.einsum("jab,bm->jam", R, M[:2]) - C[1:, :, None] * gamma
-        alpha[:, 2] = gamma
-        self.per_knot = per_knot
-        self.N, self.m = N, m
-        self.w = np.sqrt(problem.q)  # (3,)
-        self.alpha = alpha
-        self.gamma = gamma
-        self.beta = np.zeros((N, 3))  # beta_k for k = 1..N (row k-1)
-        self.beta[:, :2] = C[1:]
+            m = self.m
+            self.D = np.einsum("kpi,kpj->kij", B, B)
+            self.D[:, np.arange(m), np.arange(m)] += r.reshape(self.N, m)
+            self.diagonal = self.D[:, np.arange(m), np.arange(m)].ravel()
 
-    def matvec(self, x: np.ndarray) -> np.ndarray:
-        """``A x`` for x of length N m; result (3N,)."""
-        x = x.reshape(self.N, self.m)
-        ax = np.cumsum(np.einsum("jam,jm->ja", self.alpha, x), axis=0)  # sum_{j<k}, k=1..N
-        gx = np.cumsum(np.sum(x * self.gamma, axis=1) if self.per_knot else x @ self.gamma)
-        return (self.w * (ax + self.beta * gx[:, None])).ravel()
+    def apply_D(self, x: np.ndarray) -> np.ndarray:
+        if self.D is None:
+            return self.r * x
+        return np.einsum("kij,kj->ki", self.D, x.reshape(self.N, self.m)).ravel()
 
-    def rmatvec(self, y: np.ndarray) -> np.ndarray:
-        """``A' y`` for y of length 3N; result (N m,)."""
-        wy = self.w * y.reshape(self.N, 3)  # row k-1 is W y_k
-        tail = np.cumsum(wy[::-1], axis=0)[::-1]  # sum_{k > j} W y_k, j = 0..N-1
-        tail_beta = np.cumsum(np.sum(self.beta * wy, axis=1)[::-1])[::-1]
-        return (np.einsum("jam,ja->jm", self.alpha, tail) + tail_beta[:, None] * self.gamma).ravel()
+    def hess(self, x: np.ndarray) -> np.ndarray:
+        """``H x``."""
+        return self.apply_D(x) + self.A.rmatvec(self.A.matvec(x))
 
-    def gram(self, d: np.ndarray) -> np.ndarray:
-        """``A D A'`` (3N x 3N): ``D = diag(d)`` for d of length N m, or, for d of shape
-        (N, m, m), the block-diagonal ``D`` with one symmetric m x m block per knot."""
-        if d.ndim == 3:
-            ad = np.einsum("jam,jmp->jap", self.alpha, d)  # alpha_j D_j
-            P1 = np.cumsum(np.einsum("jap,jbp->jab", ad, self.alpha), axis=0)
-            g = self.gamma if self.per_knot else np.broadcast_to(self.gamma, (self.N, self.m))
-            p2 = np.cumsum(np.einsum("jap,jp->ja", ad, g), axis=0)  # alpha_j D_j gamma_j
-            s3 = np.cumsum(np.einsum("jm,jmp,jp->j", g, d, g))  # gamma_j' D_j gamma_j
-            return self._assemble(P1, p2, s3)
-        d = d.reshape(self.N, self.m)
-        ad = self.alpha * d[:, None, :]
-        P1 = np.cumsum(np.einsum("jam,jbm->jab", ad, self.alpha), axis=0)  # (N, 3, 3)
-        if self.per_knot:
-            p2 = np.cumsum(np.einsum("jam,jm->ja", ad, self.gamma), axis=0)  # (N, 3)
-            s3 = np.cumsum(np.sum(d * self.gamma**2, axis=1))  # (N,)
+    def face_solve(self, free: np.ndarray, v: np.ndarray, shift=None) -> np.ndarray:
+        """``z`` with ``z_F = (H + diag(shift))_FF^{-1} v_F`` and zeros outside the free
+        set F (``shift`` >= 0, default none)."""
+        if not free.any():
+            return np.zeros_like(v)
+        if self.D is None:
+            d = np.where(free, 1.0 / (self.r if shift is None else self.r + shift), 0.0)
+
+            def apply_d(u):
+                return d * u
+
         else:
-            p2 = np.cumsum(ad @ self.gamma, axis=0)
-            s3 = np.cumsum(d @ self.gamma**2)
-        return self._assemble(P1, p2, s3)
+            f = free.reshape(self.N, self.m)
+            both = f[:, :, None] & f[:, None, :]
+            D = self.D
+            if shift is not None:
+                D = D.copy()
+                D[:, np.arange(self.m), np.arange(self.m)] += shift.reshape(self.N, self.m)
+            # the inverse of each knot's free sub-block, zero on the active rows/columns
+            d = np.linalg.inv(np.where(both, D, np.eye(self.m))) * both
 
-    def _assemble(self, P1: np.ndarray, p2: np.ndarray, s3: np.ndarray) -> np.ndarray:
-        """The Gram matrix from the prefix sums over j of ``alpha_j D_j alpha_j'``,
-        ``alpha_j D_j gamma_j`` and ``gamma_j' D_j gamma_j``."""
-        k = np.arange(self.N)
-        mn = np.minimum.outer(k, k)  # block [k, l] sums j <= min(k, l)
-        b = self.beta
-        T = p2[mn]  # (N, N, 3)
-        G = P1[mn]
-        G += b[:, None, :, None] * T[:, :, None, :]
-        G += (T + s3[mn][:, :, None] * b[:, None, :])[:, :, :, None] * b[None, :, None, :]
-        G *= self.w[:, None] * self.w[None, :]
-        return G.transpose(0, 2, 1, 3).reshape(3 * self.N, 3 * self.N)
+            def apply_d(u):
+                return np.einsum("kij,kj->ki", d, u.reshape(self.N, self.m)).ravel()
+
+        b = apply_d(v)
+        if self.linear_algebra == "banded":
+            return b - apply_d(self.A.woodbury(d, b))
+        K = self.A.gram(d)
+        K[np.diag_indices_from(K)] += 1.0
+        return b - apply_d(self.A.rmatvec(cho_solve(cho_factor(K), self.A.matvec(b))))
+
+
+def _active_set(model: _QuadraticModel, c, active, max_iterations):
+    """Primal-dual active sets (Hintermueller, Ito & Kunisch 2002) for ``min 1/2 x'Hx +
+    c'x``, ``x >= 0``, from the guess ``active``: ``(x, active, converged)``. Each
+    iteration is one face solve; converged when the active set repeats, which makes ``x``
+    the exact minimiser (to round-off). It can cycle when ``H`` is not an M-matrix: it
+    stops when an earlier active set comes back."""
+    active = active.copy()
+    seen = {active.tobytes()}
+    x = np.zeros_like(c)
+    for _ in range(max_iterations):
+        free = ~active
+        x = -model.face_solve(free, c)
+        mu = model.hess(x) + c
+        new_active = (active & (mu > 0)) | (free & (x < 0))
+        if np.array_equal(new_active, active):
+            return np.maximum(x, 0.0), active, True
+        if new_active.tobytes() in seen:
+            break
+        seen.add(new_active.tobytes())
+        active = new_active
+    return x, active, False
+
+
+def _interior_point(model: _QuadraticModel, c, x, max_iterations=80, rtol=1e-10):
+    """Mehrotra's predictor-corrector interior-point method for ``min 1/2 x'Hx + c'x``,
+    ``x >= 0`` (multipliers ``z >= 0``, ``Hx + c = z``, ``x z = 0``): ``(x, z, converged)``.
+
+    Each iteration solves twice with ``H + diag(z / x)``, a positive diagonal added to D
+    (:meth:`_QuadraticModel.face_solve` with every entry free): O(N). Its iteration count
+    hardly depends on how many bounds are active, unlike active sets. Converged when
+    the dual residual and the mean complementarity are below ``rtol`` times the larger
+    of 1 and ``|c|_inf`` (times the scale of x for the latter).
+    """
+    n = len(c)
+    scale_c = max(1.0, float(np.max(np.abs(c))))
+    x = np.maximum(x, 0.0)
+    scale_x = max(1.0, float(np.max(x)))
+    x = x + 0.1 * scale_x
+    z = np.maximum(model.hess(x) + c, 0.0) + 0.1 * scale_c
+    everything = np.ones(n, dtype=bool)
+    for _ in range(max_iterations):
+        rd = model.hess(x) + c - z
+        mu = float(x @ z) / n
+        if np.max(np.abs(rd)) <= rtol * scale_c and mu <= rtol * scale_c * scale_x:
+            return x, z, True
+        shift = z / x
+        # Newton on (Hx + c - z = 0, x z = rc): (H + diag(z/x)) dx = -rd - rc/x, then dz
+        rc = x * z  # the affine-scaling (predictor) step
+        dx = model.face_solve(everything, -rd - rc / x, shift)
+        dz = (-rc - z * dx) / x
+        alpha = min(_step_to_boundary(x, dx), _step_to_boundary(z, dz))
+        mu_affine = float((x + alpha * dx) @ (z + alpha * dz)) / n
+        sigma = (mu_affine / mu) ** 3
+        rc = x * z + dx * dz - sigma * mu  # the corrector
+        dx = model.face_solve(everything, -rd - rc / x, shift)
+        dz = (-rc - z * dx) / x
+        alpha = min(1.0, 0.99 * min(_step_to_boundary(x, dx), _step_to_boundary(z, dz)))
+        x, z = x + alpha * dx, z + alpha * dz
+    return x, z, False
+
+
+def _step_to_boundary(v, dv) -> float:
+    """The largest ``alpha`` (at most 1) with ``v + alpha dv >= 0``, for ``v > 0``."""
+    falling = dv < 0
+    return min(1.0, float(np.min(-v[falling] / dv[falling]))) if falling.any() else 1.0
 
 
 def _bound_qp(
@@ -159,82 +185,26 @@ def _bound_qp(
     active: np.ndarray,
     max_iterations=25,
     B: np.ndarray | None = None,
+    linear_algebra: str = "banded",
 ):
-    """``min 1/2 x'(D + A'A)x + c'x`` s.t. ``x >= 0`` by primal-dual active sets, with
-    ``D = diag(r)``, or with ``B`` (N, p, m) the block-diagonal ``D = diag(r) + B'B``
-    (one m x m block ``diag(r_k) + B_k' B_k`` per knot: the slide term).
+    """``min 1/2 x'Hx + c'x`` s.t. ``x >= 0`` with ``H = D + A'A``
+    (:class:`_QuadraticModel`): ``(x, active)``.
 
-    ``A`` has fewer rows (3N) than columns (2nN), so each reduced system is solved by
-    the Woodbury identity with a 3N x 3N Cholesky factor (and, with ``B``, the inverses
-    of the per-knot free sub-blocks of ``D``).
+    Primal-dual active sets from the guess ``active`` (one or two face solves once the
+    Gauss-Newton iterations settle); if they cycle, the interior-point method, whose
+    answer's active set is then polished by active sets (exact to round-off; if the
+    polish fails too, the interior point itself, feasible and within its tolerance).
+    Every iteration of each is O(N).
     """
-    if B is not None:
-        return _block_bound_qp(A, r, c, active, B, max_iterations)
-    active = active.copy()
-    for _ in range(max_iterations):
-        free = ~active
-        x = np.zeros_like(c)
-        if free.any():
-            d = np.where(free, 1.0 / r, 0.0)
-            K = A.gram(d)
-            K[np.diag_indices_from(K)] += 1.0
-            b = np.where(free, -c / r, 0.0)
-            x = b - d * A.rmatvec(cho_solve(cho_factor(K), A.matvec(b)))
-        mu = r * x + A.rmatvec(A.matvec(x)) + c
-        new_active = (active & (mu > 0)) | (free & (x < 0))
-        if np.array_equal(new_active, active):
-            return np.maximum(x, 0.0), active
-        active = new_active
-    # PDAS can cycle on non-M-matrices; Lawson-Hanson on the stacked factor cannot.
-    dense = np.column_stack([A.matvec(e) for e in np.eye(len(c))])
-    stacked = np.vstack([dense, np.diag(np.sqrt(r))])
-    rhs = np.concatenate([np.zeros(dense.shape[0]), -c / np.sqrt(r)])
-    x, _ = nnls(stacked, rhs, maxiter=50 * len(c))
-    return x, x <= 0
-
-
-def _block_bound_qp(A, r, c, active, B, max_iterations):
-    """:func:`_bound_qp` with the block-diagonal ``D = diag(r) + B'B``."""
-    N, m = B.shape[0], B.shape[2]
-    D = np.einsum("kpi,kpj->kij", B, B)
-    D[:, np.arange(m), np.arange(m)] += r.reshape(N, m)
-    eye = np.eye(m)
-
-    def apply_D(x):
-        return np.einsum("kij,kj->ki", D, x.reshape(N, m)).ravel()
-
-    active = active.copy()
-    for _ in range(max_iterations):
-        free = ~active
-        x = np.zeros_like(c)
-        if free.any():
-            f = free.reshape(N, m)
-            both = f[:, :, None] & f[:, None, :]
-            # the inverse of each knot's free sub-block, zero on the active rows/columns
-            W = np.linalg.inv(np.where(both, D, eye)) * both
-            K = A.gram(W)
-            K[np.diag_indices_from(K)] += 1.0
-
-            def apply_W(v, W=W):
-                return np.einsum("kij,kj->ki", W, v.reshape(N, m)).ravel()
-
-            b = -apply_W(c)
-            x = b - apply_W(A.rmatvec(cho_solve(cho_factor(K), A.matvec(b))))
-        mu = apply_D(x) + A.rmatvec(A.matvec(x)) + c
-        new_active = (active & (mu > 0)) | (free & (x < 0))
-        if np.array_equal(new_active, active):
-            return np.maximum(x, 0.0), active
-        active = new_active
-    # the Lawson-Hanson fall-back on the stacked factor [A; sqrt(R); B]
-    dense = np.column_stack([A.matvec(e) for e in np.eye(len(c))])
-    p = B.shape[1]
-    B_dense = np.zeros((N * p, N * m))
-    for k in range(N):
-        B_dense[k * p : (k + 1) * p, k * m : (k + 1) * m] = B[k]
-    stacked = np.vstack([dense, np.diag(np.sqrt(r)), B_dense])
-    rhs = np.concatenate([np.zeros(dense.shape[0]), -c / np.sqrt(r), np.zeros(N * p)])
-    x, _ = nnls(stacked, rhs, maxiter=50 * len(c))
-    return x, x <= 0
+    model = _QuadraticModel(A, r, B, linear_algebra)
+    x, active, done = _active_set(model, c, active, max_iterations)
+    if done:
+        return x, active
+    x, z, _ = _interior_point(model, c, x)
+    polished, polished_active, done = _active_set(model, c, x < z, 5)
+    if done:
+        return polished, polished_active
+    return x, x < z
 
 
 def solve_forces(
@@ -245,6 +215,7 @@ def solve_forces(
     *,
     tolerance: float = 1e-7,
     max_iterations: int = 20,
+    linear_algebra: str = "banded",
 ) -> ForceSolution:
     """``Lambda*(Theta)`` by projected Gauss-Newton, warm-started from ``lam0``.
 
@@ -252,6 +223,8 @@ def solve_forces(
     larger of 1 and the effort gradient's scale. A solve that is not converged after
     ``max_iterations`` still returns a feasible ``Lambda`` whose cost is an upper
     bound of the optimum (the outer solver's line search rejects such trial points).
+    ``linear_algebra``: ``"banded"`` (O(N) per active-set system) or ``"dense"`` (the
+    reference: the same iterations with dense O(N^3) systems).
     """
     M = problem.knot_mobility(theta)
     lb = problem.lambda_min
@@ -288,7 +261,7 @@ def solve_forces(
             c = c + lb * (r + A.rmatvec(A.matvec(np.ones_like(x))))
             if B is not None:
                 c = c + lb * slide_hessian(np.ones_like(x))
-        y, active = _bound_qp(A, r, c, active, B=B)
+        y, active = _bound_qp(A, r, c, active, B=B, linear_algebra=linear_algebra)
         x_new = y + lb
         d = x_new - x
         slope = float(g @ d)
