@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from drake_push.planning.force_solver import Sensitivity, sensitivity, solve_forces
 from drake_push.planning.problem import PushingProblem
@@ -76,3 +77,35 @@ def test_value_function_gradient_is_the_partial_gradient(tiny):
         minus = solve_forces(tiny, theta - h * e, sol.lam, tolerance=1e-10).cost
         fd.append((plus - minus) / (2 * h))
     np.testing.assert_allclose(dtheta, fd, rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.parametrize("theta", [[5.24, 4.17, 3.14], [5.3, 3.8, 3.1], [5.6, 3.6, 3.1]])
+def test_banded_inner_solve_and_gradient_equal_the_dense_path_and_finite_differences(theta):
+    """The O(N) active-set systems change no digit that matters: on paper_bspline_3's own
+    weights (N = 60), Lambda*, J* and the reduced gradient dJ*/dTheta (envelope theorem)
+    agree with the dense 3N x 3N Cholesky path, and the gradient with central finite
+    differences of J*(Theta) (each a converged inner solve)."""
+    p = PushingProblem.from_scenario(
+        replace(load_scenario("paper_bspline_3"), optimizer={"knots": 60})
+    )
+    theta = np.array(theta)
+    with threadpool_limits(1, user_api="blas"):  # as the optimiser runs (dense BLAS contends)
+        banded = solve_forces(p, theta, tolerance=1e-9)
+        dense = solve_forces(p, theta, tolerance=1e-9, linear_algebra="dense")
+    assert banded.converged and dense.converged
+    assert banded.active.any()  # some bounds are active: the active sets are exercised
+    assert banded.cost == pytest.approx(dense.cost, rel=1e-11)
+    np.testing.assert_allclose(banded.lam, dense.lam, atol=1e-6 * np.abs(dense.lam).max())
+    _, gradient, _ = p.tracking_and_gradient(theta, banded.lam)
+    _, dense_gradient, _ = p.tracking_and_gradient(theta, dense.lam)
+    # both Lambda* are converged to round-off (projected gradients ~5e-7), which moves the
+    # partial gradient by ~1e-6 of its size
+    scale = np.abs(dense_gradient).max()
+    np.testing.assert_allclose(gradient, dense_gradient, rtol=0, atol=1e-5 * scale)
+    h = 1e-5
+    fd = []
+    for e in np.eye(3):
+        plus = solve_forces(p, theta + h * e, banded.lam, tolerance=1e-9).cost
+        minus = solve_forces(p, theta - h * e, banded.lam, tolerance=1e-9).cost
+        fd.append((plus - minus) / (2 * h))
+    np.testing.assert_allclose(gradient, fd, rtol=0, atol=1e-5 * scale)

@@ -208,3 +208,37 @@ def test_robots_that_cannot_be_spaced_round_a_tiny_object_are_refused(small_scen
     with pytest.raises(ConfigError) as info:
         ContactOptimizer(tiny)
     assert info.value.field == "robots.count" and "at most 1 fit" in str(info.value)
+
+
+@pytest.mark.slow
+def test_the_banded_inner_solver_keeps_paper_bspline_3s_optimum(monkeypatch):
+    """Issue 21: the O(N) inner solver is a pure speed change. On paper_bspline_3 as
+    configured (N = 100, its own weights), SNOPT over the banded inner solves and over the
+    dense path (the 3N x 3N Cholesky systems the optimiser used before) ends at the same
+    optimum: both are KKT points (stationarity residual as in the transcription test),
+    their costs agree far below SNOPT's tolerance (J is flat at an optimum) and their
+    Theta* within 1e-4 rad (measured 1e-6 apart); and the reduced gradient is the same by
+    either path a little off the optimum (at the optimum it is round-off, ~1e-5)."""
+    import functools
+
+    from drake_push.planning import contact_optimizer
+    from drake_push.planning.force_solver import solve_forces
+
+    scenario = load_scenario("paper_bspline_3")
+    banded = ContactOptimizer(scenario).solve()
+    dense_solve = functools.partial(solve_forces, linear_algebra="dense")
+    with monkeypatch.context() as patch:
+        patch.setattr(contact_optimizer, "solve_forces", dense_solve)
+        dense = ContactOptimizer(scenario).solve()
+        off = banded.theta + np.array([0.02, -0.02, 0.01])
+        _, dense_gradient = ContactOptimizer(scenario).reduced_cost_and_gradient(off)
+    assert banded.success and dense.success, (banded.status, dense.status)
+    for r in (banded, dense):
+        residual, cost = first_order_residual(ContactOptimizer(scenario), r.theta)
+        assert residual <= 1e-3 * cost, (residual, cost)
+        assert r.max_constraint_violation < 1e-6
+    assert banded.cost == pytest.approx(dense.cost, rel=1e-9)
+    np.testing.assert_allclose(banded.theta, dense.theta, atol=1e-4)
+    _, gradient = ContactOptimizer(scenario).reduced_cost_and_gradient(off)
+    assert np.abs(gradient).max() > 1.0  # far from stationary
+    np.testing.assert_allclose(gradient, dense_gradient, atol=1e-5 * np.abs(gradient).max())

@@ -121,7 +121,8 @@ def test_the_block_bound_qp_matches_lsq_linear(tiny, tiny_schedule, rng, which):
     g = H @ x + c
     assert np.all(x >= 0)
     assert np.max(np.abs(np.where(x > 0, g, np.minimum(g, 0.0)))) < 1e-9  # KKT
-    # the Lawson-Hanson fall-back (no active-set iterations) solves the same QP
+    # the fall-back (no active-set iterations: the interior point, then its polish) solves
+    # the same QP
     y, _ = _bound_qp(op, r, c, np.zeros(len(c), dtype=bool), max_iterations=0, B=B)
     np.testing.assert_allclose(y, ref, atol=1e-7)
 
