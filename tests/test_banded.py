@@ -5,12 +5,7 @@ import pytest
 from scipy.optimize import lsq_linear
 
 from drake_push.planning.banded import band_of_block_tridiagonal, solve_block_tridiagonal
-from drake_push.planning.force_solver import (
-    _active_set,
-    _bound_qp,
-    _interior_point,
-    _QuadraticModel,
-)
+from drake_push.planning.bound_qp import QuadraticModel, active_set, bound_qp, interior_point
 from drake_push.planning.problem import PushingProblem
 from drake_push.planning.sensitivity import Sensitivity
 from drake_push.scenario import load_scenario, replace
@@ -114,7 +109,7 @@ def test_face_solve_and_interior_point_against_dense_references(
     p, _, op, A = operator
     r = np.tile(p.r, 12)
     B = rng.normal(size=(12, 3, 6)) if slide else None
-    model = _QuadraticModel(op, r, B, linear_algebra)
+    model = QuadraticModel(op, r, B, linear_algebra)
     B_dense = np.zeros((36, 72))
     if slide:
         for k in range(12):
@@ -129,21 +124,21 @@ def test_face_solve_and_interior_point_against_dense_references(
     stacked = np.vstack([A, np.diag(np.sqrt(r)), B_dense])
     rhs = np.concatenate([np.zeros(36), -c / np.sqrt(r), np.zeros(36)])
     ref = lsq_linear(stacked, rhs, bounds=(0, np.inf), tol=1e-14, lsmr_tol="auto").x
-    x, mult, converged = _interior_point(model, c, np.zeros(72))
+    x, mult, converged = interior_point(model, c, np.zeros(72))
     assert converged and np.all(x > 0) and np.all(mult > 0)
     np.testing.assert_allclose(x, ref, atol=1e-5)  # to its tolerance; the polish is exact
-    polished, _, done = _active_set(model, c, x < mult, 5)
+    polished, _, done = active_set(model, c, x < mult, 5)
     assert done
     np.testing.assert_allclose(polished, ref, atol=1e-7)
     g = H @ polished + c  # KKT: stationary on the free entries, multipliers >= 0 (to the
     # round-off of |H| ~ 1e5)
     assert np.max(np.abs(np.where(polished > 0, g, np.minimum(g, 0.0)))) < 1e-12 * np.abs(H).max()
     # the bound QP without active-set iterations goes through the same interior point
-    y, _ = _bound_qp(op, r, c, np.zeros(72, dtype=bool), max_iterations=0, B=B)
+    y, _ = bound_qp(op, r, c, np.zeros(72, dtype=bool), max_iterations=0, B=B)
     np.testing.assert_allclose(y, ref, atol=1e-7)
 
 
 def test_an_unknown_linear_algebra_is_refused(operator):
     p, _, op, _ = operator
     with pytest.raises(ValueError, match="linear_algebra"):
-        _QuadraticModel(op, np.tile(p.r, 12), None, "sparse")
+        QuadraticModel(op, np.tile(p.r, 12), None, "sparse")

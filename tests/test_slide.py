@@ -7,8 +7,9 @@ import pytest
 from scipy.optimize import lsq_linear, minimize
 
 from drake_push.errors import ConfigError
+from drake_push.planning.bound_qp import bound_qp
 from drake_push.planning.contact_optimizer import evaluate_plan, optimize_contacts
-from drake_push.planning.force_solver import Sensitivity, _bound_qp, sensitivity, solve_forces
+from drake_push.planning.force_solver import Sensitivity, sensitivity, solve_forces
 from drake_push.planning.problem import PushingProblem, contact_motion_angles
 from drake_push.scenario import load_scenario, replace
 
@@ -111,7 +112,7 @@ def test_the_block_bound_qp_matches_lsq_linear(tiny, tiny_schedule, rng, which):
     p, theta = (tiny, THETA) if which == "fixed" else (tiny_schedule, SCHEDULE)
     lam = rng.random((p.num_knots, 6))
     op, A, B, B_dense, r, c = _dense_qp(p, theta, lam, rng)
-    x, _ = _bound_qp(op, r, c, np.zeros(len(c), dtype=bool), B=B)
+    x, _ = bound_qp(op, r, c, np.zeros(len(c), dtype=bool), B=B)
     # min 1/2 |[A; sqrt(R); B] x - [0; -c/sqrt(r); 0]|^2  s.t. x >= 0: the same QP
     stacked = np.vstack([A, np.diag(np.sqrt(r)), B_dense])
     rhs = np.concatenate([np.zeros(A.shape[0]), -c / np.sqrt(r), np.zeros(B_dense.shape[0])])
@@ -123,7 +124,7 @@ def test_the_block_bound_qp_matches_lsq_linear(tiny, tiny_schedule, rng, which):
     assert np.max(np.abs(np.where(x > 0, g, np.minimum(g, 0.0)))) < 1e-9  # KKT
     # the fall-back (no active-set iterations: the interior point, then its polish) solves
     # the same QP
-    y, _ = _bound_qp(op, r, c, np.zeros(len(c), dtype=bool), max_iterations=0, B=B)
+    y, _ = bound_qp(op, r, c, np.zeros(len(c), dtype=bool), max_iterations=0, B=B)
     np.testing.assert_allclose(y, ref, atol=1e-7)
 
 
