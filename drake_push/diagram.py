@@ -11,8 +11,8 @@
 The plant (:mod:`drake_push.sim.plant`) holds the floor, the object and the robots;
 :class:`ContactForceMeter` reads the achieved forces from its contact results.
 
-With the robot-loss detection (``controller.loss_time`` > 0, holonomic robots: the
-default) or a contact schedule (``theta`` of shape (K, n)), the supervisor is also the
+With the robot-loss detection (``controller.loss_time`` > 0, the default) or a contact
+schedule (``theta`` of shape (K, n)), the supervisor is also the
 source of the contacts in use: its ``contact_angles`` and ``working_robots`` outputs
 feed the allocator and the robot controller, and it reads the robot controller's
 ``expected_velocities`` and the robots' velocities. ``drop_robot`` inserts an
@@ -56,7 +56,7 @@ from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.sim.wheels import WheelDrive
 from drake_push.systems.allocator import ContactForceAllocator
 from drake_push.systems.contact_meter import ContactForceMeter
-from drake_push.systems.differential_drive import FeedbackLinearization
+from drake_push.systems.differential_drive import FeedbackLinearization, WheelOdometry
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import derive_gains
 from drake_push.systems.robot_controller import RobotController
@@ -215,12 +215,12 @@ def _add_robot_state(a: _Assembly):
 
 
 def _add_supervisor(a: _Assembly, estimator, positions, headings):
-    """The phase supervisor, with the robot-loss handling (``controller.loss_time`` > 0,
-    holonomic robots) and the contact schedule: returns it and whether the contacts in
-    use can change (``follow``) and whether a loss is handled."""
+    """The phase supervisor, with the robot-loss handling (``controller.loss_time`` > 0)
+    and the contact schedule: returns it and whether the contacts in use can change
+    (``follow``) and whether a loss is handled."""
     scenario, c = a.scenario, a.c
     loss = None
-    if c.loss_time > 0 and not a.differential:  # robot loss: detect, re-plan, re-position
+    if c.loss_time > 0:  # robot loss: detect, re-plan, re-position
         opt = scenario.optimizer
         replanner = Replanner(
             scenario, a.task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
@@ -235,6 +235,10 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
             tolerance=approach_tolerance(scenario),
             n_B=a.contacts.n if a.differential else None,
             start_velocity=a.task.velocity_at(0.0) if a.differential else None,
+            task_velocity=a.task.velocity_at if a.differential else None,
+            wheels=(scenario.robots.control_point, scenario.robots.axle_length)
+            if a.differential
+            else None,
             loss=loss,
             schedule=a.schedule,
             shape=a.shape,
@@ -327,10 +331,12 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     return source, wrench, allocator, robots
 
 
-def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities, loss: bool):
+def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, robot_state, loss: bool):
     """With loss handling or a schedule: the supervisor's contacts in use feed the
     allocator and the robot law; with loss handling it reads the robots' expected and
-    actual velocities."""
+    actual velocities (differential robots': their wheels' motion, :class:`WheelOdometry`,
+    against which the supervisor sets the commands' wheel motion)."""
+    mux, _, velocities, _ = robot_state
     for system in (robots, allocator):
         a.connect(
             supervisor.get_contact_angles_output_port(), system.get_contact_angles_input_port()
@@ -343,7 +349,15 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities
             robots.get_expected_velocities_output_port(),
             supervisor.get_expected_velocities_input_port(),
         )
-        a.connect(velocities.get_output_port(), supervisor.get_robot_velocities_input_port())
+        if a.differential:
+            odometry = a.add(
+                "wheel_odometry", WheelOdometry(a.n, axle_length=a.scenario.robots.axle_length)
+            )
+            a.connect(mux.get_output_port(), odometry.get_robot_states_input_port())
+            velocities = odometry.get_wheel_motion_output_port()
+        else:
+            velocities = velocities.get_output_port()
+        a.connect(velocities, supervisor.get_robot_velocities_input_port())
 
 
 def add_differential_drive(
@@ -489,11 +503,11 @@ def build_diagram(
 
     true_pose, estimator = _add_sensing(a, pose_dropout)
     robot_state = _add_robot_state(a)
-    _, positions, velocities, headings = robot_state
+    _, positions, _, headings = robot_state
     supervisor, follow, loss = _add_supervisor(a, estimator, positions, headings)
     source, wrench, allocator, robots = _add_control(a, estimator, supervisor, follow, robot_state)
     if follow:
-        _connect_contact_set(a, supervisor, allocator, robots, velocities, loss)
+        _connect_contact_set(a, supervisor, allocator, robots, robot_state, loss)
     linearization = _add_actuation(a, robots, supervisor, robot_state, drop_robot)
     meter = a.add(
         "contact_force_meter",

@@ -198,7 +198,7 @@ class PushingSimulation:
 
 def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None:
     """``(i, tau)`` checked against the scenario: a robot index in ``[0, n - 1]``, a
-    task time in ``[0, T]``, holonomic robots with loss detection on."""
+    task time in ``[0, T]``, loss detection on."""
     if drop_robot is None:
         return None
     i, tau = drop_robot
@@ -207,13 +207,6 @@ def check_drop_robot(scenario: Scenario, drop_robot) -> tuple[int, float] | None
         raise ConfigError("--drop-robot", f"robot must be an integer in [0, {n - 1}], got {i}")
     if not (np.isfinite(tau) and 0.0 <= tau <= T):
         raise ConfigError("--drop-robot", f"time must be in [0, {T:g}] s of the task, got {tau}")
-    if scenario.robots.drive != "holonomic":
-        raise ConfigError(
-            "--drop-robot",
-            "robot loss is handled for holonomic robots only (robots.drive: holonomic): the "
-            "loss detection is off for differential robots, whose contact law does not yet "
-            "keep every robot in contact (docs/differential_drive.md)",
-        )
     if scenario.controller.loss_time <= 0:
         raise ConfigError(
             "--drop-robot", "needs controller.loss_time > 0 (the loss detection is off)"

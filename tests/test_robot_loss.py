@@ -7,7 +7,7 @@ from scipy.optimize import nnls
 
 from drake_push.cli import main, parse_drop_robot
 from drake_push.errors import ConfigError, SolverError
-from drake_push.model.dynamics import rotation
+from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.shapes import Ellipse
@@ -17,6 +17,7 @@ from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import load_scenario, replace
 from drake_push.simulate import PushingSimulation, check_drop_robot
 from drake_push.systems.allocator import ContactForceAllocator
+from drake_push.systems.robot_controller import start_headings
 from drake_push.systems.robot_loss import (
     LOSS_MIN_COMMAND,
     ActuatorFailure,
@@ -314,6 +315,57 @@ def test_no_robot_is_found_lost_when_none_fails(paper):
     assert sim.result().metrics["robots_lost"] == []
 
 
+@pytest.mark.slow
+def test_a_differential_robot_lost_is_detected_and_the_others_turn_move_and_turn():
+    """paper_bspline_3's e-pucks, robot 0 dead at task time 2 s, run until 1 s after the
+    task resumes: found lost, the others re-position on the unicycle plan (turning on the
+    spot, moving along their headings) and resume turned to push."""
+    s = load_scenario("paper_bspline_3_differential")
+    sim = PushingSimulation(s, s.paper_theta, drop_robot=(0, 2.0))
+    supervisor = sim.built.systems["phase_supervisor"]
+    phase = supervisor.get_phase_output_port()
+
+    def now():
+        return phase.Eval(supervisor.GetMyContextFromRoot(sim.context))[0]
+
+    while (supervisor.last_replan is None or now() != 1.0) and sim.time < 60.0:
+        sim.advance_to(sim.time + 0.25)
+    sim.advance_to(sim.time + 1.0)
+    m, logs = sim.result().metrics, sim.logs()
+    assert m["robots_lost"] == [0]
+    assert 0.25 - 1e-9 <= m["detection_delay_s"] <= 0.6
+    assert m["min_robot_clearance_m"] > 0 and m["pause_time_s"] > 1.0
+    t, ph = logs["time"], logs["phase"][:, 0]
+    paused = np.flatnonzero(ph == 2.0)
+    assert len(paused) and ph[paused[-1] + 1] == 1.0
+    p = logs["robot_positions"].reshape(len(t), 3, 2)[paused, 1:]
+    phi = logs["robot_headings"][paused, 1:]
+    dt = np.diff(t[paused])[:, None]
+    speed = np.linalg.norm(np.diff(p, axis=0), axis=2) / dt
+    turn = np.abs(np.diff(phi, axis=0)) / dt
+    # turns on the spot (the centre still) and moves along the heading (no sideways slip)
+    assert np.any((turn > 1.0) & (speed < 0.002))
+    h = np.stack([np.cos(phi[:-1]), np.sin(phi[:-1])], axis=2)
+    step = np.diff(p, axis=0) / dt[..., None]
+    across = np.abs(step[..., 0] * h[..., 1] - step[..., 1] * h[..., 0])
+    moving = speed > 0.02
+    assert moving.any() and np.median(across[moving] / speed[moving]) < 0.02
+    # back at their new contacts, turned to push there (the tolerance, 1/32 s of logging)
+    resume = paused[-1] + 1
+    theta = supervisor.last_replan.theta
+    pose = logs["estimated_pose"][resume]
+    tau = t[resume] - logs["task_start_time"][resume, 0]
+    geo = SHAPE.contact(theta[1:], R)
+    want = start_headings(pose, geo.p_BR, geo.n, sim.built.task.velocity_at(tau))
+    assert np.abs(wrap_angle(logs["robot_headings"][resume, 1:] - want)).max() < 0.15
+    places = pose[:2] + geo.p_BR @ rotation(pose[2]).T
+    gap = np.linalg.norm(logs["robot_positions"][resume].reshape(3, 2)[1:] - places, axis=1)
+    assert gap.max() < 0.002  # 1 mm the tolerance, against the pose 1/32 s later
+    # the dead robot gets no command once found
+    lost_at = m["robot_lost_time_s"][0]
+    assert np.all(logs["velocity_commands"][t > lost_at + 0.1][:, :2] == 0.0)
+
+
 # -- bad input ---------------------------------------------------------------------------
 def test_bad_drop_robot_values_are_named_with_their_range(capsys):
     s = load_scenario("paper_bspline_3")
@@ -328,8 +380,8 @@ def test_bad_drop_robot_values_are_named_with_their_range(capsys):
     for value, message in (((3, 1.0), r"\[0, 2\]"), ((0, 41.0), r"\[0, 40\] s")):
         with pytest.raises(ConfigError, match=message):
             check_drop_robot(s, value)
-    with pytest.raises(ConfigError, match="holonomic"):
-        check_drop_robot(replace(s, robots={"drive": "differential"}), (0, 1.0))
+    # differential robots too (they were refused before their re-positioning turned)
+    assert check_drop_robot(replace(s, robots={"drive": "differential"}), (0, 1.0)) == (0, 1.0)
     with pytest.raises(ConfigError, match="loss_time"):
         check_drop_robot(replace(s, controller={"loss_time": 0.0}), (0, 1.0))
     assert main(["simulate", "paper_bspline_3", "--drop-robot", "7:1", "--quiet"]) == 2

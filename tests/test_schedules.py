@@ -9,6 +9,7 @@ from scipy.optimize import least_squares
 
 from drake_push.cli import main
 from drake_push.errors import ConfigError
+from drake_push.model.dynamics import wrap_angle
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.contact_optimizer import (
@@ -22,6 +23,7 @@ from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import DIAGRAMS_DIR as DIAGRAMS
 from drake_push.scenario import load_scenario, replace
 from drake_push.simulate import PushingSimulation
+from drake_push.systems.robot_controller import start_headings
 
 SCHEDULE = np.array([[5.4, 4.7, 3.9], [5.0, 4.4, 3.5], [5.6, 4.9, 4.1]])
 
@@ -208,3 +210,46 @@ def test_a_robot_lost_while_the_robots_re_position_is_re_planned_without():
     assert m["failure_time_s"] is not None
     assert 0.25 - 1e-9 <= m["detection_delay_s"] <= 0.6
     assert np.isnan(m["replan_theta"][0]) and m["rms_position_error_m"] < 0.03
+
+
+@pytest.mark.slow
+def test_differential_robots_follow_a_schedule_turning_on_the_spot_between_segments():
+    """paper_bspline_3's e-pucks on a 2-segment schedule (fixed angles, no optimiser), run
+    until 1 s after the switch: the object rests while the robots re-position, they turn
+    on the spot and resume turned to push at segment 1's contacts; no robot is found
+    lost (the detection is on)."""
+    s = replace(load_scenario("paper_bspline_3_differential"), optimizer={"segments": 2})
+    schedule = np.array([[5.428, 4.985, 3.413], [5.343, 4.909, 3.181]])
+    sim = PushingSimulation(s, schedule)
+    supervisor = sim.built.systems["phase_supervisor"]
+    events = supervisor.get_contact_events_output_port()
+
+    def state():
+        context = supervisor.GetMyContextFromRoot(sim.context)
+        return events.Eval(context)[-1], supervisor.get_phase_output_port().Eval(context)[0]
+
+    while state() != (1.0, 1.0) and sim.time < 80.0:
+        sim.advance_to(sim.time + 0.25)
+    sim.advance_to(sim.time + 1.0)
+    m, logs = sim.result().metrics, sim.logs()
+    assert m["segment_switches"] == 1 and m["robots_lost"] == []
+    assert m["min_robot_clearance_m"] > 0
+    t, phase = logs["time"], logs["phase"][:, 0]
+    paused = np.flatnonzero(phase == 2.0)
+    start = m["task_start_time_s"]
+    assert t[paused[0]] - start == pytest.approx(20.0, abs=0.05)  # the switch time
+    pose = logs["true_pose"][paused]
+    assert np.abs(pose - pose[0]).max() < 1e-3  # nobody pushes the resting object
+    phi = logs["robot_headings"][paused]
+    p = logs["robot_positions"][paused].reshape(len(paused), 3, 2)
+    dt = np.diff(t[paused])[:, None]
+    on_the_spot = (np.abs(np.diff(phi, axis=0)) / dt > 1.0) & (
+        np.linalg.norm(np.diff(p, axis=0), axis=2) / dt < 0.002
+    )
+    assert on_the_spot.any(axis=0).all()  # every robot turned on the spot
+    resume = paused[-1] + 1
+    geo = Ellipse(0.5, 0.2).contact(schedule[1], 0.05)
+    want = start_headings(
+        logs["estimated_pose"][resume], geo.p_BR, geo.n, sim.built.task.velocity_at(20.0)
+    )
+    assert np.abs(wrap_angle(logs["robot_headings"][resume] - want)).max() < 0.15

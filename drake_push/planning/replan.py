@@ -72,8 +72,15 @@ def free_arcs(
     containing ``theta_i`` or else the nearest. With no obstacle, ``[theta_i - pi,
     theta_i + pi]``: the order constraints alone bound the robots.
 
+    A robot within ``2 radius + clearance`` of an obstacle now (its neighbour, lost beside
+    it: no-slip teams push 3-5 mm apart) but not touching it steps away: its arc is
+    that of the nearest free angle it reaches along the object, either way round,
+    without coming within ``2 radius`` of the obstacle on the way (so the interval lies
+    next to ``theta_i``, on the side away from the obstacle).
+
     Raises:
-        ValueError: if ``theta_i`` is blocked now, or every angle of its arc later.
+        ValueError: if ``theta_i`` is blocked now and cannot step away so, or every
+            angle of its arc is blocked later.
     """
     theta = np.asarray(theta, dtype=float)
     obstacles_B = np.reshape(np.asarray(obstacles_B, dtype=float), (-1, 2))
@@ -84,19 +91,34 @@ def free_arcs(
         return lower, upper
     need = 2 * radius + clearance
 
-    def blocked(angles: np.ndarray, points: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    def blocked(angles, points: np.ndarray, offsets: np.ndarray, distance=need) -> np.ndarray:
         if len(points) == 0:
             return np.zeros(len(angles), dtype=bool)
         geo = shape.contact(angles, radius)
         centres = geo.p_BR[:, None, :] + offsets[None, :, None] * geo.n[:, None, :]
         d = np.linalg.norm(centres[:, :, None, :] - points[None, None], axis=3)
-        return np.any(d < need, axis=(1, 2))
+        return np.any(d < distance, axis=(1, 2))
+
+    def step_away(i: int, t: float) -> float:
+        """The nearest free angle robot i reaches from ``t`` without touching (above)."""
+        best = None
+        for side in (1.0, -1.0):
+            way = t + side * np.arange(ARC_SAMPLES // 2) * step
+            close = blocked(way, obstacles_B, offsets)
+            k = int(np.argmin(close))  # the first free sample (0 if none is)
+            if close[k] or blocked(way[: k + 1], obstacles_B, offsets, 2 * radius).any():
+                continue
+            if best is None or k < best[0]:
+                best = (k, float(way[k]))
+        if best is None:
+            raise ValueError(f"robot {i}'s angle {t:.3f} rad is within {need:.3f} m of an obstacle")
+        return best[1]
 
     offsets = np.linspace(0.0, standoff, 4)
     ks = np.arange(1, ARC_SAMPLES)
     for i, t in enumerate(theta):
         if blocked(np.array([t]), obstacles_B, offsets)[0]:
-            raise ValueError(f"robot {i}'s angle {t:.3f} rad is within {need:.3f} m of an obstacle")
+            t = step_away(i, t)
         up = blocked(t + ks * step, obstacles_B, offsets)
         down = blocked(t - ks * step, obstacles_B, offsets)
         # the last free sample on each side (up[k] is the sample k + 1 steps away)
@@ -227,7 +249,7 @@ class Replanner:
         )
         problem = self.problem(tau, pose, n_working)
         optimizer = ContactOptimizer(scenario, problem, theta_bounds=bounds)
-        plan = optimizer.solve(kept)
+        plan = optimizer.solve(np.clip(kept, *bounds))  # (a robot stepping away: outside)
         if not plan.success or plan.rms_position_error() > RETRY_PLAN_RMS:
             # a local optimum near the present angles that cannot track: screen a few
             # spread configurations in the free arcs and solve again from the best

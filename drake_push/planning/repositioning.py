@@ -93,6 +93,22 @@ class RepositioningPath:
             return float(sum(2 * edge + self._arcs[i] / self.speed for i in self._order))
         return float(sum(self.durations))
 
+    def stage_times(self) -> np.ndarray:
+        """When each robot's stages begin and end [s], (n, 4): ``[out, around, in, end]``
+        (the synchronous move: the same for every robot; one after the other: each its own
+        slot, NaN for a robot that does not move)."""
+        n = len(self.start)
+        if not self.sequential:
+            out, around, _ = self.durations
+            return np.tile([0.0, out, out + around, self.duration], (n, 1))
+        times = np.full((n, 4), np.nan)
+        edge, begin = self.standoff / self.speed, 0.0
+        for i in self._order:
+            around = self._arcs[i] / self.speed
+            times[i] = [begin, begin + edge, begin + edge + around, begin + 2 * edge + around]
+            begin = times[i, 3]
+        return times
+
     def _sampled_clearance(self, samples: int = 200) -> float:
         n = len(self.start)
         if n < 2:
@@ -154,3 +170,23 @@ class RepositioningPath:
     def velocities(self, t: float, dt: float = 1e-3) -> np.ndarray:
         """d targets / dt (B) [m/s], (n, 2), a central difference (zero after the end)."""
         return (self.targets(t + dt) - self.targets(t - dt)) / (2 * dt)
+
+
+def present_angles(
+    shape: Shape, radius: float, theta, p_B, *, span: float = 0.5, samples: int = 2001
+) -> np.ndarray:
+    """The contact angles (n,) [rad] within ``span`` [rad] of ``theta`` (n,) whose robot
+    places ``p_BR`` are nearest the robot centres ``p_B`` (n, 2) (B) [m]: where the robots
+    are along the object (a grid of ``samples`` angles, 0.5 mrad apart by default). A
+    differential team's places follow its shared slide along the object (up to 3 cm,
+    :func:`~drake_push.systems.robot_controller.shared_slide`), so a move or a re-plan
+    starts from these, not from the angles planned. NaN angles stay NaN."""
+    theta = np.asarray(theta, dtype=float)
+    p_B = np.reshape(np.asarray(p_B, dtype=float), (-1, 2))
+    out = theta.copy()
+    grid = np.linspace(-span, span, samples)
+    for i in np.flatnonzero(np.isfinite(theta)):
+        angles = theta[i] + grid
+        d = np.linalg.norm(shape.contact(angles, radius).p_BR - p_B[i], axis=1)
+        out[i] = angles[np.argmin(d)]
+    return out

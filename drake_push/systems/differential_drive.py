@@ -44,6 +44,11 @@ from pydrake.systems.framework import LeafSystem
 from drake_push.model.dynamics import wrap_angle
 
 TURN_GAIN = 2.0  # turning on the spot towards a desired heading [1/s]
+# tracking a moving pose (track_unicycle): the errors along the heading and of the
+# heading made good at this rate [1/s], the error across it at K_Y v_ref [1/(m s)] (1.9 1/s
+# of lateral decay at 8 cm/s: v_ref^2 K_Y / TRACK_GAIN)
+TRACK_GAIN = 5.0
+TRACK_LATERAL_GAIN = 1500.0  # K_Y [1/m^2]
 
 
 def linearise(u, phi, d: float) -> tuple[np.ndarray, np.ndarray]:
@@ -59,6 +64,29 @@ def point_velocity(v, omega, phi, d: float) -> np.ndarray:
     ``d`` ahead of the axle (the inverse of :func:`linearise`)."""
     c, s = np.cos(phi), np.sin(phi)
     return np.stack([v * c - d * omega * s, v * s + d * omega * c], axis=1)
+
+
+def track_unicycle(p, phi, p_ref, phi_ref, v_ref, omega_ref) -> tuple[np.ndarray, np.ndarray]:
+    """``(v, omega)`` that bring robots at centres ``p`` (n, 2) [m] and headings ``phi``
+    (n,) [rad] onto a moving reference ``p_ref``, ``phi_ref`` that goes at forward speeds
+    ``v_ref`` [m/s] and turn rates ``omega_ref`` [rad/s] (all W). Kanayama's law, with the
+    errors in the robot's frame ``e_x = h . (p_ref - p)``, ``e_y = h_perp . (p_ref - p)``,
+    ``e_phi = wrap(phi_ref - phi)``:
+
+        v = v_ref cos e_phi + TRACK_GAIN e_x,
+        omega = omega_ref + TRACK_LATERAL_GAIN v_ref e_y + TRACK_GAIN sin e_phi;
+
+    the heading term does not scale with ``v_ref`` (Kanayama's ``v_ref k_theta``), so it
+    holds the heading in a turn on the spot and keeps its sign driving backwards, where
+    the lateral term, by ``v_ref``'s sign, still turns the right way."""
+    p, p_ref = np.reshape(p, (-1, 2)), np.reshape(p_ref, (-1, 2))
+    c, s = np.cos(phi), np.sin(phi)
+    e = p_ref - p
+    e_x, e_y = c * e[:, 0] + s * e[:, 1], -s * e[:, 0] + c * e[:, 1]
+    e_phi = wrap_angle(np.asarray(phi_ref) - phi)
+    v = np.asarray(v_ref) * np.cos(e_phi) + TRACK_GAIN * e_x
+    omega = np.asarray(omega_ref) + TRACK_LATERAL_GAIN * np.asarray(v_ref) * e_y
+    return v, omega + TRACK_GAIN * np.sin(e_phi)
 
 
 def wheel_speeds(v, omega, *, wheel_radius: float, axle_length: float) -> np.ndarray:
@@ -149,3 +177,49 @@ class FeedbackLinearization(LeafSystem):
             self._u.Eval(context), self._phi.Eval(context), self._phi_star.Eval(context)
         )
         output.SetFromVector(wheels.ravel())
+
+
+def wheel_motion(v, omega, *, axle_length: float) -> np.ndarray:
+    """``[v, a omega / 2]`` per robot (n, 2) [m/s]: the mean and half the difference of
+    the wheels' rim speeds (``(v_R + v_L) / 2``, ``(v_R - v_L) / 2``) for forward speeds
+    ``v`` [m/s] and turn rates ``omega`` [rad/s]. What a robot's wheel encoders see: a
+    robot turning on the spot moves its wheels though its centre stands still."""
+    return np.stack([np.asarray(v, dtype=float), 0.5 * axle_length * np.asarray(omega)], axis=1)
+
+
+class WheelOdometry(LeafSystem):
+    """The differential robots' wheel motion, :func:`wheel_motion` of their states.
+
+    .. pydrake_system::
+
+        name: WheelOdometry
+        input_ports:
+        - robot_states
+        output_ports:
+        - wheel_motion
+
+    ``robot_states`` are ``[x, y, phi, v_x, v_y, omega]`` per robot (6n; the axle
+    centre's, W); ``wheel_motion`` is ``[v, a omega / 2]`` per robot (2n) [m/s], ``v =
+    h . c'`` the forward speed (the wheels do not slip sideways) and ``a`` the axle
+    length. The loss detector compares it with the commands' (robot_loss.py). No state:
+    the output follows the input.
+    """
+
+    def __init__(self, count: int, *, axle_length: float):
+        """``axle_length`` a [m]."""
+        super().__init__()
+        self._a = axle_length
+        self._states = self.DeclareVectorInputPort("robot_states", 6 * count)
+        self._output = self.DeclareVectorOutputPort("wheel_motion", 2 * count, self._calc)
+
+    def get_robot_states_input_port(self):
+        return self._states
+
+    def get_wheel_motion_output_port(self):
+        return self._output
+
+    def _calc(self, context, output):
+        x = np.reshape(self._states.Eval(context), (-1, 6))
+        phi = x[:, 2]
+        v = np.cos(phi) * x[:, 3] + np.sin(phi) * x[:, 4]
+        output.SetFromVector(wheel_motion(v, x[:, 5], axle_length=self._a).ravel())

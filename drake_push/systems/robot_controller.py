@@ -9,8 +9,10 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import ContactGeometry, Shape
-from drake_push.planning.repositioning import RepositioningPath
+from drake_push.planning.repositioning import RepositioningPath, present_angles
+from drake_push.planning.unicycle import UnicycleRepositioning
 from drake_push.scenario import DIFFERENTIAL_LAWS
+from drake_push.systems.differential_drive import TURN_GAIN, point_velocity, track_unicycle
 
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
@@ -20,6 +22,7 @@ KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
 REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at this rate [1/s]
+REPOSITION_TURN_RATE = 2.0  # ... differential ones turn on the spot at this rate [rad/s]
 # law "heading": a robot this far outside its place presses along the normal [m]
 CONTACT_SLACK = 0.002
 # law "heading": the place error along the object turned into heading [1/s]; 0 = none.
@@ -270,7 +273,14 @@ class RobotController(LeafSystem):
     (at its estimated pose): ``u_i = v_path + REPOSITION_GAIN (p_path - p_i)``, with the
     separation term and the saturation above; the allocated forces are ignored. New
     contacts mid-way (a robot lost on its way) start a new move from the angles the
-    robots have reached.
+    robots have reached. Differential robots cannot follow the path's corners: they
+    follow its turn-move-turn plan
+    (:class:`~drake_push.planning.unicycle.UnicycleRepositioning`: turn on the spot,
+    back off along the normal, turn, around, turn, in facing the new contact) from the
+    angles they are at (:func:`~drake_push.planning.repositioning.present_angles`: their
+    places follow the team's shared slide), tracked by Kanayama's law; at its end each
+    finishes as the approach does, turning at its place to :func:`desired_headings` of
+    the task's velocity at the paused clock (``desired_velocity``).
 
     The contact keeper's force ``k_d (u_i - v_i)`` is a holonomic robot's. For a
     differential robot ``u_i`` drives the point ``d`` ahead of the axle while ``v_i`` is
@@ -318,6 +328,7 @@ class RobotController(LeafSystem):
         self._shape, self._reposition = shape, reposition
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
         self._path_memo = (None, None)
+        self._unicycle_memo = (None, None)
         self._p_BR = np.asarray(contacts.p_BR)
         self._t_B = np.asarray(contacts.t)  # R_BC = [t z], z = -n
         self._n_B = np.asarray(contacts.n)
@@ -346,8 +357,9 @@ class RobotController(LeafSystem):
         self._desired_pose = self.DeclareVectorInputPort("desired_pose", 3)
         self._u_state = self.DeclareDiscreteState(2 * n)  # the commands u
         self._expected_state = self.DeclareDiscreteState(2 * n)  # u less its pressing part
-        # [start time of the move (NaN: none), the angles it goes from (n) and to (n)]
-        self._move_state = self.DeclareDiscreteState(np.full(2 * n + 1, np.nan))
+        # [start time of the move (NaN: none), the angles it goes from (n) and to (n), the
+        # differential robots' headings then (n, B; NaN otherwise)]
+        self._move_state = self.DeclareDiscreteState(np.full(3 * n + 1, np.nan))
         self._in_use_state = self.DeclareDiscreteState(np.asarray(contacts.theta, dtype=float))
         self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
         self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
@@ -545,29 +557,86 @@ class RobotController(LeafSystem):
             self._path_memo = (key, path)
         return self._path_memo[1]
 
-    def _repositioning(self, context, discrete_state, angles, working) -> np.ndarray:
-        """Commands along the re-positioning paths (working robots; 0 for the others)."""
+    def _move(self, move) -> RepositioningPath | UnicycleRepositioning:
+        """The move ``move`` (the state ``[t0, from (n), to (n), headings at t0 (n, B)]``)
+        as a path, or for differential robots its turn-move-turn plan (a memo)."""
+        n = self._n
+        path = self._path(move[1 : 1 + n], move[1 + n : 1 + 2 * n])
+        if not self._headings:
+            return path
+        key = move[1:].tobytes()
+        if self._unicycle_memo[0] != key:
+            plan = UnicycleRepositioning(path, move[1 + 2 * n :], REPOSITION_TURN_RATE)
+            self._unicycle_memo = (key, plan)
+        return self._unicycle_memo[1]
+
+    def _move_state_at(self, context, start, end, working, pose) -> np.ndarray:
+        """A new move's state from ``start`` to ``end`` (n) [rad] now; the robots'
+        headings (B) for differential robots (NaN for lost robots and holonomic ones)."""
+        headings = np.full(self._n, np.nan)
+        if self._headings:
+            headings = np.where(working, self._robot_headings.Eval(context) - pose[2], np.nan)
+        zero = np.where(working, start, 0.0), np.where(working, end, 0.0)
+        return np.concatenate([[context.get_time()], *zero, headings])
+
+    def _repositioning(self, context, discrete_state, angles, working):
+        """Commands along the re-positioning paths (working robots; 0 for the others) and
+        the velocities expected of them."""
         n = self._n
         move = context.get_discrete_state(self._move_state).get_value().copy()
-        end = np.where(working, angles, 0.0)
-        if np.isnan(move[0]):  # the first tick of the move: from the angles in use
-            start = context.get_discrete_state(self._in_use_state).get_value()
-            move = np.concatenate([[context.get_time()], np.where(working, start, 0.0), end])
-            discrete_state.set_value(self._move_state, move)
-        elif not np.array_equal(move[1 + n :], end):  # new contacts mid-way (a robot lost)
-            now = self._path(move[1 : 1 + n], move[1 + n :])
-            here, _ = now.angles_and_offsets(context.get_time() - move[0])
-            move = np.concatenate([[context.get_time()], np.where(working, here, 0.0), end])
-            discrete_state.set_value(self._move_state, move)
-        path = self._path(move[1 : 1 + n], move[1 + n :])
         pose = self._pose.Eval(context)
         R_o = rotation(pose[2])
+        p = np.reshape(self._positions.Eval(context), (n, 2))
+        if np.isnan(move[0]):  # the first tick of the move: from the angles in use
+            start = context.get_discrete_state(self._in_use_state).get_value()
+            if self._headings:  # differential: from where they are (their shared slide)
+                start = present_angles(self._shape, self._radius, start, (p - pose[:2]) @ R_o)
+            move = self._move_state_at(context, start, angles, working, pose)
+            discrete_state.set_value(self._move_state, move)
+        elif not np.array_equal(move[1 + n : 1 + 2 * n], np.where(working, angles, 0.0)):
+            # new contacts mid-way (a robot lost): a new move from where the robots are
+            here, _ = self._move(move).angles_and_offsets(context.get_time() - move[0])
+            move = self._move_state_at(context, here, angles, working, pose)
+            discrete_state.set_value(self._move_state, move)
         elapsed = context.get_time() - move[0]
-        target = pose[:2] + path.targets(elapsed) @ R_o.T
-        p = np.reshape(self._positions.Eval(context), (self._n, 2))
-        u = path.velocities(elapsed) @ R_o.T + REPOSITION_GAIN * (target - p)
-        u = self._separate_and_saturate(p, u * working[:, None])
-        return u * working[:, None]
+        if self._headings:
+            turning, u = self._unicycle(context, discrete_state, self._move(move), elapsed, pose)
+        else:
+            path = self._move(move)
+            target = pose[:2] + path.targets(elapsed) @ R_o.T
+            u = path.velocities(elapsed) @ R_o.T + REPOSITION_GAIN * (target - p)
+        u = self._separate_and_saturate(p, np.where(working[:, None], u, 0.0))
+        u = u * working[:, None]
+        if not self._headings:
+            return u, u
+        # a robot turning on the spot (its desired heading finite) moves its point at d omega
+        phi = self._robot_headings.Eval(context)
+        spin = np.where(np.isfinite(turning), TURN_GAIN * wrap_angle(turning - phi), 0.0)
+        turned = point_velocity(np.zeros(n), spin, phi, self._d)
+        return u, np.where(np.isfinite(turning)[:, None], turned, u)
+
+    def _unicycle(self, context, discrete_state, plan, elapsed, pose):
+        """Differential robots' re-positioning (:mod:`drake_push.planning.unicycle`):
+        ``(desired headings (n), commands (n, 2))``. Along the plan, Kanayama's law
+        (:func:`~drake_push.systems.differential_drive.track_unicycle`) as the command of
+        the linearised point; a robot whose move is over does what ends the approach: the
+        approach law to its place, and there the turn to the heading it will push with
+        (:func:`desired_headings` of the task's velocity at the paused clock)."""
+        ref = plan.reference(elapsed)
+        R_o = rotation(pose[2])
+        g = self._geometry(self._positions.Eval(context), pose)
+        phi = self._robot_headings.Eval(context)
+        p_ref = pose[:2] + ref.p @ R_o.T
+        v, omega = track_unicycle(g.p, phi, p_ref, ref.phi + pose[2], ref.v, ref.omega)
+        s = np.clip(2.0 * (g.off_ray - FUNNEL), 0.0, self._standoff)  # the approach law
+        approach = self._kp * (g.target + s[:, None] * g.n_W - g.p)
+        u = np.where(ref.done[:, None], approach, point_velocity(v, omega, phi, self._d))
+        velocity = self._velocity.Eval(context)  # the task's, at the paused clock
+        want = desired_headings(contact_velocities(velocity, g.r_W), g.n_W)
+        placed = ref.done & (np.hypot(*(g.target - g.p).T) < self._place_tolerance)
+        heading = np.where(placed, want, np.nan)
+        discrete_state.set_value(self._heading_state, heading)
+        return heading, u
 
     def _update(self, context, discrete_state):
         phase = self._phase.Eval(context)[0]
@@ -576,13 +645,13 @@ class RobotController(LeafSystem):
             working = self._working.Eval(context) > 0.5
             self._use_contacts(angles)
             if phase == PHASE_REPOSITION:
-                u = self._repositioning(context, discrete_state, angles, working)
+                u, expected = self._repositioning(context, discrete_state, angles, working)
                 discrete_state.set_value(self._u_state, u.ravel())
-                discrete_state.set_value(self._expected_state, u.ravel())
+                discrete_state.set_value(self._expected_state, expected.ravel())
                 discrete_state.set_value(self._keep_state, np.zeros(self._n))
                 discrete_state.set_value(self._in_use_state, angles)
                 return
-            discrete_state.set_value(self._move_state, np.full(2 * self._n + 1, np.nan))
+            discrete_state.set_value(self._move_state, np.full(3 * self._n + 1, np.nan))
             discrete_state.set_value(self._in_use_state, angles)
             if not working.all():
                 self._update_push(context, discrete_state, phase, working)

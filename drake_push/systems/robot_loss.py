@@ -19,6 +19,14 @@ robot stands still. When the object is stuck every pushing robot stalls: then no
 follows and none is suspect; a robot that moves with an object that is off its
 reference (``e_i`` is computed from the desired motion) is not suspect either.
 
+Differential robots are compared in their wheels' motion, ``[v, a omega / 2]`` (the mean
+and half the difference of the rim speeds: what the encoders see): the supervisor turns
+their expected velocities (the linearised point's) into it, and the odometry is
+:class:`~drake_push.systems.differential_drive.WheelOdometry`'s. In the linearised
+point's terms a robot turning on the spot moves at only ``d omega`` (10 mm times
+omega): pressed against the object at a corner of paper_diagonal_2's path, a working
+robot that turned at 0.36 rad/s (3.6 mm/s) was found lost; its wheels moved at 9.5 mm/s.
+
 Measured while building it: progress against the raw command ``u_i`` declared a working
 robot pressing with 1.9 N lost on figure_eight_3 (its command is then mostly the force
 term), and the speed ratio ``|v_i| / |u_i|`` without the second condition declared one

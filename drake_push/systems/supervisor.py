@@ -3,15 +3,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_push.errors import SimulationError
-from drake_push.model.dynamics import wrap_angle
+from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import Shape
 from drake_push.planning.replan import Replanner
+from drake_push.planning.repositioning import present_angles
+from drake_push.systems.differential_drive import linearise, wheel_motion
 from drake_push.systems.robot_controller import (
     HEADING_TOLERANCE,
     PHASE_APPROACH,
@@ -64,15 +67,19 @@ class PhaseSupervisor(LeafSystem):
       ``robot_velocities``. A robot found lost
       stops the task clock at its task time ``tau``, the
       :class:`~drake_push.planning.replan.Replanner` re-plans the contacts of the
-      working robots from the estimated pose, and the phase switches to re-position (2);
+      working robots from the estimated pose (differential robots from the angles they
+      are at, :func:`~drake_push.planning.repositioning.present_angles`), and the phase
+      switches to re-position (2);
     - *push* (1), with a contact ``schedule`` ``(switch_times (K - 1), Theta (K - 1, n))``
       (segments 1..K-1 of the plan; segment 0's are ``theta``): when the task time
       reaches the next switch time, the clock stops and the phase switches to
       re-position (2) with that segment's contacts (a lost robot ends the schedule: the
       re-plan is for the rest of the task);
     - *re-position* (2): the clock stands still (``task_start_time`` follows ``t -
-      tau``) until every working robot is within ``tolerance`` of its new place; then
-      push again, the clock going on from ``tau``. A robot found lost on its way (the
+      tau``) until every working robot is within ``tolerance`` of its new place (and
+      differential robots turned to :func:`start_headings` there for the task's
+      velocity at ``tau``, as at the start); then push again, the clock going on from
+      ``tau``. A robot found lost on its way (the
       detection runs here too) makes the others re-plan from where they are; a
       re-positioning that lasts ``REPOSITION_TIMEOUT`` raises ``SimulationError``.
       The robots' suspect times start again at every switch and every resume.
@@ -96,6 +103,8 @@ class PhaseSupervisor(LeafSystem):
         tolerance: float,
         n_B=None,
         start_velocity=None,
+        task_velocity: Callable[[float], np.ndarray] | None = None,
+        wheels: tuple[float, float] | None = None,
         heading_tolerance: float = HEADING_TOLERANCE,
         loss: LossHandling | None = None,
         schedule: tuple[np.ndarray, np.ndarray] | None = None,
@@ -107,7 +116,13 @@ class PhaseSupervisor(LeafSystem):
         places (B), and ``start_velocity``, the task's at 0 (W), given) must also be
         turned to :func:`start_headings` (from the estimated pose, as the robot
         controller aims) within ``heading_tolerance`` [rad], read from
-        ``robot_headings`` (unused, and may stay unconnected, otherwise). ``loss``
+        ``robot_headings`` (unused, and may stay unconnected, otherwise); after a
+        re-positioning too, to the headings for the task's velocity when the clock resumes,
+        ``task_velocity(tau)`` (W) [m/s, rad/s] (default: ``start_velocity``), and, with
+        ``wheels`` = ``(control_point, axle_length)`` [m], their loss detection compares
+        wheel motion: ``robot_velocities`` is then
+        :class:`~drake_push.systems.differential_drive.WheelOdometry`'s, and the
+        ``expected_velocities`` (of the linearised points) are turned into theirs. ``loss``
         enables the loss detection (``expected_velocities`` and ``robot_velocities`` are
         read only then); ``schedule`` the contact schedule. Both need ``shape`` (the
         object's) and ``radius`` (the robots') [m] for the new places."""
@@ -126,6 +141,8 @@ class PhaseSupervisor(LeafSystem):
         self._expected = self.DeclareVectorInputPort("expected_velocities", 2 * n)
         self._velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
         self._n_B, self._start_velocity = n_B, start_velocity
+        self._task_velocity = task_velocity or (lambda tau: start_velocity)
+        self._wheels = wheels
         self._heading_tolerance = heading_tolerance
         self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
         self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
@@ -194,16 +211,21 @@ class PhaseSupervisor(LeafSystem):
         p = self._positions.Eval(context).reshape(-1, 2)
         return np.linalg.norm(contact_targets(self._pose.Eval(context), places) - p, axis=1)
 
+    def _turned(self, context, places, normals, velocity) -> np.ndarray:
+        """Differential robots: which are turned to within ``heading_tolerance`` of
+        :func:`start_headings` at ``places`` (B), outward ``normals`` (B), for the object
+        moving at ``velocity`` (W), (n,) bool."""
+        want = start_headings(self._pose.Eval(context), places, normals, velocity)
+        phi = self._robot_headings.Eval(context)
+        return np.abs(wrap_angle(want - phi)) < self._heading_tolerance
+
     def _update(self, context, discrete_state):
         phase = self._state(context, self._phase_state)[0]
         if phase == PHASE_APPROACH:
             placed = np.all(self._distances(context, self._p_BR) < self._tolerance)
             if placed and self._n_B is not None:
-                want = start_headings(
-                    self._pose.Eval(context), self._p_BR, self._n_B, self._start_velocity
-                )
-                phi = self._robot_headings.Eval(context)
-                placed = np.all(np.abs(wrap_angle(want - phi)) < self._heading_tolerance)
+                turned = self._turned(context, self._p_BR, self._n_B, self._start_velocity)
+                placed = np.all(turned)
             if placed:
                 discrete_state.set_value(self._phase_state, [PHASE_PUSH])
                 discrete_state.set_value(self._start_state, [context.get_time()])
@@ -220,9 +242,14 @@ class PhaseSupervisor(LeafSystem):
 
     def _detect(self, context, discrete_state):
         working = self._state(context, self._working_state) > 0.5
+        expected = self._expected.Eval(context)
+        if self._wheels is not None:  # the commands' wheel motion (differential robots)
+            d, axle = self._wheels
+            v, omega = linearise(expected, self._robot_headings.Eval(context), d)
+            expected = wheel_motion(v, omega, axle_length=axle).ravel()
         timer, lost = loss_update(
             self._state(context, self._suspect_state),
-            self._expected.Eval(context),
+            expected,
             self._velocities.Eval(context),
             working,
             dt=self._period,
@@ -234,13 +261,12 @@ class PhaseSupervisor(LeafSystem):
         t = context.get_time()
         tau = t - self._state(context, self._start_state)[0]
         working = working & ~lost
-        result = self._loss.replanner.replan(
-            tau,
-            self._pose.Eval(context),
-            self._state(context, self._angles_state),
-            working,
-            self._positions.Eval(context),
-        )
+        pose, positions = self._pose.Eval(context), self._positions.Eval(context)
+        angles = self._state(context, self._angles_state)
+        if self._n_B is not None:  # differential: from where they are (their shared slide)
+            p_B = (np.reshape(positions, (-1, 2)) - pose[:2]) @ rotation(pose[2])
+            angles = present_angles(self._shape, self._radius, angles, p_B)
+        result = self._loss.replanner.replan(tau, pose, angles, working, positions)
         self.last_replan = result
         report = self._state(context, self._events_state).copy()
         report[: self._n][lost] = t
@@ -277,9 +303,15 @@ class PhaseSupervisor(LeafSystem):
         t = context.get_time()
         tau, paused_at = self._state(context, self._paused_state)
         discrete_state.set_value(self._start_state, [t - tau])  # the clock stands still
-        distances = self._distances(context, self._places(context))
+        places = self._places(context)
+        distances = self._distances(context, places)
         working = self._state(context, self._working_state) > 0.5
-        if np.all(distances[working] < self._tolerance):
+        placed = distances < self._tolerance
+        if self._n_B is not None and np.all(placed[working]):  # and turned to push
+            angles = self._state(context, self._angles_state)
+            normals = self._shape.contact(np.where(working, angles, 0.0), self._radius).n
+            placed &= self._turned(context, places, normals, self._task_velocity(tau))
+        if np.all(placed[working]):
             report = self._state(context, self._events_state).copy()
             report[self._n + 1] += t - paused_at
             discrete_state.set_value(self._events_state, report)
@@ -287,8 +319,8 @@ class PhaseSupervisor(LeafSystem):
             discrete_state.set_value(self._phase_state, [PHASE_PUSH])
             discrete_state.set_value(self._suspect_state, np.zeros(self._n))
         elif t - paused_at > REPOSITION_TIMEOUT:
-            late = np.flatnonzero(working & (distances >= self._tolerance))
+            late = np.flatnonzero(working & ~placed)
             raise SimulationError(
                 f"re-positioning did not end within {REPOSITION_TIMEOUT:g} s: robot(s) "
-                f"{late.tolist()} not at their new places"
+                f"{late.tolist()} not at their new places (or not turned to push there)"
             )
