@@ -178,7 +178,7 @@ class ControllerConfig:
     # ... differential robots [m]: 1 mm, so that they touch before they turn to their start
     # heading (turned along the object, a no-slip robot closes a gap only slowly)
     differential_approach_tolerance: float = 0.001
-    # robot loss (systems/robot_loss.py; holonomic robots): a robot that moves at most a
+    # robot loss (systems/robot_loss.py): a robot that moves at most a
     # quarter of its command for this long is lost, and the rest re-plan; 0 = no detection
     loss_time: float = 0.25  # [s]
     reposition_standoff: float = 0.03  # re-positioning robots pass this far outside [m]

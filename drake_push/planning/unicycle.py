@@ -41,6 +41,24 @@ from drake_push.model.dynamics import wrap_angle
 from drake_push.planning.repositioning import RepositioningPath
 
 
+PEAK_SAMPLES = 200  # samples of a path's speed, to find its peak [-]
+
+
+def within_speed(path: RepositioningPath, max_speed: float) -> RepositioningPath:
+    """``path``, or the same path slower so that no robot's centre goes faster than
+    ``max_speed`` [m/s] (sampled). The path's angles move at a constant rate, so a robot
+    going round the flat sides of an ellipse's offset curve goes up to twice the mean
+    speed (157 mm/s for 80 mm/s on paper_bspline_3): past the robots' top speed the
+    reference runs away from a no-slip robot, which cannot make up a lag sideways."""
+    times = np.linspace(0.0, path.duration, PEAK_SAMPLES)
+    peak = max(float(np.linalg.norm(path.velocities(t), axis=1).max()) for t in times)
+    if peak <= max_speed:
+        return path
+    return RepositioningPath(
+        path.shape, path.radius, path.start, path.end, path.standoff, path.speed * max_speed / peak
+    )
+
+
 class UnicycleReference(NamedTuple):
     """Where each robot should be at one time of a unicycle re-positioning (B)."""
 
@@ -151,10 +169,6 @@ class UnicycleRepositioning:
         """Each robot's contact angle [rad] and distance out along its normal [m] ``t`` [s]
         into the move (:meth:`RepositioningPath.angles_and_offsets`)."""
         return self.path.angles_and_offsets(self.path_time(t)[0])
-
-    def done(self, t: float) -> np.ndarray:
-        """The robots whose move is over ``t`` [s] into it (n,) bool."""
-        return self.reference(t).done
 
     def reference(self, t: float) -> UnicycleReference:
         """Each robot's centre, heading, forward speed and turn rate (B) ``t`` [s] into

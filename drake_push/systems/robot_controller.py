@@ -10,7 +10,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import ContactGeometry, Shape
 from drake_push.planning.repositioning import RepositioningPath, present_angles
-from drake_push.planning.unicycle import UnicycleRepositioning
+from drake_push.planning.unicycle import UnicycleRepositioning, within_speed
 from drake_push.scenario import DIFFERENTIAL_LAWS
 from drake_push.systems.differential_drive import TURN_GAIN, point_velocity, track_unicycle
 
@@ -23,6 +23,7 @@ HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within t
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
 REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at this rate [1/s]
 REPOSITION_TURN_RATE = 2.0  # ... differential ones turn on the spot at this rate [rad/s]
+REPOSITION_PEAK_SPEED = 0.75  # ... and their path is never faster than this of max_speed [-]
 # law "heading": a robot this far outside its place presses along the normal [m]
 CONTACT_SLACK = 0.002
 # law "heading": the place error along the object turned into heading [1/s]; 0 = none.
@@ -566,6 +567,7 @@ class RobotController(LeafSystem):
             return path
         key = move[1:].tobytes()
         if self._unicycle_memo[0] != key:
+            path = within_speed(path, REPOSITION_PEAK_SPEED * self._vmax)
             plan = UnicycleRepositioning(path, move[1 + 2 * n :], REPOSITION_TURN_RATE)
             self._unicycle_memo = (key, plan)
         return self._unicycle_memo[1]
