@@ -40,7 +40,6 @@ import numpy as np
 from drake_push.model.dynamics import wrap_angle
 from drake_push.planning.repositioning import RepositioningPath
 
-
 PEAK_SAMPLES = 200  # samples of a path's speed, to find its peak [-]
 
 
