@@ -10,7 +10,7 @@ from drake_push.model.dynamics import wrap_angle
 from drake_push.model.shapes import Ellipse
 from drake_push.planning.replan import free_arcs
 from drake_push.planning.repositioning import RepositioningPath, present_angles
-from drake_push.planning.unicycle import UnicycleRepositioning
+from drake_push.planning.unicycle import UnicycleRepositioning, within_speed
 from drake_push.systems.differential_drive import (
     TRACK_GAIN,
     TRACK_LATERAL_GAIN,
@@ -131,6 +131,25 @@ def test_the_unicycle_plan_ignores_lost_robots_and_maps_the_path_time():
     )
     with pytest.raises(ValueError, match="turn_rate"):
         UnicycleRepositioning(path, plan.headings, 0.0)
+
+
+def test_a_path_faster_than_the_robots_is_slowed_keeping_its_places():
+    # robot 1 round the bottom's flat side: twice the mean speed at its peak
+    start, end = np.array([5.0, 4.5]), np.array([5.62488772, 3.32356397])
+    path = RepositioningPath(SHAPE, R, start, end, standoff=0.03, speed=0.08)
+
+    def peak(p):
+        times = np.linspace(0.0, p.duration, 400)
+        return max(np.linalg.norm(p.velocities(t), axis=1).max() for t in times)
+
+    assert peak(path) > 0.13
+    slow = within_speed(path, 0.0975)
+    assert peak(slow) <= 0.0975 * 1.01  # sampled
+    scale = slow.duration / path.duration
+    for f in (0.1, 0.5, 0.9):
+        np.testing.assert_allclose(slow.targets(f * slow.duration), path.targets(f * path.duration))
+    assert scale == pytest.approx(peak(path) / peak(slow), rel=0.02)
+    assert within_speed(path, 1.0) is path
 
 
 # -- tracking ----------------------------------------------------------------------------
