@@ -11,8 +11,8 @@
 The plant (:mod:`drake_push.sim.plant`) holds the floor, the object and the robots;
 :class:`ContactForceMeter` reads the achieved forces from its contact results.
 
-With the robot-loss detection (``controller.loss_time`` > 0, holonomic robots: the
-default) or a contact schedule (``theta`` of shape (K, n)), the supervisor is also the
+With the robot-loss detection (``controller.loss_time`` > 0, the default) or a contact
+schedule (``theta`` of shape (K, n)), the supervisor is also the
 source of the contacts in use: its ``contact_angles`` and ``working_robots`` outputs
 feed the allocator and the robot controller, and it reads the robot controller's
 ``expected_velocities`` and the robots' velocities. ``drop_robot`` inserts an
@@ -64,7 +64,7 @@ from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.sim.wheels import WheelDrive
 from drake_push.systems.allocator import ContactForceAllocator
 from drake_push.systems.contact_meter import ContactForceMeter
-from drake_push.systems.differential_drive import FeedbackLinearization
+from drake_push.systems.differential_drive import FeedbackLinearization, WheelOdometry
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import derive_gains
 from drake_push.systems.robot_controller import RobotController
@@ -155,6 +155,7 @@ class _Assembly:
         self.contacts = self.shape.contact(theta, scenario.robots.radius)
         self.builder = DiagramBuilder()
         self.handles = self.plant = None  # a PlantStation's add_world sets them
+        self.detects_loss = True  # the station can tell a lost robot (station.detects_loss)
         self.systems = {}
 
     def add(self, name, system):
@@ -238,12 +239,12 @@ def _add_robot_state(a: _Assembly):
 
 
 def _add_supervisor(a: _Assembly, estimator, positions, headings):
-    """The phase supervisor, with the robot-loss handling (``controller.loss_time`` > 0,
-    holonomic robots) and the contact schedule: returns it and whether the contacts in
-    use can change (``follow``) and whether a loss is handled."""
+    """The phase supervisor, with the robot-loss handling (``controller.loss_time`` > 0)
+    and the contact schedule: returns it and whether the contacts in use can change
+    (``follow``) and whether a loss is handled."""
     scenario, c = a.scenario, a.c
     loss = None
-    if c.loss_time > 0 and not a.differential:  # robot loss: detect, re-plan, re-position
+    if c.loss_time > 0 and a.detects_loss:  # robot loss: detect, re-plan, re-position
         opt = scenario.optimizer
         replanner = Replanner(
             scenario, a.task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
@@ -258,6 +259,10 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
             tolerance=approach_tolerance(scenario),
             n_B=a.contacts.n if a.differential else None,
             start_velocity=a.task.velocity_at(0.0) if a.differential else None,
+            task_velocity=a.task.velocity_at if a.differential else None,
+            wheels=(scenario.robots.control_point, scenario.robots.axle_length)
+            if a.differential
+            else None,
             loss=loss,
             schedule=a.schedule,
             shape=a.shape,
@@ -351,10 +356,12 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     return source, wrench, allocator, robots
 
 
-def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities, loss: bool):
+def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, loss_velocities, loss: bool):
     """With loss handling or a schedule: the supervisor's contacts in use feed the
     allocator and the robot law; with loss handling it reads the robots' expected and
-    actual velocities."""
+    actual velocities (``loss_velocities()``, the station's: differential robots' are
+    their wheels' motion, :class:`WheelOdometry`, against which the supervisor sets the
+    commands' wheel motion)."""
     for system in (robots, allocator):
         a.connect(
             supervisor.get_contact_angles_output_port(), system.get_contact_angles_input_port()
@@ -367,7 +374,7 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, velocities
             robots.get_expected_velocities_output_port(),
             supervisor.get_expected_velocities_input_port(),
         )
-        a.connect(velocities, supervisor.get_robot_velocities_input_port())
+        a.connect(loss_velocities(), supervisor.get_robot_velocities_input_port())
 
 
 def add_differential_drive(
@@ -500,6 +507,23 @@ class PlantStation:
             None if headings is None else headings.get_output_port(),
         )
 
+    def detects_loss(self, a: _Assembly) -> bool:
+        """Whether this station gives the loss detection the robots' motion: always."""
+        return True
+
+    def loss_velocities(self, a: _Assembly, velocities):
+        """The robots' motion the loss detection compares with their commands: the
+        ``velocities`` port, or for differential robots their wheels' motion
+        (:class:`WheelOdometry` of the plant states)."""
+        if not a.differential:
+            return velocities
+        odometry = a.add(
+            "wheel_odometry", WheelOdometry(a.n, axle_length=a.scenario.robots.axle_length)
+        )
+        mux = self._robot_state[0]
+        a.connect(mux.get_output_port(), odometry.get_robot_states_input_port())
+        return odometry.get_wheel_motion_output_port()
+
     def add_actuation(self, a: _Assembly, robots, supervisor):
         """The robot controller's commands to the servos; returns the wheel speeds'
         output port (differential robots) or None."""
@@ -565,6 +589,7 @@ def build_diagram(
     if station is None:
         station = PlantStation(pose_dropout=pose_dropout, drop_robot=drop_robot)
     station.add_world(a)
+    a.detects_loss = station.detects_loss(a)
 
     true_pose, measured_pose = station.add_measurement(a)
     estimator = _add_estimator(a, measured_pose)
@@ -573,7 +598,9 @@ def build_diagram(
     supervisor, follow, loss = _add_supervisor(a, estimator, positions, headings)
     source, wrench, allocator, robots = _add_control(a, estimator, supervisor, follow, robot_state)
     if follow:
-        _connect_contact_set(a, supervisor, allocator, robots, velocities, loss)
+        _connect_contact_set(
+            a, supervisor, allocator, robots, lambda: station.loss_velocities(a, velocities), loss
+        )
     wheel_speeds = station.add_actuation(a, robots, supervisor)
     achieved_forces, max_penetration = station.add_force_measurement(a)
 

@@ -90,6 +90,16 @@ class HardwareStation:
             self.receiver.get_robot_headings_output_port() if a.differential else None,
         )
 
+    def detects_loss(self, a) -> bool:
+        """Robot-loss detection needs each robot's motion: holonomic robots' velocities
+        come from their frames; differential robots' wheel motion (forward speed and turn
+        rate) is not estimated from the frames yet, so for them it is off."""
+        return not a.differential
+
+    def loss_velocities(self, a, velocities):
+        """The robots' velocities from their frames (holonomic robots)."""
+        return velocities
+
     def add_actuation(self, a, robots, supervisor):
         """The watchdog, the commands' messages and their publishers (every control
         period); returns the wheel speeds' port (differential robots) or None."""
