@@ -342,6 +342,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             control_point=scenario.robots.control_point,
             friction=scenario.friction.robot_object,
             object_shape=a.shape if a.differential else None,
+            places=c.differential_places,
         ),
     )
     if a.differential:

@@ -64,10 +64,10 @@ class PlantRig:
         self.sim.AdvanceTo(self.ctx.get_time() + n * self.dt)
 
 
-def differential_controller(law, theta, *, kv=0.02, control_point=0.01):
+def differential_controller(law, theta, *, kv=0.02, control_point=0.01, places="shared"):
     """A RobotController for differential robots on the paper's ellipse (0.5 x 0.2 m,
-    5 cm robots) at contact angles ``theta`` [rad] under ``law``, and its contacts (the
-    places follow the robots along the ellipse, as in the loop)."""
+    5 cm robots) at contact angles ``theta`` [rad] under ``law`` (and law twist's
+    ``places``), and its contacts."""
     from drake_push.systems.robot_controller import RobotController
 
     shape = Ellipse(0.5, 0.2)
@@ -84,5 +84,6 @@ def differential_controller(law, theta, *, kv=0.02, control_point=0.01):
         control_point=control_point,
         friction=0.2,
         object_shape=shape,
+        places=places,
     )
     return controller, contacts

@@ -15,6 +15,7 @@ from drake_push.systems.robot_controller import (
     commanded_twist,
     heading_servo,
     motion_angles,
+    shared_slide,
 )
 
 from .conftest import differential_controller
@@ -22,8 +23,8 @@ from .conftest import differential_controller
 D = 0.01  # the e-puck default control point [m]
 
 
-def _controller(theta, kv=0.02):
-    return differential_controller("twist", theta, kv=kv, control_point=D)
+def _controller(theta, kv=0.02, places="shared"):
+    return differential_controller("twist", theta, kv=kv, control_point=D, places=places)
 
 
 def _unit(angle):
@@ -98,7 +99,7 @@ def test_a_place_follows_its_robot_along_the_object():
     place. Slid further than TWIST_SLIDE_MAX, its place stops there: it is off its ray,
     and the funnel takes it back out along the ray, towards the plan's place."""
     theta = np.array([5.0, 4.6, 4.2])
-    c, contacts = _controller(theta)
+    c, contacts = _controller(theta, places="follow")
     shape = Ellipse(0.5, 0.2)
     pose, velocity, f0 = np.zeros(3), np.zeros(3), np.zeros(6)
     speed = np.linalg.norm(contacts.dp_BR, axis=1)  # [m/rad] along the centres' curve
@@ -151,7 +152,7 @@ def test_a_place_does_not_follow_into_a_steeper_motion():
     way (less steep), or with the object standing, its place follows it (it is at its
     contact)."""
     theta = np.array([4.0])
-    c, contacts = _controller(theta)
+    c, contacts = _controller(theta, places="follow")
     shape = Ellipse(0.5, 0.2)
     speed = np.linalg.norm(contacts.dp_BR[0])
     a = 1.2
@@ -166,3 +167,31 @@ def test_a_place_does_not_follow_into_a_steeper_motion():
         assert near != steep
         assert c._geometry(g.p_BR, np.zeros(3), True, np.zeros(3)).near[0]
     assert seen == {True, False}  # the case covers both sides
+
+
+def test_the_shared_slide_is_the_part_every_robot_has():
+    np.testing.assert_allclose(shared_slide([-0.012, -0.004, -0.02], 0.03), -0.004)
+    np.testing.assert_allclose(shared_slide([0.05, 0.04], 0.03), 0.03)  # within the limit
+    assert shared_slide([0.01, -0.002, 0.01], 0.03) == 0.0  # not the same way round
+    assert shared_slide([0.01], 0.03) == 0.0  # one robot: its own
+
+
+def test_a_shared_slide_keeps_the_team_at_its_contacts():
+    """Three robots slid 15 mm the same way along the object are at their (slid) places:
+    standing, with no force to make, they are commanded nothing. One robot slid that far
+    alone is off its ray, and the funnel takes it back out and round to it."""
+    theta = np.array([5.0, 4.6, 4.2])
+    c, contacts = _controller(theta)
+    pose, velocity, f = np.zeros(3), np.zeros(3), np.zeros(6)
+    slide = 1.5 * RAY_GATE
+    headings = np.arctan2(contacts.z[:, 1], contacts.z[:, 0])
+
+    def commands(shift):
+        p = contacts.p_BR + shift[:, None] * contacts.t
+        return c.commands(p, pose, velocity, f, PHASE_PUSH, headings=headings)
+
+    np.testing.assert_allclose(commands(np.full(3, slide)), 0.0, atol=1e-12)
+    alone = commands(np.array([slide, 0.0, 0.0]))
+    np.testing.assert_allclose(alone[1:], 0.0, atol=1e-12)
+    assert alone[0] @ contacts.n[0] > 0  # out along its normal ...
+    assert alone[0] @ contacts.t[0] < 0  # ... and back towards its ray

@@ -179,7 +179,8 @@ def present_angles(
     places ``p_BR`` are nearest the robot centres ``p_B`` (n, 2) (B) [m]: where the robots
     are along the object (a grid of ``samples`` angles, 0.5 mrad apart by default). A
     differential team's places follow its shared slide along the object (up to 3 cm,
-    :func:`~drake_push.systems.robot_controller.shared_slide`), so a move or a re-plan
+    :func:`~drake_push.systems.robot_controller.shared_slide`; each its robot, up to 6 cm,
+    with ``controller.differential_places: follow``), so a move or a re-plan
     starts from these, not from the angles planned. NaN angles stay NaN."""
     theta = np.asarray(theta, dtype=float)
     p_B = np.reshape(np.asarray(p_B, dtype=float), (-1, 2))

@@ -283,6 +283,7 @@ def run_bench(
             control_point=robots.control_point,
             friction=scenario.friction.robot_object,
             object_shape=shape,  # as in the loop (diagram.py)
+            places=c.differential_places,
         )
     )
     state = plant.get_state_output_port(robot.instance)  # [x, y, phi, vx, vy, omega]

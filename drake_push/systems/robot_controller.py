@@ -35,7 +35,8 @@ TWIST_HEADING_GAIN = 20.0  # the heading servo's rate [1/s], in full from ...
 TWIST_FADE_SPEED = 0.01  # ... this speed of the robot's place up, in proportion below [m/s]
 TWIST_PLACE_GAIN = 0.1  # a robot's place error along the object made good at this rate [1/s]
 TWIST_PLACE_TILT = 0.17  # ... by tilting its heading at most this far off its place's motion [rad]
-TWIST_SLIDE_MAX = 0.06  # a robot's place follows it along the object up to this far [m] ...
+SHARED_SLIDE_MAX = 0.03  # places "shared": a team's common slide is followed up to this [m]
+TWIST_SLIDE_MAX = 0.06  # places "follow": a place follows its robot up to this far [m] ...
 TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
 # (65 deg) and further than at the plan's place [rad]
 
@@ -120,6 +121,17 @@ def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
     error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
     error[2] = wrap_angle(error[2])
     return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
+
+
+def shared_slide(along, limit: float) -> float:
+    """The part of the robots' place errors ``along`` the object (n,) [m] that every robot
+    shares: the one nearest zero when all lie the same way round, else 0; within
+    ``+-limit`` [m]. A no-slip team can make a shared slide good only by sliding all
+    together, against the orientation loop; law "twist" follows it instead."""
+    along = np.asarray(along, dtype=float)
+    if len(along) < 2 or not (np.all(along > 0) or np.all(along < 0)):
+        return 0.0
+    return float(np.clip(along[np.argmin(np.abs(along))], -limit, limit))
 
 
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
@@ -239,7 +251,11 @@ class RobotController(LeafSystem):
       shorter turn, against it, driving backwards), pressing with ``K_VR (f_ci . h)``
       (the allocated force's part along the heading), the robot's own place error made
       good by tilting the heading (``TWIST_PLACE_GAIN``, at most ``TWIST_PLACE_TILT``),
-      and each place following its robot along the object (``object_shape``: the
+      and the places following the team's shared slide along the object
+      (``places = "shared"``, the default: :func:`shared_slide`, up to
+      ``SHARED_SLIDE_MAX``) so that only each robot's own part of its place error counts
+      against its ray gate, or (``places = "follow"``) each place following its robot
+      along the object (``object_shape``: the
       nearest point of the robot centres' curve, at most ``TWIST_SLIDE_MAX`` from the
       plan's, :func:`~drake_push.model.shapes.nearest_places`), so that a robot the
       object has slid along keeps its contact, its gap and its normal measured where it
@@ -284,8 +300,8 @@ class RobotController(LeafSystem):
     (:class:`~drake_push.planning.unicycle.UnicycleRepositioning`: turn on the spot,
     back off along the normal, turn, around, turn, in facing the new contact) from the
     angles they are at (:func:`~drake_push.planning.repositioning.present_angles`: their
-    places follow the team's shared slide), tracked by Kanayama's law; at its end each
-    finishes as the approach does, turning at its place to :func:`desired_headings` of
+    places slide), tracked by Kanayama's law; at its end each finishes as the approach
+    does, turning at its place to :func:`desired_headings` of
     the task's velocity at the paused clock (``desired_velocity``).
 
     The contact keeper's force ``k_d (u_i - v_i)`` is a holonomic robot's. For a
@@ -319,6 +335,7 @@ class RobotController(LeafSystem):
         control_point: float = 0.0,
         friction: float = 0.2,
         object_shape: Shape | None = None,
+        places: str = "shared",
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
@@ -330,11 +347,16 @@ class RobotController(LeafSystem):
         along paths ``reposition = (standoff [m], speed [m/s])``; ``twist_gains`` =
         ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist"),
         ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist");
-        ``object_shape``: law "twist" lets each place follow its robot along this shape
-        (:func:`~drake_push.model.shapes.nearest_places`). See the class docstring."""
+        ``places`` (law "twist"): "shared" or "follow", each place following its robot
+        along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`). See the
+        class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
-        self._object_shape = object_shape
+        if places not in ("shared", "follow"):
+            raise ValueError(f"places must be 'shared' or 'follow', got {places!r}")
+        if places == "follow" and object_shape is None:
+            raise ValueError("places 'follow' needs the object_shape")
+        self._object_shape, self._places = object_shape, places
         self._theta = np.asarray(contacts.theta, dtype=float)  # the places' angles in use
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
         self._path_memo = (None, None)
@@ -429,7 +451,13 @@ class RobotController(LeafSystem):
         n_W = self._n_B @ R_o.T
         t_W = self._t_B @ R_o.T
         shared = 0.0
-        if pushing and self._law == "twist" and self._object_shape is not None:
+        if pushing and self._law == "twist" and self._places == "shared":
+            # the team's shared slide along the object: the places follow it, and only each
+            # robot's own part of its place error counts against its ray
+            along = np.sum((p - target) * t_W, axis=1)
+            shared = shared_slide(along, SHARED_SLIDE_MAX) * t_W
+            target = target + shared
+        elif pushing and self._law == "twist":
             # each robot's place follows it along the object (up to TWIST_SLIDE_MAX): its
             # contact is where it is, and its gap, normal and tangent are measured there
             angles = nearest_places(
@@ -619,7 +647,7 @@ class RobotController(LeafSystem):
         p = np.reshape(self._positions.Eval(context), (n, 2))
         if np.isnan(move[0]):  # the first tick of the move: from the angles in use
             start = context.get_discrete_state(self._in_use_state).get_value()
-            if self._headings:  # differential: from where they are (their shared slide)
+            if self._headings:  # differential: from where they are (places slide)
                 start = present_angles(self._shape, self._radius, start, (p - pose[:2]) @ R_o)
             move = self._move_state_at(context, start, angles, working, pose)
             discrete_state.set_value(self._move_state, move)

@@ -263,7 +263,7 @@ class PhaseSupervisor(LeafSystem):
         working = working & ~lost
         pose, positions = self._pose.Eval(context), self._positions.Eval(context)
         angles = self._state(context, self._angles_state)
-        if self._n_B is not None:  # differential: from where they are (their shared slide)
+        if self._n_B is not None:  # differential: from where they are (places slide)
             p_B = (np.reshape(positions, (-1, 2)) - pose[:2]) @ rotation(pose[2])
             angles = present_angles(self._shape, self._radius, angles, p_B)
         result = self._loss.replanner.replan(tau, pose, angles, working, positions)
