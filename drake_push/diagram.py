@@ -378,6 +378,30 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, loss_veloc
         a.connect(loss_velocities(), supervisor.get_robot_velocities_input_port())
 
 
+def add_feedback_linearization(
+    add, connect, scenario: Scenario, *, commands, desired_headings, headings
+):
+    """The differential robots' :class:`FeedbackLinearization` of the robot law's
+    ``commands``, with its ``desired_headings`` and ``headings`` inputs connected (output
+    ports); ``add`` and ``connect`` as in :func:`add_differential_drive`. Returns it (the
+    plant's side, the contact bench and the hardware station share it)."""
+    r = scenario.robots
+    linearization = add(
+        "feedback_linearization",
+        FeedbackLinearization(
+            r.count,
+            control_point=r.control_point,
+            wheel_radius=r.wheel_radius,
+            axle_length=r.axle_length,
+            max_wheel_speed=max_wheel_speed(scenario),
+        ),
+    )
+    connect(desired_headings, linearization.get_desired_headings_input_port())
+    connect(commands, linearization.get_velocity_commands_input_port())
+    connect(headings, linearization.get_robot_headings_input_port())
+    return linearization
+
+
 def add_differential_drive(
     add, connect, scenario: Scenario, *, commands, desired_headings, headings, states, failed=None
 ):
@@ -389,19 +413,14 @@ def add_differential_drive(
     are output ports. Returns the feedback linearisation and the servos' desired-state
     output port (the loop's diagram and the contact bench)."""
     r, n = scenario.robots, scenario.robots.count
-    linearization = add(
-        "feedback_linearization",
-        FeedbackLinearization(
-            n,
-            control_point=r.control_point,
-            wheel_radius=r.wheel_radius,
-            axle_length=r.axle_length,
-            max_wheel_speed=max_wheel_speed(scenario),
-        ),
+    linearization = add_feedback_linearization(
+        add,
+        connect,
+        scenario,
+        commands=commands,
+        desired_headings=desired_headings,
+        headings=headings,
     )
-    connect(desired_headings, linearization.get_desired_headings_input_port())
-    connect(commands, linearization.get_velocity_commands_input_port())
-    connect(headings, linearization.get_robot_headings_input_port())
     servo = add(
         "wheel_drive",
         WheelDrive(

@@ -56,6 +56,20 @@ def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
     return task.with_orientation(times, plan.poses[:, 2])
 
 
+def run_end(start: float, now: float, T: float, max_approach_time: float, settle: float):
+    """When a run that started its task at ``start`` (``inf`` while approaching) ends: the
+    task's duration ``T`` plus ``settle`` after the start, or ``inf`` while the robots
+    approach; a :class:`SimulationError` once the approach has taken longer than
+    ``max_approach_time`` (simulated time ``now``) [s]."""
+    if not np.isfinite(start):
+        if now > max_approach_time:
+            raise SimulationError(
+                f"the robots did not reach their contact points within {max_approach_time} s"
+            )
+        return np.inf
+    return start + T + settle
+
+
 @dataclass
 class SimulationResult:
     metrics: dict
@@ -145,12 +159,7 @@ class PushingSimulation:
         try:
             while True:
                 start = self.task_start_time()
-                if not np.isfinite(start) and self.time > max_approach_time:
-                    raise SimulationError(
-                        f"the robots did not reach their contact points within "
-                        f"{max_approach_time} s"
-                    )
-                end = start + T + settle_time if np.isfinite(start) else np.inf
+                end = run_end(start, self.time, T, max_approach_time, settle_time)
                 if self.time >= end - 1e-9:
                     break
                 self.advance_to(min(self.time + chunk, end))

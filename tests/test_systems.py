@@ -273,3 +273,15 @@ def test_phase_supervisor_starts_the_task_once_all_robots_are_in_place(ellipse):
 
 def test_world_to_body_is_used_consistently():
     np.testing.assert_allclose(world_to_body(np.pi / 2, [1.0, 0, 0]), [0, -1, 0], atol=1e-15)
+
+
+def test_a_run_ends_its_settle_time_after_the_task_and_gives_up_on_a_long_approach():
+    import numpy as np
+
+    from drake_push.errors import SimulationError
+    from drake_push.simulate import run_end
+
+    assert run_end(np.inf, 5.0, 40.0, 30.0, 1.0) == np.inf  # still approaching
+    assert run_end(12.5, 20.0, 40.0, 30.0, 1.0) == 53.5
+    with pytest.raises(SimulationError, match="within 30"):
+        run_end(np.inf, 30.5, 40.0, 30.0, 1.0)

@@ -46,6 +46,7 @@ from drake_push.simulate import (
     compute_metrics,
     loss_metrics,
     reference_task,
+    run_end,
     write_outputs,
 )
 from drake_push.systems.sensor_faults import pose_fault_ticks
@@ -225,12 +226,7 @@ class HardwareRun:
             started, cpu = time.perf_counter(), time.process_time()
             while True:
                 start = self.task_start_time()
-                if not np.isfinite(start) and self.time > max_approach_time:
-                    raise SimulationError(
-                        f"the robots did not reach their contact points within "
-                        f"{max_approach_time} s"
-                    )
-                end = start + T + settle_time if np.isfinite(start) else np.inf
+                end = run_end(start, self.time, T, max_approach_time, settle_time)
                 if self.time >= end - 1e-9:
                     break
                 self.advance_to(min(self.time + chunk, end))

@@ -31,13 +31,12 @@ from pydrake.systems.primitives import (
     LogVectorOutput,
 )
 
-from drake_push.diagram import RobotStatePorts
+from drake_push.diagram import RobotStatePorts, add_feedback_linearization
 from drake_push.hardware.interface import CommandSender, PoseReceiver
 from drake_push.hardware.messages import command_type, pose2d_t
 from drake_push.hardware.velocity import StampedVelocityEstimator
 from drake_push.hardware.watchdog import PoseWatchdog
-from drake_push.scenario import Scenario, command_channels, max_wheel_speed, robot_pose_channels
-from drake_push.systems.differential_drive import FeedbackLinearization
+from drake_push.scenario import Scenario, command_channels, robot_pose_channels
 
 
 class HardwareStation:
@@ -106,25 +105,13 @@ class HardwareStation:
         scenario, n = self.scenario, a.n
         commands, wheels = robots.get_velocity_commands_output_port(), None
         if a.differential:
-            r = scenario.robots
-            linearization = a.add(
-                "feedback_linearization",
-                FeedbackLinearization(
-                    n,
-                    control_point=r.control_point,
-                    wheel_radius=r.wheel_radius,
-                    axle_length=r.axle_length,
-                    max_wheel_speed=max_wheel_speed(scenario),
-                ),
-            )
-            a.connect(commands, linearization.get_velocity_commands_input_port())
-            a.connect(
-                robots.get_desired_headings_output_port(),
-                linearization.get_desired_headings_input_port(),
-            )
-            a.connect(
-                self.receiver.get_robot_headings_output_port(),
-                linearization.get_robot_headings_input_port(),
+            linearization = add_feedback_linearization(
+                a.add,
+                a.connect,
+                scenario,
+                commands=commands,
+                desired_headings=robots.get_desired_headings_output_port(),
+                headings=self.receiver.get_robot_headings_output_port(),
             )
             commands = wheels = linearization.get_wheel_speeds_output_port()
         self.watchdog = a.add(
