@@ -15,7 +15,9 @@ With the robot-loss detection (``controller.loss_time`` > 0, the default) or a c
 schedule (``theta`` of shape (K, n)), the supervisor is also the
 source of the contacts in use: its ``contact_angles`` and ``working_robots`` outputs
 feed the allocator and the robot controller, and it reads the robot controller's
-``expected_velocities`` and the robots' velocities. ``drop_robot`` inserts an
+``expected_velocities`` and the robots' velocities. With differential robots whose
+places roll (``controller.differential_places: rolling``), the allocator's contacts are
+the robot controller's ``places_in_use`` (the rolled places) instead. ``drop_robot`` inserts an
 :class:`~drake_push.systems.robot_loss.ActuatorFailure` before the robots' servos.
 
 The plant side sits behind a **station** (the seam of Drake's ``hardware_sim``): the
@@ -206,6 +208,7 @@ def _add_estimator(a: _Assembly, measured):
             accel_noise=(c.estimator_acceleration_noise, c.estimator_angular_acceleration_noise),
             measurement_every=every,
             measurement_delay=delay,
+            compensate_delay=c.pose_delay_compensation,
         ),
     )
     a.connect(measured, estimator.get_measured_pose_input_port())
@@ -310,7 +313,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             solver=c.allocator_solver,
             min_normal_force=gains.min_normal_force,
             contacts_model=(a.shape, scenario.robots.radius, scenario.friction.robot_object)
-            if follow
+            if follow or _rolls(a)
             else None,
             theta=a.theta,
         ),
@@ -354,7 +357,17 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     a.connect(source.get_desired_pose_output_port(), robots.get_desired_pose_input_port())
     a.connect(allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port())
     a.connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
+    if _rolls(a):  # the allocator's grasp map at the places the robots have rolled to
+        a.connect(
+            robots.get_places_in_use_output_port(), allocator.get_contact_angles_input_port()
+        )
     return source, wrench, allocator, robots
+
+
+def _rolls(a: _Assembly) -> bool:
+    """Whether the robots' places roll along the object (places "rolling", law "twist")."""
+    c = a.c
+    return a.differential and c.differential_law == "twist" and c.differential_places == "rolling"
 
 
 def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, loss_velocities, loss: bool):
@@ -364,9 +377,10 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, loss_veloc
     their wheels' motion, :class:`WheelOdometry`, against which the supervisor sets the
     commands' wheel motion)."""
     for system in (robots, allocator):
-        a.connect(
-            supervisor.get_contact_angles_output_port(), system.get_contact_angles_input_port()
-        )
+        if system is robots or not _rolls(a):  # rolling: the robot law's places feed it
+            a.connect(
+                supervisor.get_contact_angles_output_port(), system.get_contact_angles_input_port()
+            )
         a.connect(
             supervisor.get_working_robots_output_port(), system.get_working_robots_input_port()
         )

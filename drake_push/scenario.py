@@ -190,6 +190,8 @@ class ControllerConfig:
     pose_noise_position: float = 0.0  # std of measured position noise [m]
     pose_noise_orientation: float = 0.0  # std of measured orientation noise [rad]
     pose_delay: float = 0.0  # the pose measurement arrives this late (whole ticks) [s]
+    # the estimator predicts the delayed pose to now (pose + pose_delay x velocity)
+    pose_delay_compensation: bool = False
     pose_rate: float = 0.0  # pose measurements per second; 0 = one per control tick [Hz]
     approach_standoff: float = 0.15  # robots start this far outside their contacts [m]
     orientation_reference: str = "plan"  # plan (optimiser's theta_o(k)) | task (held, as the paper)

@@ -139,6 +139,25 @@ def test_shipped_campaigns_load_with_the_asked_sizes():
     }
 
 
+def test_every_shipped_campaign_draws_valid_trials():
+    """Each campaign file loads, and its first trials' scenarios pass the scenario's
+    checks (make_trial validates what it draws)."""
+    from drake_push.campaign.config import campaign_names
+
+    names = campaign_names()
+    assert "paper_polynomial_3_poor_sensing" in names
+    for name in names:
+        campaign = load_campaign(name)
+        base = load_scenario(campaign.base_scenario)
+        for index in range(3):
+            scenario, _ = make_trial(campaign, base, index)
+            assert scenario.robots.count >= 1
+    poor = make_trial(
+        load_campaign("paper_polynomial_3_poor_sensing"), load_scenario("paper_polynomial_3"), 0
+    )[0]
+    assert (poor.controller.pose_rate, poor.controller.pose_delay) == (30.0, 0.04)
+
+
 # -- trial generation ---------------------------------------------------------------
 
 

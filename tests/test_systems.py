@@ -163,6 +163,66 @@ def test_allocator_system_updates_and_counts_failures(allocation):
     assert system.get_allocator_failures_output_port().Eval(ctx)[0] == 1
 
 
+@pytest.mark.parametrize("solver", ["clarabel", "osqp", "nnls"])
+def test_allocation_qp_with_a_replaced_matrix_is_the_new_programs_optimum(
+    allocation, ellipse, rng, solver
+):
+    """update_matrix then solve: the optimum of a program built afresh with the new A
+    (compared on the objective, which determines it; Lambda only to ~rho)."""
+    G, Fhat = allocation
+    rho, lb = 1e-6, 0.02
+    qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lb)
+    A = grasp_matrix(ellipse.contact(THETA + [0.15, -0.1, 0.2], 0.05)) @ Fhat
+    qp.update_matrix(A)
+    fresh = AllocationQP(A, rho, "clarabel", lower_bound=lb)
+
+    def objective(x, F):
+        return 0.5 * np.sum((F - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)
+
+    for _ in range(20):
+        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
+        lam, ok, status = qp.solve(F_od)
+        ref, ok_ref, _ = fresh.solve(F_od)
+        assert ok and ok_ref, status
+        assert np.all(lam >= lb - 1e-9)
+        assert objective(lam, F_od) <= objective(ref, F_od) + 1e-8
+        np.testing.assert_allclose(A @ lam, A @ ref, atol=1e-5)
+    with pytest.raises(ValueError, match="A must be"):
+        qp.update_matrix(A[:, :4])
+
+
+def test_allocator_follows_its_contact_angles_input(ellipse):
+    """With a contacts model the allocator's grasp map is that of its contact_angles
+    input, tick by tick (working_robots unconnected: a NaN angle is a lost robot)."""
+    G, Fhat = grasp_matrix(ellipse.contact(THETA, 0.05)), friction_cone_matrix(0.2, 3)
+    system = ContactForceAllocator(
+        G, Fhat, period=1 / 128, rho=1e-6, contacts_model=(ellipse, 0.05, 0.2), theta=THETA
+    )
+    ctx = system.CreateDefaultContext()
+    F_od = np.array([0.2, 1.5, 0.05])
+    system.get_desired_body_wrench_input_port().FixValue(ctx, F_od)
+    for angles in (THETA + [0.1, -0.05, 0.08], THETA + [0.2, 0.0, -0.1]):
+        system.get_contact_angles_input_port().FixValue(ctx, angles)
+        _discrete_step(system, ctx)
+        forces = system.get_contact_forces_output_port().Eval(ctx)
+        G_in = grasp_matrix(ellipse.contact(angles, 0.05))
+        residual = system.get_wrench_residual_output_port().Eval(ctx)
+        np.testing.assert_allclose(residual, F_od - G_in @ forces, atol=1e-12)
+        ref, _ = nnls(np.vstack([G_in @ Fhat, 1e-3 * np.eye(6)]), np.concatenate([F_od, np.zeros(6)]))
+        np.testing.assert_allclose(G_in @ forces, G_in @ Fhat @ ref, atol=1e-6)
+    lost = THETA + [0.2, np.nan, -0.1]
+    system.get_contact_angles_input_port().FixValue(ctx, lost)
+    _discrete_step(system, ctx)
+    forces = system.get_contact_forces_output_port().Eval(ctx)
+    assert np.all(forces[2:4] == 0.0)
+    G_two = grasp_matrix(ellipse.contact(lost[[0, 2]], 0.05))
+    np.testing.assert_allclose(
+        system.get_wrench_residual_output_port().Eval(ctx),
+        F_od - G_two @ forces[[0, 1, 4, 5]],
+        atol=1e-12,
+    )
+
+
 def test_pose_sensor_yaw_is_roll_pitch_yaw_of_the_state_quaternion(rng):
     sensor = ObjectPoseSensor(dropout=(1.0, 2.0))
     ctx = sensor.CreateDefaultContext()
@@ -178,6 +238,36 @@ def test_pose_sensor_yaw_is_roll_pitch_yaw_of_the_state_quaternion(rng):
     ctx.SetTime(1.5)  # inside the dropout: the measurement is NaN, the truth is not
     assert np.all(np.isnan(sensor.get_measured_pose_output_port().Eval(ctx)))
     assert np.all(np.isfinite(sensor.get_pose_output_port().Eval(ctx)))
+
+
+@pytest.mark.parametrize("every", [1, 4])
+def test_estimator_compensates_a_known_delay_at_constant_velocity(every):
+    """Measurements 3 ticks late (every ``every``-th tick): with compensate_delay the
+    estimate converges to the pose now, x0 + v t; without, it lags by v x delay."""
+    h, delay = 1 / 128, 3
+    v = np.array([0.04, -0.02, 0.1])
+    x0 = np.array([0.1, 0.2, 0.3])
+    for compensate, lag in ((True, 0.0), (False, delay * h)):
+        system = ObjectStateEstimator(
+            h,
+            measurement_noise=(1e-4, 1e-4),
+            measurement_every=every,
+            measurement_delay=delay,
+            compensate_delay=compensate,
+        )
+        ctx = system.CreateDefaultContext()
+        system.set_initial_estimate(ctx, x0)
+        for k in range(600):
+            ctx.SetTime(k * h)
+            due = k >= delay and (k - delay) % every == 0
+            z = x0 + v * (k - delay) * h if due else np.full(3, np.nan)
+            system.get_measured_pose_input_port().FixValue(ctx, z)
+            _discrete_step(system, ctx)
+        pose = system.get_estimated_pose_output_port().Eval(ctx)
+        np.testing.assert_allclose(pose, x0 + v * (599 * h - lag), atol=1e-6)
+        np.testing.assert_allclose(
+            system.get_estimated_velocity_output_port().Eval(ctx), v, atol=1e-5
+        )
 
 
 def test_estimator_tracks_constant_velocity_and_rejects_nan():

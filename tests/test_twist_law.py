@@ -306,3 +306,41 @@ def test_place_directions_are_the_commanded_motions_while_the_task_moves():
     np.testing.assert_allclose(got, want, atol=1e-12)
     slow = [0.5 * TWIST_FADE_SPEED, 0.0, 0.0]
     assert np.all(np.isnan(place_directions([0.05, 0.0, 0.0], slow, pose, g.p_BR)))
+
+
+@pytest.mark.slow
+def test_rolling_places_feed_the_allocators_grasp_map():
+    """Places "rolling" in the closed loop: once the places have rolled, the allocator
+    splits the wrench over the grasp map at the robot law's places_in_use (the rolled
+    places), not at the plan's."""
+    from drake_push.model.grasp import grasp_matrix
+    from drake_push.model.shape_factory import make_shape
+    from drake_push.scenario import load_scenario, replace
+    from drake_push.simulate import PushingSimulation
+
+    s = replace(
+        load_scenario("paper_bspline_3"),
+        robots={"drive": "differential"},
+        controller={"differential_law": "twist", "differential_places": "rolling"},
+    )
+    sim = PushingSimulation(s, s.paper_theta)
+    while not np.isfinite(sim.task_start_time()) and sim.time < 30.0:
+        sim.advance_to(sim.time + 0.5)
+    sim.advance_to(sim.task_start_time() + 6.0)
+    systems = sim.built.systems
+    robots, allocator = systems["robot_controller"], systems["contact_force_allocator"]
+    places = robots.get_places_in_use_output_port().Eval(robots.GetMyContextFromRoot(sim.context))
+    theta = np.asarray(s.paper_theta)
+    assert np.max(np.abs(places - theta)) > 0.004  # the places have rolled
+    ctx = allocator.GetMyMutableContextFromRoot(sim.context)
+    state = ctx.get_discrete_state().Clone()
+    allocator.CalcForcedDiscreteVariableUpdate(ctx, state)
+    ctx.SetDiscreteState(state)
+    F_od = allocator.get_desired_body_wrench_input_port().Eval(ctx)
+    forces = allocator.get_contact_forces_output_port().Eval(ctx)
+    shape = make_shape(s.object)
+    G_rolled = grasp_matrix(shape.contact(places, s.robots.radius))
+    G_plan = grasp_matrix(shape.contact(theta, s.robots.radius))
+    residual = allocator.get_wrench_residual_output_port().Eval(ctx)
+    np.testing.assert_allclose(residual, F_od - G_rolled @ forces, atol=1e-12)
+    assert np.linalg.norm((G_rolled - G_plan) @ forces) > 1e-4  # the two maps differ here

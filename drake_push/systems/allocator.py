@@ -149,7 +149,7 @@ class AllocationQP:
         self, A: np.ndarray, rho: float, solver: str = "clarabel", *, lower_bound: float = 0.0
     ):
         self.A = np.asarray(A, dtype=float)
-        self.lower_bound = lower_bound
+        self.lower_bound, self.rho = lower_bound, rho
         m = self.A.shape[1]
         self.prog = MathematicalProgram()
         self.lam = self.prog.NewContinuousVariables(m, "lambda")
@@ -182,6 +182,19 @@ class AllocationQP:
                 f"must be one of {', '.join(QP_SOLVERS)}, got '{solver}'",
             )
         self.solver_name = solver
+
+    def update_matrix(self, A: np.ndarray) -> None:
+        """Replaces ``A`` (the same shape) in place: the next :meth:`solve` is of the
+        program with the new matrix (nothing is built again)."""
+        A = np.asarray(A, dtype=float)
+        if A.shape != self.A.shape:
+            raise ValueError(f"A must be {self.A.shape}, got {A.shape}")
+        self.A = A
+        m = A.shape[1]
+        self._Q = A.T @ A + self.rho * np.eye(m)
+        if self.solver is None:
+            self._stacked[:3] = A
+            self._offset[:3] = A @ np.full(m, self.lower_bound)
 
     def solve(self, F_od: np.ndarray):
         """Returns ``(Lambda, success, status)``."""
@@ -234,10 +247,13 @@ class ContactForceAllocator(LeafSystem):
     ``min_normal_force`` > 0 every ``lambda`` is bounded below so that each robot keeps
     at least that normal force (a contact preload; the paper's bound is 0).
 
-    Robot loss (``contacts_model = (shape, robot_radius, mu)`` given): the contacts come
-    from the ``contact_angles`` and ``working_robots`` inputs (the supervisor's). When
-    they change, ``G`` and the QP are built again for the working robots alone (once
-    per change, not per tick); a lost robot's force is 0.
+    Contacts that change (``contacts_model = (shape, robot_radius, mu)`` given): the
+    contacts come from the ``contact_angles`` input (NaN: a lost robot) and the optional
+    ``working_robots`` input (0: a lost robot), the supervisor's after a robot loss or
+    the robot law's ``places_in_use`` for places that roll. When the working robots
+    change, ``G`` and the QP are built again for them alone (once per change); when only
+    their angles change, the QP's matrix is replaced in place
+    (:meth:`AllocationQP.update_matrix`). A lost robot's force is 0.
     """
 
     def __init__(
@@ -301,15 +317,22 @@ class ContactForceAllocator(LeafSystem):
         if key == self._contacts_key:
             return
         shape, radius, mu = self._contacts_model
-        working = np.flatnonzero(self._working.Eval(context) > 0.5)
+        working = np.isfinite(angles)
+        if self._working.HasValue(context):
+            working &= self._working.Eval(context) > 0.5
+        working = np.flatnonzero(working)
         G = grasp_matrix(shape.contact(angles[working], radius))
         n = len(angles)
-        self._columns = np.ravel([2 * working, 2 * working + 1], order="F")
+        columns = np.ravel([2 * working, 2 * working + 1], order="F")
         self._G = np.zeros((3, 2 * n))
-        self._G[:, self._columns] = G
+        self._G[:, columns] = G
         Fhat = friction_cone_matrix(mu, len(working))
-        rho, solver, lower = self._qp_args
-        self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)
+        if np.array_equal(columns, self._columns) and self.qp.A.shape == (3, len(columns)):
+            self.qp.update_matrix(G @ Fhat)  # the same robots at new places
+        else:
+            rho, solver, lower = self._qp_args
+            self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)
+        self._columns = columns
         self._contacts_key = key
 
     def get_wrench_residual_output_port(self):

@@ -177,8 +177,12 @@ class ObjectStateEstimator(LeafSystem):
     :class:`~drake_push.systems.sensor_faults.PoseSensorFaults`: the NaN ticks between
     the sensor's samples and the first ``measurement_delay`` ticks (nothing has arrived
     yet) are not counted. With the defaults (every tick, no delay) every rejected
-    measurement counts. The delay is used for this bookkeeping only: the filter treats a
-    delayed measurement as current (it does not compensate the delay).
+    measurement counts. The filter itself runs on the measurements as they arrive, so
+    its pose is of ``measurement_delay`` ticks ago. With ``compensate_delay`` the
+    ``estimated_pose`` is that pose predicted to now by the model, ``pose + D velocity``
+    (``D = measurement_delay x period``): a known latency then costs no lag at constant
+    velocity. Without it the filter's pose is the output (it treats a delayed
+    measurement as current).
     """
 
     def __init__(
@@ -189,6 +193,7 @@ class ObjectStateEstimator(LeafSystem):
         accel_noise: tuple[float, float] = (0.05, 0.3),
         measurement_every: int = 1,
         measurement_delay: int = 0,
+        compensate_delay: bool = False,
     ):
         super().__init__()
         if not (isinstance(measurement_every, int) and measurement_every >= 1):
@@ -214,6 +219,9 @@ class ObjectStateEstimator(LeafSystem):
         self.gains = K  # (3, 2): [position gain, velocity gain] per axis, per measurement
         self._measured_input = self.DeclareVectorInputPort("measured_pose", 3)
         self._pose_state = self.DeclareDiscreteState(3)
+        # compensate_delay: the filter's own pose, of measurement_delay ticks ago (W)
+        self._lead = measurement_delay * period if compensate_delay else 0.0
+        self._filtered_state = self.DeclareDiscreteState(3)
         self._velocity_state = self.DeclareDiscreteState(3)
         self._initialised_state = self.DeclareDiscreteState(1)  # 1 once initialised
         self._rejects_state = self.DeclareDiscreteState(1)  # rejected measurements
@@ -242,6 +250,7 @@ class ObjectStateEstimator(LeafSystem):
     def set_initial_estimate(self, context, pose) -> None:
         """Starts the filter at a known pose with zero velocity."""
         context.get_mutable_discrete_state(self._pose_state).SetFromVector(pose)
+        context.get_mutable_discrete_state(self._filtered_state).SetFromVector(pose)
         context.get_mutable_discrete_state(self._velocity_state).SetFromVector(np.zeros(3))
         context.get_mutable_discrete_state(self._initialised_state).SetFromVector([1.0])
 
@@ -258,12 +267,14 @@ class ObjectStateEstimator(LeafSystem):
         if state.get_value(self._initialised_state)[0] == 0.0:
             if bool(np.isfinite(z).all()):  # not initialised yet: the first valid measurement
                 discrete_state.set_value(self._pose_state, z)
+                discrete_state.set_value(self._filtered_state, z)
                 discrete_state.set_value(self._initialised_state, [1.0])
             elif self._due(context):
                 self._reject(context, discrete_state)
             return
+        lead = self._lead
         out, valid = filter_step(
-            state.get_value(self._pose_state),
+            state.get_value(self._filtered_state if lead > 0 else self._pose_state),
             state.get_value(self._velocity_state),
             z,
             self.gains,
@@ -271,7 +282,12 @@ class ObjectStateEstimator(LeafSystem):
         )
         if not valid and self._due(context):
             self._reject(context, discrete_state)
-        discrete_state.set_value(self._pose_state, out[:3])
+        pose = out[:3]
+        if lead > 0:  # the filter's pose is of the measurements' time: predict it to now
+            discrete_state.set_value(self._filtered_state, pose)
+            pose = pose + lead * out[3:]
+            pose[2] = (pose[2] + np.pi) % (2 * np.pi) - np.pi
+        discrete_state.set_value(self._pose_state, pose)
         discrete_state.set_value(self._velocity_state, out[3:])
 
     def _reject(self, context, discrete_state):

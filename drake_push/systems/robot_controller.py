@@ -223,6 +223,7 @@ class RobotController(LeafSystem):
         - velocity_commands
         - desired_headings
         - expected_velocities
+        - places_in_use
 
     Pushing (``phase`` = 1), paper eq. 15 plus the contact point's velocity:
 
@@ -451,6 +452,9 @@ class RobotController(LeafSystem):
         # the directions the robots headed along relative to the object, as of the last
         # tick that had one (n, NaN: none)] [rad] (roll_update, place_directions)
         self._roll_state = self.DeclareDiscreteState(self._unrolled())
+        # the places' angles in use [rad] (n, NaN: a lost robot): the rolled ones while
+        # pushing with places "rolling", the contacts in use otherwise
+        self._places_state = self.DeclareDiscreteState(self._theta.copy())
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._commands_output = self.DeclareStateOutputPort("velocity_commands", self._u_state)
@@ -458,6 +462,7 @@ class RobotController(LeafSystem):
             "expected_velocities", self._expected_state
         )
         self._headings_output = self.DeclareStateOutputPort("desired_headings", self._heading_state)
+        self._places_output = self.DeclareStateOutputPort("places_in_use", self._places_state)
 
     def get_robot_positions_input_port(self):
         return self._positions
@@ -497,6 +502,9 @@ class RobotController(LeafSystem):
 
     def get_desired_headings_output_port(self):
         return self._headings_output
+
+    def get_places_in_use_output_port(self):
+        return self._places_output
 
     def _geometry(
         self, positions, pose, pushing: bool = False, velocity=None, rolled=None
@@ -812,6 +820,7 @@ class RobotController(LeafSystem):
                 discrete_state.set_value(self._keep_state, np.zeros(self._n))
                 discrete_state.set_value(self._in_use_state, angles)
                 discrete_state.set_value(self._roll_state, self._unrolled())
+                discrete_state.set_value(self._places_state, angles)
                 return
             discrete_state.set_value(self._move_state, np.full(3 * self._n + 1, np.nan))
             discrete_state.set_value(self._in_use_state, angles)
@@ -859,6 +868,10 @@ class RobotController(LeafSystem):
             keep = None if keep is None else keep * working
         discrete_state.set_value(self._u_state, u.ravel())
         discrete_state.set_value(self._expected_state, (u - pressing).ravel())
+        places = self._theta if rolled is None else rolled
+        if working is not None:
+            places = np.where(working, places, np.nan)
+        discrete_state.set_value(self._places_state, places)
         if keep is not None:
             discrete_state.set_value(self._keep_state, keep)
         if self._headings:  # approach: a robot at its place turns the way it will move
