@@ -69,7 +69,7 @@ from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import FeedbackLinearization, WheelOdometry
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import derive_gains
-from drake_push.systems.robot_controller import RobotController
+from drake_push.systems.robot_controller import GATE_FILTER, RobotController
 from drake_push.systems.robot_loss import ActuatorFailure
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
 from drake_push.systems.supervisor import LossHandling, PhaseSupervisor
@@ -322,6 +322,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
         wrench.get_desired_body_wrench_output_port(), allocator.get_desired_body_wrench_input_port()
     )
 
+    noisy = c.pose_noise_position > 0 or c.pose_noise_orientation > 0  # noisy poses
     robots = a.add(
         "robot_controller",
         RobotController(
@@ -346,6 +347,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             friction=scenario.friction.robot_object,
             object_shape=a.shape if a.differential else None,
             places=c.differential_places,
+            gate_filter=GATE_FILTER if noisy else 0.0,
         ),
     )
     if a.differential:
@@ -358,9 +360,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     a.connect(allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port())
     a.connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
     if _rolls(a):  # the allocator's grasp map at the places the robots have rolled to
-        a.connect(
-            robots.get_places_in_use_output_port(), allocator.get_contact_angles_input_port()
-        )
+        a.connect(robots.get_places_in_use_output_port(), allocator.get_contact_angles_input_port())
     return source, wrench, allocator, robots
 
 

@@ -172,7 +172,7 @@ def test_allocation_qp_with_a_replaced_matrix_is_the_new_programs_optimum(
     G, Fhat = allocation
     rho, lb = 1e-6, 0.02
     qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lb)
-    A = grasp_matrix(ellipse.contact(THETA + [0.15, -0.1, 0.2], 0.05)) @ Fhat
+    A = grasp_matrix(ellipse.contact(THETA + np.array([0.15, -0.1, 0.2]), 0.05)) @ Fhat
     qp.update_matrix(A)
     fresh = AllocationQP(A, rho, "clarabel", lower_bound=lb)
 
@@ -201,16 +201,18 @@ def test_allocator_follows_its_contact_angles_input(ellipse):
     ctx = system.CreateDefaultContext()
     F_od = np.array([0.2, 1.5, 0.05])
     system.get_desired_body_wrench_input_port().FixValue(ctx, F_od)
-    for angles in (THETA + [0.1, -0.05, 0.08], THETA + [0.2, 0.0, -0.1]):
+    for angles in (THETA + np.array([0.1, -0.05, 0.08]), THETA + np.array([0.2, 0.0, -0.1])):
         system.get_contact_angles_input_port().FixValue(ctx, angles)
         _discrete_step(system, ctx)
         forces = system.get_contact_forces_output_port().Eval(ctx)
         G_in = grasp_matrix(ellipse.contact(angles, 0.05))
         residual = system.get_wrench_residual_output_port().Eval(ctx)
         np.testing.assert_allclose(residual, F_od - G_in @ forces, atol=1e-12)
-        ref, _ = nnls(np.vstack([G_in @ Fhat, 1e-3 * np.eye(6)]), np.concatenate([F_od, np.zeros(6)]))
+        ref, _ = nnls(
+            np.vstack([G_in @ Fhat, 1e-3 * np.eye(6)]), np.concatenate([F_od, np.zeros(6)])
+        )
         np.testing.assert_allclose(G_in @ forces, G_in @ Fhat @ ref, atol=1e-6)
-    lost = THETA + [0.2, np.nan, -0.1]
+    lost = THETA + np.array([0.2, np.nan, -0.1])
     system.get_contact_angles_input_port().FixValue(ctx, lost)
     _discrete_step(system, ctx)
     forces = system.get_contact_forces_output_port().Eval(ctx)
@@ -335,6 +337,59 @@ def test_robot_controller_system_holds_commands_between_ticks(ellipse):
     _discrete_step(rc, ctx)
     u = rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)
     np.testing.assert_allclose(u, -2.0 * 0.01 * contacts.n, atol=1e-12)
+
+
+def test_gate_distances_is_a_first_order_low_pass():
+    """From NaN it starts at the input; a step from 0 to x reaches x (1 - (1 - a)^k)
+    after k ticks, a = dt / tau (closed form); a = 1 past dt >= tau."""
+    from drake_push.systems.robot_controller import gate_distances
+
+    np.testing.assert_allclose(
+        gate_distances(np.full(2, np.nan), [0.3, 0.4], 0.01, 0.2), [0.3, 0.4]
+    )
+    f, a = np.zeros(1), 0.01 / 0.2
+    for _ in range(25):
+        f = gate_distances(f, [0.02], 0.01, 0.2)
+    np.testing.assert_allclose(f, 0.02 * (1 - (1 - a) ** 25), rtol=1e-12)
+    np.testing.assert_allclose(gate_distances(np.zeros(1), [0.02], 0.5, 0.2), [0.02])
+
+
+def test_with_noisy_poses_one_tick_off_the_ray_keeps_a_robot_at_its_contact(ellipse):
+    """A pushing robot 2 mm inside its place, the estimate putting it 15 mm along the
+    object for one tick: without the gate's filter the position term backs it out on that
+    tick; with it (gate_filter 0.2 s) the outward part stays dropped; held 15 mm off, it
+    leaves the gate once the low-pass passes 1 cm (k > ln 3 / -ln(1 - a) ticks)."""
+    from drake_push.systems.robot_controller import PHASE_PUSH as PUSH
+
+    contacts = ellipse.contact(THETA, 0.05)
+    pose = np.zeros(3)
+    inside = contacts.p_BR - 0.002 * contacts.n
+
+    def run(gate_filter, offsets):
+        _, rc = _robot_controller(ellipse, gate_filter=gate_filter)
+        ctx = rc.CreateDefaultContext()
+        rc.get_estimated_pose_input_port().FixValue(ctx, pose)
+        rc.get_desired_velocity_input_port().FixValue(ctx, np.zeros(3))
+        rc.get_robot_velocities_input_port().FixValue(ctx, np.zeros(6))
+        rc.get_contact_forces_input_port().FixValue(ctx, np.zeros(6))
+        rc.get_phase_input_port().FixValue(ctx, [PUSH])
+        outward = []
+        for offset in offsets:
+            p = inside.copy()
+            p[0] += offset * contacts.t[0]
+            rc.get_robot_positions_input_port().FixValue(ctx, p.ravel())
+            _discrete_step(rc, ctx)
+            u = rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)
+            outward.append(u[0] @ contacts.n[0])
+        return np.array(outward)
+
+    blip = [0.0] * 10 + [0.015] + [0.0] * 5
+    assert run(0.0, blip)[10] > 1e-3  # backed out on the noisy tick
+    assert np.all(run(0.2, blip) <= 1e-12)
+    held = run(0.2, [0.0] * 10 + [0.015] * 40)
+    a = (1 / 128) / 0.2
+    k = int(np.ceil(np.log(3.0) / -np.log(1 - a)))  # 15 (1 - (1 - a)^k) > 10 mm
+    assert np.all(held[: 10 + k - 1] <= 1e-12) and np.all(held[10 + k + 1 :] > 1e-3)
 
 
 def test_phase_supervisor_starts_the_task_once_all_robots_are_in_place(ellipse):

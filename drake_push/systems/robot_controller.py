@@ -17,6 +17,8 @@ from drake_push.systems.differential_drive import TURN_GAIN, point_velocity, tra
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
 RAY_GATE = 0.01  # a pushing robot within this of its normal ray is at its contact [m]
+# with noisy poses the gate reads its distance from the ray low-passed over this [s]
+GATE_FILTER = 0.2
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
@@ -75,6 +77,14 @@ class _Geometry(NamedTuple):
     near: np.ndarray  # off_ray < RAY_GATE: at the contact (n,)
     t_W: np.ndarray  # tangents (CCW) (n, 2)
     shared: np.ndarray | float = 0.0  # law "twist": target less the plan's place (n, 2) [m]
+
+
+def gate_distances(filtered, off_ray, dt: float, tau: float) -> np.ndarray:
+    """One tick of the ray gate's low-pass (first order, time constant ``tau`` [s], step
+    ``dt`` [s]): ``filtered + min(1, dt / tau) (off_ray - filtered)`` [m]; a NaN
+    ``filtered`` (none yet) starts at ``off_ray``."""
+    filtered = np.where(np.isfinite(filtered), filtered, off_ray)
+    return filtered + min(1.0, dt / tau) * (np.asarray(off_ray) - filtered)
 
 
 def desired_headings(contact_velocities, n_W) -> np.ndarray:
@@ -243,6 +253,13 @@ class RobotController(LeafSystem):
     velocity instead closes a positive loop robot -> object -> estimate -> robot, and
     rectifies the estimate's noise: docs/closed_loop.md.)
 
+    With noisy poses (``gate_filter`` > 0) the 1 cm gate is on each robot's distance
+    from its ray low-passed over ``gate_filter`` seconds (:func:`gate_distances`): the
+    estimate's noise at a place far from the centre (0.02 rad is 1 cm at 0.5 m) would
+    otherwise take a robot at its contact for one off it, and the position term would
+    back it out, tick after tick; a robot that has really slid off its place still leaves
+    the gate within a fraction of a second.
+
     Contact that holds (the *contact keeper*, ``keep_rate`` > 0): each robot knows the
     force its own actuator applies, ``f^act_i = k_d (u_i - v_i)`` from its command and
     its velocity (proprioception: the wheel motors' load, no pose measurement). A pushing
@@ -389,6 +406,7 @@ class RobotController(LeafSystem):
         friction: float = 0.2,
         object_shape: Shape | None = None,
         places: str = "shared",
+        gate_filter: float = 0.0,
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
@@ -401,8 +419,8 @@ class RobotController(LeafSystem):
         ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist"),
         ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist");
         ``places`` (law "twist"): "shared" or "follow", each place following its robot
-        along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`). See the
-        class docstring."""
+        along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`);
+        ``gate_filter`` [s]: the ray gate's low-pass (0: none). See the class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
         if places not in DIFFERENTIAL_PLACES:
@@ -410,6 +428,7 @@ class RobotController(LeafSystem):
         if places in ("follow", "rolling") and law == "twist" and object_shape is None:
             raise ValueError(f"places {places!r} needs the object_shape")
         self._object_shape, self._places = object_shape, places
+        self._gate_filter = gate_filter
         self._theta = np.asarray(contacts.theta, dtype=float)  # the places' angles in use
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
         self._path_memo = (None, None)
@@ -448,6 +467,8 @@ class RobotController(LeafSystem):
         self._in_use_state = self.DeclareDiscreteState(np.asarray(contacts.theta, dtype=float))
         self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
         self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
+        # gate_filter > 0: each robot's low-passed distance from its ray (NaN: restart) [m]
+        self._gate_state = self.DeclareDiscreteState(np.full(n, np.nan))
         # places "rolling": [the plan's angles they roll from (n), the rolled angles (n),
         # the directions the robots headed along relative to the object, as of the last
         # tick that had one (n, NaN: none)] [rad] (roll_update, place_directions)
@@ -821,6 +842,7 @@ class RobotController(LeafSystem):
                 discrete_state.set_value(self._in_use_state, angles)
                 discrete_state.set_value(self._roll_state, self._unrolled())
                 discrete_state.set_value(self._places_state, angles)
+                discrete_state.set_value(self._gate_state, np.full(self._n, np.nan))
                 return
             discrete_state.set_value(self._move_state, np.full(3 * self._n + 1, np.nan))
             discrete_state.set_value(self._in_use_state, angles)
@@ -844,6 +866,13 @@ class RobotController(LeafSystem):
         g = self._geometry(
             self._positions.Eval(context), pose, phase >= PHASE_PUSH, velocity, rolled
         )
+        if self._gate_filter > 0:  # noisy poses: the gate on the low-passed distance
+            filtered = context.get_discrete_state(self._gate_state).get_value()
+            if phase < PHASE_PUSH:
+                filtered = np.full(self._n, np.nan)  # each push starts afresh
+            filtered = gate_distances(filtered, g.off_ray, self._period, self._gate_filter)
+            discrete_state.set_value(self._gate_state, filtered)
+            g = g._replace(near=filtered < RAY_GATE)
         forces = self._forces.Eval(context)
         keep = None
         if self._keep_rate > 0:
