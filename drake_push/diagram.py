@@ -322,7 +322,9 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
         wrench.get_desired_body_wrench_output_port(), allocator.get_desired_body_wrench_input_port()
     )
 
-    noisy = c.pose_noise_position > 0 or c.pose_noise_orientation > 0  # noisy poses
+    # holonomic robots with noisy poses: the ray gate on a low-passed distance (measured
+    # to do worse with differential robots, docs/sensing.md)
+    filtered = not a.differential and (c.pose_noise_position > 0 or c.pose_noise_orientation > 0)
     robots = a.add(
         "robot_controller",
         RobotController(
@@ -347,7 +349,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             friction=scenario.friction.robot_object,
             object_shape=a.shape if a.differential else None,
             places=c.differential_places,
-            gate_filter=GATE_FILTER if noisy else 0.0,
+            gate_filter=GATE_FILTER if filtered else 0.0,
         ),
     )
     if a.differential:
