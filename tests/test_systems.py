@@ -123,18 +123,33 @@ def test_allocation_nnls_path_is_the_qp_optimum_with_a_preload(allocation, rng):
         AllocationQP(A, rho, "nnls", lower_bound=0.05),
         AllocationQP(A, rho, "clarabel", lower_bound=0.05),
     )
+    statuses = _same_optimum(
+        fast, qp, A, rho, 0.05, rng, 50, objective_tol=1e-10, atol=1e-6, bound_tol=0.0
+    )
+    assert statuses == {"nnls"}
+
+
+def _same_optimum(
+    qp, reference, A, rho, lower, rng, trials, *, objective_tol, atol, bound_tol=1e-9
+):
+    """Solves ``qp`` and ``reference`` for random wrenches: both succeed, ``qp`` keeps its
+    bound, is at least as good on the objective (which determines the optimum; Lambda
+    only to ~rho) and gives the same ``A Lambda``. Returns ``qp``'s statuses."""
 
     def objective(x, F):
         return 0.5 * np.sum((F - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)
 
-    for _ in range(50):
+    statuses = set()
+    for _ in range(trials):
         F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
-        lam, ok, status = fast.solve(F_od)
-        ref, ok_ref, _ = qp.solve(F_od)
-        assert ok and ok_ref and status == "nnls"
-        assert np.all(lam >= 0.05)
-        assert objective(lam, F_od) <= objective(ref, F_od) + 1e-10
-        np.testing.assert_allclose(A @ lam, A @ ref, atol=1e-6)
+        lam, ok, status = qp.solve(F_od)
+        ref, ok_ref, _ = reference.solve(F_od)
+        assert ok and ok_ref, status
+        assert np.all(lam >= lower - bound_tol)
+        assert objective(lam, F_od) <= objective(ref, F_od) + objective_tol
+        np.testing.assert_allclose(A @ lam, A @ ref, atol=atol)
+        statuses.add(status)
+    return statuses
 
 
 def test_allocation_lower_bound_is_a_preload(allocation):
@@ -175,18 +190,7 @@ def test_allocation_qp_with_a_replaced_matrix_is_the_new_programs_optimum(
     A = grasp_matrix(ellipse.contact(THETA + np.array([0.15, -0.1, 0.2]), 0.05)) @ Fhat
     qp.update_matrix(A)
     fresh = AllocationQP(A, rho, "clarabel", lower_bound=lb)
-
-    def objective(x, F):
-        return 0.5 * np.sum((F - A @ x) ** 2) + 0.5 * rho * np.sum(x**2)
-
-    for _ in range(20):
-        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
-        lam, ok, status = qp.solve(F_od)
-        ref, ok_ref, _ = fresh.solve(F_od)
-        assert ok and ok_ref, status
-        assert np.all(lam >= lb - 1e-9)
-        assert objective(lam, F_od) <= objective(ref, F_od) + 1e-8
-        np.testing.assert_allclose(A @ lam, A @ ref, atol=1e-5)
+    _same_optimum(qp, fresh, A, rho, lb, rng, 20, objective_tol=1e-8, atol=1e-5)
     with pytest.raises(ValueError, match="A must be"):
         qp.update_matrix(A[:, :4])
 

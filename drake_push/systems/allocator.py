@@ -326,11 +326,11 @@ class ContactForceAllocator(LeafSystem):
         columns = np.ravel([2 * working, 2 * working + 1], order="F")
         self._G = np.zeros((3, 2 * n))
         self._G[:, columns] = G
-        Fhat = friction_cone_matrix(mu, len(working))
         if np.array_equal(columns, self._columns) and self.qp.A.shape == (3, len(columns)):
-            self.qp.update_matrix(G @ Fhat)  # the same robots at new places
+            self.qp.update_matrix(G @ self._Fhat[np.ix_(columns, columns)])  # new places
         else:
             rho, solver, lower = self._qp_args
+            Fhat = friction_cone_matrix(mu, len(working))
             self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)
         self._columns = columns
         self._contacts_key = key

@@ -219,9 +219,10 @@ class ObjectStateEstimator(LeafSystem):
         self.gains = K  # (3, 2): [position gain, velocity gain] per axis, per measurement
         self._measured_input = self.DeclareVectorInputPort("measured_pose", 3)
         self._pose_state = self.DeclareDiscreteState(3)
-        # compensate_delay: the filter's own pose, of measurement_delay ticks ago (W)
+        # the filter's own pose, of measurement_delay ticks ago (W): a state of its own
+        # only when the output is predicted ahead of it (compensate_delay)
         self._lead = measurement_delay * period if compensate_delay else 0.0
-        self._filtered_state = self.DeclareDiscreteState(3)
+        self._filtered_state = self.DeclareDiscreteState(3) if self._lead > 0 else self._pose_state
         self._velocity_state = self.DeclareDiscreteState(3)
         self._initialised_state = self.DeclareDiscreteState(1)  # 1 once initialised
         self._rejects_state = self.DeclareDiscreteState(1)  # rejected measurements
@@ -274,7 +275,7 @@ class ObjectStateEstimator(LeafSystem):
             return
         lead = self._lead
         out, valid = filter_step(
-            state.get_value(self._filtered_state if lead > 0 else self._pose_state),
+            state.get_value(self._filtered_state),
             state.get_value(self._velocity_state),
             z,
             self.gains,
