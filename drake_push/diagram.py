@@ -263,6 +263,7 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
             n_B=a.contacts.n if a.differential else None,
             start_velocity=a.task.velocity_at(0.0) if a.differential else None,
             task_velocity=a.task.velocity_at if a.differential else None,
+            twist_headings=c.differential_law == "twist",
             wheels=(scenario.robots.control_point, scenario.robots.axle_length)
             if a.differential
             else None,

@@ -151,9 +151,12 @@ class OptimizerConfig:
     max_segments: int = 6  # [-]
     travel_weight: float = 100.0  # cost of the robots' way round between segments [1/m^2]
     # cost of the contacts' motion along the object's boundary (no-slip robots,
-    # planning/problem.py): w/2 sum_k sum_i s_ik^2, s_ik the object's velocity at robot i's
-    # centre along its contact tangent; 0 = off (the paper's program) [s^2/m^2]
-    slide_weight: float = 0.0
+    # planning/problem.py): w/2 sum_k sum_i e_ik^2, e_ik the object's velocity at robot
+    # i's centre along its contact tangent beyond tan(slide_angle) times its speed along
+    # the inward normal; 0 = off (the paper's program) [s^2/m^2]; null = the drive's
+    # default (0 holonomic, 1000 differential)
+    slide_weight: float | None = None
+    slide_angle: float | None = None  # [rad] in [0, pi/2); null = 45 deg
 
 
 @dataclass
@@ -663,7 +666,11 @@ def validate(s: Scenario) -> None:
             f"must be at most optimizer.knots = {opt.knots} (segments: 0), got {opt.max_segments}",
         )
     _non_negative("optimizer.travel_weight", opt.travel_weight, "1/m^2")
-    _non_negative("optimizer.slide_weight", opt.slide_weight, "s^2/m^2")
+    if opt.slide_weight is not None:
+        _non_negative("optimizer.slide_weight", opt.slide_weight, "s^2/m^2")
+    a = opt.slide_angle
+    if a is not None and not (_finite(a) and 0 <= a < math.pi / 2):
+        raise ConfigError("optimizer.slide_angle", f"must be in [0, pi/2) rad or null, got {a}")
     _theta_list("baseline_theta", s.baseline_theta, r.count)
     _theta_list("paper_theta", s.paper_theta, r.count)
 

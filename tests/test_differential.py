@@ -290,7 +290,9 @@ def test_differential_robots_approach_turn_and_start_the_task():
     at_start = np.searchsorted(logs["time"], start)
     contacts = Ellipse(0.5, 0.2).contact(np.asarray(s.paper_theta), 0.05)
     v0 = sim.built.task.velocity_at(0.0)
-    want = start_headings(logs["estimated_pose"][at_start], contacts.p_BR, contacts.n, v0)
+    want = start_headings(
+        logs["estimated_pose"][at_start], contacts.p_BR, contacts.n, v0, twist=True
+    )
     heading_error = wrap_angle(logs["robot_headings"][at_start] - want)
     assert np.all(np.abs(heading_error) < 0.1 + 0.05)  # logged up to 1/32 s later
     assert np.max(np.abs(logs["wheel_speeds"])) <= max_wheel_speed(s) + 1e-9

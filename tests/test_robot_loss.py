@@ -415,7 +415,7 @@ def test_a_differential_robot_lost_is_detected_and_the_others_turn_move_and_turn
     pose = logs["estimated_pose"][resume]
     tau = t[resume] - logs["task_start_time"][resume, 0]
     geo = SHAPE.contact(theta[1:], R)
-    want = start_headings(pose, geo.p_BR, geo.n, sim.built.task.velocity_at(tau))
+    want = start_headings(pose, geo.p_BR, geo.n, sim.built.task.velocity_at(tau), twist=True)
     assert np.abs(wrap_angle(logs["robot_headings"][resume, 1:] - want)).max() < 0.15
     places = pose[:2] + geo.p_BR @ rotation(pose[2]).T
     gap = np.linalg.norm(logs["robot_positions"][resume].reshape(3, 2)[1:] - places, axis=1)

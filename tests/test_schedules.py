@@ -250,6 +250,10 @@ def test_differential_robots_follow_a_schedule_turning_on_the_spot_between_segme
     resume = paused[-1] + 1
     geo = Ellipse(0.5, 0.2).contact(schedule[1], 0.05)
     want = start_headings(
-        logs["estimated_pose"][resume], geo.p_BR, geo.n, sim.built.task.velocity_at(20.0)
+        logs["estimated_pose"][resume],
+        geo.p_BR,
+        geo.n,
+        sim.built.task.velocity_at(20.0),
+        twist=True,
     )
     assert np.abs(wrap_angle(logs["robot_headings"][resume] - want)).max() < 0.15

@@ -1,6 +1,7 @@
-"""The slide term (``optimizer.slide_weight``, planning/problem.py): the cost of the
-contacts' motion along the object for no-slip (differential) robots, in the inner problem
-and in the outer gradient."""
+"""The slide term (``optimizer.slide_weight``, ``optimizer.slide_angle``,
+planning/problem.py): the cost of the contacts' motion along the object beyond the slide
+angle for no-slip (differential) robots, in the inner problem and in the outer
+gradient."""
 
 import numpy as np
 import pytest
@@ -10,18 +11,26 @@ from drake_push.errors import ConfigError
 from drake_push.planning.bound_qp import bound_qp
 from drake_push.planning.contact_optimizer import evaluate_plan, optimize_contacts
 from drake_push.planning.force_solver import Sensitivity, sensitivity, solve_forces
-from drake_push.planning.problem import PushingProblem, contact_motion_angles
+from drake_push.planning.problem import (
+    SLIDE_ANGLE,
+    SLIDE_WEIGHT_NO_SLIP,
+    PushingProblem,
+    contact_motion_angles,
+)
 from drake_push.scenario import load_scenario, replace
 
 THETA = np.array([5.1, 4.6, 3.6])
 SCHEDULE = np.array([[5.4, 4.7, 3.9], [5.0, 4.4, 3.5], [5.6, 4.9, 4.1]])
 
 
+ANGLE = 0.5  # [rad] a slide angle at which some (robot, knot) pairs are inside it
+
+
 def _scenario(knots=10, **optimizer):
     return replace(
         load_scenario("paper_bspline_3"),
         robots={"drive": "differential"},
-        optimizer={"knots": knots, "slide_weight": 100.0, **optimizer},
+        optimizer={"knots": knots, "slide_weight": 100.0, "slide_angle": ANGLE, **optimizer},
     )
 
 
@@ -35,28 +44,48 @@ def tiny_schedule():
     return PushingProblem.from_scenario(_scenario(knots=12, segments=3))
 
 
-def test_slide_speeds_are_the_tangential_velocity_at_the_robot_centres(tiny, rng):
+@pytest.fixture(scope="module")
+def tiny_plain():  # slide angle 0: every slide speed counts
+    return PushingProblem.from_scenario(_scenario(slide_angle=0.0))
+
+
+def test_slide_speeds_are_the_tangential_velocity_at_the_robot_centres(tiny, tiny_plain, rng):
     lam = rng.random((10, 6))
     U = tiny.twists(THETA, lam)
     geo = tiny.shape.contact(THETA, tiny.robot_radius)
+    excess = tiny.slide_excess(THETA, lam)
     for i in range(3):
-        p, t = geo.p_BR[i], geo.t[i]
+        p, t, z = geo.p_BR[i], geo.t[i], geo.z[i]
         v = U[:, :2] + U[:, 2:] * np.array([-p[1], p[0]])  # U_xy + U_z J p_BR
         np.testing.assert_allclose(tiny.slide_speeds(THETA, lam)[:, i], v @ t, atol=1e-15)
-    S = tiny.slide_speeds(THETA, lam)
-    assert tiny.slide(THETA, lam) == pytest.approx(0.5 * 100.0 * np.sum(S**2), rel=1e-14)
-    B = tiny.slide_blocks(THETA)  # J_slide = 1/2 sum_k |B_k Lambda_k|^2
+        # the excess from the motion's angle gamma from the inward normal: zero inside the
+        # slide angle, else |v| (|sin gamma| - tan(gamma_max) cos gamma)
+        gamma = np.arctan2(v @ t, v @ z)
+        speed = np.hypot(v[:, 0], v[:, 1])
+        inside = np.abs(gamma) <= ANGLE
+        ref = np.where(inside, 0.0, speed * (np.abs(np.sin(gamma)) - np.tan(ANGLE) * np.cos(gamma)))
+        np.testing.assert_allclose(excess[:, i], ref, atol=1e-15)
+    assert 0 < np.count_nonzero(excess) < excess.size  # both sides of the angle are met
+    assert tiny.slide(THETA, lam) == pytest.approx(0.5 * 100.0 * np.sum(excess**2), rel=1e-14)
+    B = tiny.slide_blocks(THETA, lam)  # J_slide = 1/2 sum_k |B_k Lambda_k|^2 at Lambda
     assert 0.5 * np.sum(np.einsum("kim,km->ki", B, lam) ** 2) == pytest.approx(
         tiny.slide(THETA, lam), rel=1e-12
     )
     assert tiny.cost(THETA, lam) == tiny.tracking(THETA, lam) + tiny.effort(lam) + tiny.slide(
         THETA, lam
     )
+    # slide angle 0: every slide speed counts, e = |s|
+    S = tiny_plain.slide_speeds(THETA, lam)
+    assert tiny_plain.slide(THETA, lam) == pytest.approx(0.5 * 100.0 * np.sum(S**2), rel=1e-14)
 
 
-@pytest.mark.parametrize("which", ["fixed", "schedule"])
-def test_slide_gradients_match_finite_differences(tiny, tiny_schedule, rng, which):
-    p, theta = (tiny, THETA) if which == "fixed" else (tiny_schedule, SCHEDULE)
+@pytest.mark.parametrize("which", ["fixed", "schedule", "plain"])
+def test_slide_gradients_match_finite_differences(tiny, tiny_schedule, tiny_plain, rng, which):
+    p, theta = {
+        "fixed": (tiny, THETA),
+        "schedule": (tiny_schedule, SCHEDULE),
+        "plain": (tiny_plain, THETA),
+    }[which]
     lam = rng.random((p.num_knots, 6))
     J, dtheta, dlam = p.slide_and_gradient(theta, lam)
     assert J == pytest.approx(p.slide(theta, lam), rel=1e-13)
@@ -98,7 +127,7 @@ def _dense_qp(p, theta, lam, rng):
     N = p.num_knots
     op = Sensitivity(p, p.knot_mobility(theta), lam)
     A = np.column_stack([op.matvec(e) for e in np.eye(6 * N)])
-    B = p.slide_blocks(theta)
+    B = p.slide_blocks(theta, lam)
     B_dense = np.zeros((N * 3, N * 6))
     for k in range(N):
         B_dense[3 * k : 3 * k + 3, 6 * k : 6 * k + 6] = B[k]
@@ -130,10 +159,11 @@ def test_the_block_bound_qp_matches_lsq_linear(tiny, tiny_schedule, rng, which):
 
 @pytest.mark.parametrize("which", ["fixed", "schedule"])
 def test_the_inner_solution_is_the_kkt_point_of_the_new_problem(tiny, tiny_schedule, which):
-    p, theta = (tiny, THETA) if which == "fixed" else (tiny_schedule, SCHEDULE)
+    p, theta = (tiny, THETA + 0.1) if which == "fixed" else (tiny_schedule, SCHEDULE)
     N, lb = p.num_knots, p.lambda_min
     sol = solve_forces(p, theta, tolerance=1e-10)
     assert sol.converged and np.all(sol.lam >= lb)
+    assert np.count_nonzero(p.slide_excess(theta, sol.lam)) > 0  # the term acts at the answer
     _, _, dtrack = p.tracking_and_gradient(theta, sol.lam)
     _, _, dslide = p.slide_and_gradient(theta, sol.lam)
     g = (dtrack + dslide + p.r * sol.lam).ravel()
@@ -194,7 +224,7 @@ def test_the_outer_gradient_matches_finite_differences_of_the_value_function(
     np.testing.assert_allclose(gradient, fd, rtol=1e-4, atol=1e-4)
 
 
-def test_slide_weight_zero_is_the_paper_program(tiny, rng):
+def test_slide_weight_zero_is_the_paper_program(tiny, tiny_plain, rng):
     import dataclasses
 
     off = dataclasses.replace(tiny, slide_weight=0.0)
@@ -202,7 +232,10 @@ def test_slide_weight_zero_is_the_paper_program(tiny, rng):
     assert off.cost(THETA, lam) == off.tracking(THETA, lam) + off.effort(lam)
     assert off.slide(THETA, lam) == 0.0
     assert PushingProblem.from_scenario(load_scenario("paper_bspline_3")).slide_weight == 0.0
-    on = solve_forces(tiny, THETA)
+    # differential robots: the term is on by default
+    default = PushingProblem.from_scenario(load_scenario("paper_bspline_3_differential"))
+    assert (default.slide_weight, default.slide_angle) == (SLIDE_WEIGHT_NO_SLIP, SLIDE_ANGLE)
+    on = solve_forces(tiny_plain, THETA)
     plain = solve_forces(off, THETA)
     assert plain.cost < on.cost  # the term costs something where the contacts slide
 
@@ -212,6 +245,9 @@ def test_a_negative_slide_weight_is_refused():
         replace(load_scenario("paper_bspline_3"), optimizer={"slide_weight": -1.0})
     with pytest.raises(ConfigError, match=r"optimizer\.slide_weight"):
         replace(load_scenario("paper_bspline_3"), optimizer={"slide_weight": float("nan")})
+    for angle in (-0.1, np.pi / 2, float("nan")):
+        with pytest.raises(ConfigError, match=r"optimizer\.slide_angle.*\[0, pi/2\)"):
+            replace(load_scenario("paper_bspline_3"), optimizer={"slide_angle": angle})
 
 
 def test_the_plain_transcription_refuses_the_slide_term():
@@ -244,22 +280,25 @@ def _worst_gamma(scenario, theta) -> float:
     return worst, plan.rms_position_error()
 
 
-def test_the_slide_weight_keeps_the_contacts_moving_along_their_normals():
+def test_the_slide_term_keeps_the_contacts_moving_along_their_normals():
     """paper_bspline_3 with differential robots: without the term the plan's worst robot
-    has the object move at ~78 deg from its normal (it would slide); with it, well
-    inside 60 deg, and the plan is still trackable."""
+    has the object move at ~78 deg from its normal (it would slide); with the earlier
+    term (every slide speed, slide angle 0) well inside 45 deg; with the default (the
+    excess past 45 deg) near 45 deg; the plan stays trackable."""
     base = replace(
         load_scenario("paper_bspline_3"), robots={"drive": "differential"}, optimizer={"knots": 25}
     )
     worst = {}
-    for w in (0.0, 300.0):
-        s = replace(base, optimizer={"slide_weight": w})
+    settings = {"off": (0.0, None), "plain": (300.0, 0.0), "default": (None, None)}
+    for name, (w, angle) in settings.items():
+        s = replace(base, optimizer={"slide_weight": w, "slide_angle": angle})
         result = optimize_contacts(s, with_baseline=False)
         assert result.success
-        worst[w], rms = _worst_gamma(s, result.theta)
+        worst[name], rms = _worst_gamma(s, result.theta)
         assert rms < 0.01
         assert result.cost == pytest.approx(
             result.cost_tracking + result.cost_effort + result.cost_slide, rel=1e-12
         )
-    assert worst[0.0] > 60.0
-    assert worst[300.0] < 45.0
+    assert worst["off"] > 60.0
+    assert worst["plain"] < 45.0
+    assert worst["default"] < np.degrees(SLIDE_ANGLE) + 10.0

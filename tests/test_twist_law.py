@@ -9,11 +9,13 @@ from drake_push.systems.differential_drive import linearise
 from drake_push.systems.robot_controller import (
     PHASE_PUSH,
     RAY_GATE,
+    STILL_CONTACT_SPEED,
     TWIST_FADE_SPEED,
     TWIST_FOLLOW_ANGLE,
     TWIST_HEADING_GAIN,
     TWIST_SLIDE_MAX,
     commanded_twist,
+    desired_headings,
     heading_servo,
     motion_angles,
     place_directions,
@@ -55,6 +57,37 @@ def test_the_heading_servo_turns_towards_the_places_motion_the_nearer_way(backwa
     v, omega = linearise(u, np.array([phi]), D)
     np.testing.assert_allclose(v[0], (-1.0 if backwards else 1.0) * 0.04 * np.cos(error))
     np.testing.assert_allclose(omega[0], omega_o + TWIST_HEADING_GAIN * error, rtol=1e-12)
+
+
+def test_the_start_heading_is_the_one_the_heading_servo_holds():
+    """Law "twist"'s start heading (desired_headings(twist=True)): along the contact's
+    velocity, or against it where that leaves the object (the robot then drives
+    backwards), the inward normal where the contact stands still; the servo neither
+    turns a robot so headed nor changes its speed from h . v_c. The earlier laws' lean
+    is not that heading: the servo would turn it at the start."""
+    n_W = np.array([_unit(-0.5), _unit(1.0), _unit(2.0)])  # outward normals
+    z = -n_W
+    v = np.array(
+        [
+            0.04 * _unit(-0.5 + np.pi + 1.1),  # 1.1 rad (63 deg) from the inward normal
+            0.03 * _unit(1.0 + 0.3),  # leaving the object: 107 deg from the inward normal
+            0.5 * STILL_CONTACT_SPEED * _unit(0.0),  # standing still
+        ]
+    )
+    phi = desired_headings(v, n_W, twist=True)
+    h = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    np.testing.assert_allclose(h[0], v[0] / 0.04, atol=1e-12)
+    np.testing.assert_allclose(h[1], -v[1] / 0.03, atol=1e-12)  # backwards
+    np.testing.assert_allclose(h[2], z[2], atol=1e-12)
+    assert np.all(np.sum(h * z, axis=1) > 0)  # every robot faces the object
+    u = heading_servo(h[:2], v[:2], 0.0, D)
+    speed, omega = linearise(u, phi[:2], D)
+    np.testing.assert_allclose(omega, 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(speed), [0.04, 0.03], rtol=1e-12)
+    lean = desired_headings(v[:1], n_W[:1])  # the earlier laws': leaning inwards
+    u = heading_servo(_unit(lean[0])[None], v[:1], 0.0, D)
+    _, omega = linearise(u, lean, D)
+    assert abs(omega[0]) > 1.0  # the servo would turn it, 1 rad/s and more
 
 
 def test_the_heading_servo_fades_below_its_speed():

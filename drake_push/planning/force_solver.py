@@ -2,7 +2,9 @@
 
 For a fixed ``Theta`` the program of eq. 6-9 reduces to an optimal-control problem in
 ``Lambda`` alone (with ``optimizer.slide_weight`` > 0 its cost includes the slide term
-``1/2 sum_k |B_k Lambda(k)|^2``, whose residuals are linear and block-diagonal in time):
+``1/2 sum_k |B_k Lambda(k)|^2``, whose residuals are block-diagonal in time and linear
+on the robots and knots where a contact moves past the slide angle; the blocks are
+re-taken at each Gauss-Newton iterate):
 
     min_{Lambda >= 0}  J(Theta, Lambda)   (eq. 6 with the poses of eq. 7 substituted).
 
@@ -65,8 +67,7 @@ def solve_forces(
     sqrt_q = np.sqrt(np.tile(problem.q, N))
     r = np.tile(problem.r, N)
     active = (lam.ravel() <= lb) if active0 is None else active0
-    # the slide term's per-knot blocks B_k (its Hessian B'B is constant in Lambda)
-    B = problem.slide_blocks(theta) if problem.slide_weight > 0 else None
+    B = None
 
     def slide_hessian(v):
         Bv = np.einsum("kpm,km->kp", B, v.reshape(N, m))
@@ -79,6 +80,8 @@ def solve_forces(
         e = (X[1:] - problem.X_d[1:]).ravel()
         A = Sensitivity(problem, M, lam)
         x = lam.ravel()
+        if problem.slide_weight > 0:  # the slide term's blocks B_k at this iterate
+            B = problem.slide_blocks(theta, lam)
         g = A.rmatvec(sqrt_q * e) + r * x
         if B is not None:
             g = g + slide_hessian(x)

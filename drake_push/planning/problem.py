@@ -15,20 +15,29 @@ N - 1 because ``Lambda(N)`` would act after the task.) The orientation error is 
 plain difference, which is smooth; the trajectories here never wrap.
 
 With ``optimizer.slide_weight`` w > 0 [s^2/m^2] (for no-slip, differential robots, SPEC
-11.1) the cost gains
+11.1; the default for them, :func:`slide_weight`) the cost gains
 
-    J_slide = w/2 sum_{k=0..N-1} sum_i s_ik^2,    s_ik = a_i(Theta)' U(k),
-    a_i = [t_i; p_BR_i x t_i],
+    J_slide = w/2 sum_{k=0..N-1} sum_i e_ik^2,
+    e_ik = max(|s_ik| - tan(gamma_max) c_ik, 0),
+    s_ik = a_i(Theta)' U(k),  a_i = [t_i; p_BR_i x t_i],
+    c_ik = b_i(Theta)' U(k),  b_i = [z_i; p_BR_i x z_i],
 
-the speed [m/s] along robot i's contact tangent ``t_i`` of the object's material point at
-the robot's centre ``p_BR_i``, ``v_ik = U_xy(k) + U_z(k) J p_BR_i``. A no-slip robot keeps
-its place only while heading along ``v_ik``, and pushes only while that heading stays
-near its inward normal ``z_i``: the term keeps ``v_ik`` along ``z_i``. It is a sum over
-knots like the tracking term (not scaled by dt): ``w = 1 / v^2`` weighs a slide speed
-``v`` as much as ``q_position = 1 / e^2`` weighs a position error ``e`` at one knot.
-It is linear least squares in ``Lambda`` (rows ``sqrt(w) a_i' M`` per knot, the
-``B_k`` of :meth:`PushingProblem.slide_blocks`), so it is part of the inner problem and
-the envelope theorem keeps giving the exact outer gradient.
+``s_ik`` and ``c_ik`` the speeds [m/s] along robot i's contact tangent ``t_i`` and inward
+normal ``z_i`` of the object's material point at the robot's centre ``p_BR_i``, ``v_ik =
+U_xy(k) + U_z(k) J p_BR_i``. A no-slip robot keeps its place only while heading along
+``v_ik``, and pushes only while that heading stays near its inward normal: the term
+penalises the slide speed beyond ``tan(gamma_max)`` times the normal speed, i.e. a
+contact moving more than ``gamma_max`` (``optimizer.slide_angle``) from its normal, or
+away from its robot. ``gamma_max = 0`` penalises every slide, ``e_ik = |s_ik|`` (the
+earlier term, which packs the robots where the object meets them head on and costs the
+grasp its torque). It is a sum over knots like the tracking term (not scaled by dt): ``w
+= 1 / v^2`` weighs an excess speed ``v`` as much as ``q_position = 1 / e^2`` weighs a
+position error ``e`` at one knot. On the pairs (i, k) where ``e_ik > 0`` it is linear
+least squares in ``Lambda`` (rows ``sqrt(w) (sign(s_ik) a_i - tan(gamma_max) b_i)' M``,
+the ``B_k`` of :meth:`PushingProblem.slide_blocks` at the present ``Lambda``), and
+``e_ik^2`` is continuously differentiable, so it is part of the inner problem (its
+Gauss-Newton steps take the blocks of the present iterate) and the envelope theorem
+keeps giving the exact outer gradient.
 
 :meth:`PushingProblem.tracking_and_gradient` gives the tracking term and its exact
 gradient by a reverse (adjoint) pass over the two cumulative sums of
@@ -83,29 +92,46 @@ def orientation_weight(scenario: Scenario) -> float:
     return opt.q_position * a**2
 
 
+SLIDE_WEIGHT_NO_SLIP = 1000.0  # the slide term's weight for differential robots [s^2/m^2]
+SLIDE_ANGLE = 0.7853981633974483  # gamma_max of the slide term, 45 deg [rad]
+
+
 def slide_weight(scenario: Scenario) -> float:
-    """The weight of the contacts' slide speed ``J_slide`` [s^2/m^2]:
-    ``optimizer.slide_weight`` (0, the default for both drives, leaves the paper's program
-    unchanged). For differential robots 1000 keeps every robot of paper_bspline_3,
-    paper_polynomial_3 and paper_bspline_2 in contact (0.07, 0.05, 0.10 cm RMS), but it
-    packs the robots where the contacts move along their normals and on random tasks the
-    loop lost the object more often: 36 of the first 58 random_tasks_differential trials
-    succeeded against 48 without it (docs/differential_drive.md), so it is not a default."""
-    return scenario.optimizer.slide_weight
+    """The weight of the contacts' excess slide speed ``J_slide`` [s^2/m^2]:
+    ``optimizer.slide_weight``, or by default 0 for holonomic robots (the paper's program)
+    and ``SLIDE_WEIGHT_NO_SLIP`` for differential ones (docs/differential_drive.md has
+    the measurements that chose it with ``SLIDE_ANGLE``)."""
+    w = scenario.optimizer.slide_weight
+    if w is not None:
+        return w
+    return SLIDE_WEIGHT_NO_SLIP if scenario.robots.drive == "differential" else 0.0
 
 
-def slide_rows(contacts) -> tuple[np.ndarray, np.ndarray]:
-    """``(a, da)``: the rows ``a_i = [t_i; p_BR_i x t_i]`` (..., 3) that give the speed
-    ``a_i' U`` [m/s] of the object's material point at robot i's centre along its contact
-    tangent for a body twist ``U``, and their derivatives with respect to ``theta_i``."""
-    t, dt, p, dp = contacts.t, contacts.dt, contacts.p_BR, contacts.dp_BR
+def slide_angle(scenario: Scenario) -> float:
+    """``gamma_max`` [rad] of the slide term: ``optimizer.slide_angle``, or
+    ``SLIDE_ANGLE`` by default."""
+    a = scenario.optimizer.slide_angle
+    return SLIDE_ANGLE if a is None else a
+
+
+def slide_rows(contacts) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(a, da, b, db)``: the rows ``a_i = [t_i; p_BR_i x t_i]`` and ``b_i = [z_i; p_BR_i
+    x z_i]`` (..., 3) that give the speeds ``a_i' U`` and ``b_i' U`` [m/s] of the object's
+    material point at robot i's centre along its contact tangent and its inward normal
+    for a body twist ``U``, and their derivatives with respect to ``theta_i``."""
+    p, dp = contacts.p_BR, contacts.dp_BR
 
     def cross(u, v):
         return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
-    a = np.concatenate([t, cross(p, t)[..., None]], axis=-1)
-    da = np.concatenate([dt, (cross(dp, t) + cross(p, dt))[..., None]], axis=-1)
-    return a, da
+    def rows(d, dd):
+        r = np.concatenate([d, cross(p, d)[..., None]], axis=-1)
+        dr = np.concatenate([dd, (cross(dp, d) + cross(p, dd))[..., None]], axis=-1)
+        return r, dr
+
+    a, da = rows(contacts.t, contacts.dt)
+    b, db = rows(contacts.z, contacts.dz)
+    return a, da, b, db
 
 
 def contact_motion_angles(shape: Shape, theta, robot_radius: float, poses, dt: float):
@@ -182,8 +208,10 @@ class PushingProblem:
     # contact schedules (SPEC 12): the segment of each knot, (N,) integers 0..K-1, with
     # Theta then (K, n), one row per segment; None = the paper's fixed contacts
     segments: np.ndarray | None = None
-    # weight of the contacts' slide speeds J_slide (module docstring); 0 = off [s^2/m^2]
+    # weight of the contacts' excess slide speeds J_slide (module docstring); 0 = off
+    # [s^2/m^2], and the angle from the normal past which a contact's motion counts [rad]
     slide_weight: float = 0.0
+    slide_angle: float = 0.0
 
     @staticmethod
     def from_scenario(scenario: Scenario, task: Task | None = None) -> PushingProblem:
@@ -209,6 +237,7 @@ class PushingProblem:
             lambda_min=preload_lambda(scenario),
             segments=segment_of_knots(N, opt.segments) if opt.segments > 1 else None,
             slide_weight=slide_weight(scenario),
+            slide_angle=slide_angle(scenario),
         )
 
     @property
@@ -256,59 +285,72 @@ class PushingProblem:
             return self.tracking(theta, lam) + self.effort(lam) + self.slide(theta, lam)
         return self.tracking(theta, lam) + self.effort(lam)
 
-    def knot_slide_rows(self, theta: np.ndarray) -> np.ndarray:
-        """The rows ``a_i`` (:func:`slide_rows`) acting at each knot: (n, 3) for fixed
-        contacts, else the knots' segments' (N, n, 3)."""
-        a, _ = slide_rows(self.shape.contact(theta, self.robot_radius))
-        return a if a.ndim == 2 else a[self.segments]
+    def knot_slide_rows(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rows ``(a_i, b_i)`` (:func:`slide_rows`) acting at each knot: (n, 3) each
+        for fixed contacts, else the knots' segments' (N, n, 3)."""
+        a, _, b, _ = slide_rows(self.shape.contact(theta, self.robot_radius))
+        return (a, b) if a.ndim == 2 else (a[self.segments], b[self.segments])
+
+    def _speeds(self, rows: np.ndarray, U: np.ndarray) -> np.ndarray:
+        return U @ rows.T if rows.ndim == 2 else np.einsum("kij,kj->ki", rows, U)
 
     def slide_speeds(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """``s_ik`` (N x n) [m/s]: the speed of the object's point at each robot's centre
         along the robot's contact tangent."""
+        return self._speeds(self.knot_slide_rows(theta)[0], self.twists(theta, lam))
+
+    def slide_excess(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``e_ik = max(|s_ik| - tan(gamma_max) c_ik, 0)`` (N x n) [m/s] (module
+        docstring): the slide speed beyond what ``slide_angle`` allows."""
+        a, b = self.knot_slide_rows(theta)
         U = self.twists(theta, lam)
-        a = self.knot_slide_rows(theta)
-        return U @ a.T if a.ndim == 2 else np.einsum("kij,kj->ki", a, U)
+        S, C = self._speeds(a, U), self._speeds(b, U)
+        return np.maximum(np.abs(S) - np.tan(self.slide_angle) * C, 0.0)
 
     def slide(self, theta: np.ndarray, lam: np.ndarray) -> float:
-        """``J_slide = w/2 sum_k sum_i s_ik^2`` (0 when ``slide_weight`` is 0)."""
+        """``J_slide = w/2 sum_k sum_i e_ik^2`` (0 when ``slide_weight`` is 0)."""
         if self.slide_weight == 0:
             return 0.0
-        return 0.5 * self.slide_weight * float(np.sum(self.slide_speeds(theta, lam) ** 2))
+        return 0.5 * self.slide_weight * float(np.sum(self.slide_excess(theta, lam) ** 2))
 
-    def slide_blocks(self, theta: np.ndarray) -> np.ndarray:
-        """``B_k = sqrt(w) a' M`` (N, n, 2n), one per knot: ``J_slide = 1/2 sum_k
-        |B_k Lambda(k)|^2``."""
+    def slide_blocks(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``B_k`` (N, n, 2n), one per knot, at ``Lambda``: row i is ``sqrt(w) (sign(s_ik)
+        a_i - tan(gamma_max) b_i)' M`` where ``e_ik > 0``, else 0, so that ``J_slide =
+        1/2 sum_k |B_k Lambda(k)|^2`` and its gradient is ``B_k' B_k Lambda(k)`` there."""
         M = self.knot_mobility(theta)
-        a = self.knot_slide_rows(theta)
-        if M.ndim == 2:
-            return np.broadcast_to(
-                np.sqrt(self.slide_weight) * a @ M, (self.num_knots, *a.shape[:1], M.shape[1])
-            )
-        return np.sqrt(self.slide_weight) * np.einsum("kij,kjm->kim", a, M)
+        a, b = self.knot_slide_rows(theta)
+        U = self.twists(theta, lam)
+        S, C = self._speeds(a, U), self._speeds(b, U)
+        c = np.tan(self.slide_angle)
+        on = (np.abs(S) - c * C > 0.0).astype(float)  # (N, n)
+        rows = np.sign(S)[..., None] * a - c * b  # (N, n, 3)
+        rows = np.sqrt(self.slide_weight) * on[..., None] * rows
+        return rows @ M if M.ndim == 2 else np.einsum("kij,kjm->kim", rows, M)
 
     def slide_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
         """``(J_slide, dJ_slide/dTheta, dJ_slide/dLambda (N, 2n))``; dTheta has Theta's
         shape, (n,) or a schedule's (K, n). Theta acts through ``M(Theta)`` and through
-        ``t_i(Theta)`` and ``p_BR_i(Theta)`` in the rows ``a_i``."""
+        ``t_i``, ``z_i`` and ``p_BR_i`` in the rows ``a_i`` and ``b_i``."""
         theta = np.asarray(theta, dtype=float)
-        w = self.slide_weight
+        w, c = self.slide_weight, np.tan(self.slide_angle)
         rows = theta if theta.ndim == 2 else theta[None]
         knot_segment = self.segments if theta.ndim == 2 else np.zeros(self.num_knots, dtype=int)
         J, dtheta, dlam = 0.0, np.zeros_like(rows), np.zeros_like(lam)
         for s, row in enumerate(rows):
             knots = knot_segment == s
             geo = self.shape.contact(row, self.robot_radius)
-            a, da = slide_rows(geo)  # (n, 3)
+            a, da, b, db = slide_rows(geo)  # (n, 3)
             M = self.H @ np.concatenate(list(grasp_blocks(geo)), axis=1) @ self.Fhat
             L = lam[knots]
             U = L @ M.T
-            S = U @ a.T  # (knots, n)
-            J += 0.5 * w * float(np.sum(S**2))
-            dS = w * S
-            dU = dS @ a  # (knots, 3)
+            S, C = U @ a.T, U @ b.T  # (knots, n)
+            E = np.maximum(np.abs(S) - c * C, 0.0)
+            J += 0.5 * w * float(np.sum(E**2))
+            dS, dC = w * E * np.sign(S), -c * w * E  # dJ/dS, dJ/dC
+            dU = dS @ a + dC @ b  # (knots, 3)
             dlam[knots] = dU @ M
             dtheta[s] = self._dtheta(geo, grasp_block_derivatives(geo), dU.T @ L)
-            dtheta[s] += np.sum((dS.T @ U) * da, axis=1)
+            dtheta[s] += np.sum((dS.T @ U) * da, axis=1) + np.sum((dC.T @ U) * db, axis=1)
         return J, (dtheta if theta.ndim == 2 else dtheta[0]), dlam
 
     def tracking_and_gradient(self, theta: np.ndarray, lam: np.ndarray):

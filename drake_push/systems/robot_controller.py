@@ -23,6 +23,7 @@ FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray 
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
+STILL_CONTACT_SPEED = 1e-3  # law "twist": a contact slower than this faces its robot [m/s]
 REPOSITION_GAIN = 5.0  # re-positioning robots close on their path's point at this rate [1/s]
 REPOSITION_TURN_RATE = 2.0  # ... differential ones turn on the spot at this rate [rad/s]
 REPOSITION_PEAK_SPEED = 0.75  # ... and their path is never faster than this of max_speed [-]
@@ -87,12 +88,28 @@ def gate_distances(filtered, off_ray, dt: float, tau: float) -> np.ndarray:
     return filtered + min(1.0, dt / tau) * (np.asarray(off_ray) - filtered)
 
 
-def desired_headings(contact_velocities, n_W) -> np.ndarray:
-    """Differential robots' heading at their contacts (W) [rad], (n,): along the contact
-    point's velocity ``v_ci`` plus ``HEADING_BIAS`` along the inward normal ``-n_i``, so a
-    robot moves with its contact and faces the object where the contact is slow."""
-    lean = np.asarray(contact_velocities) - HEADING_BIAS * np.asarray(n_W)
-    return np.arctan2(lean[:, 1], lean[:, 0])
+def desired_headings(contact_velocities, n_W, twist: bool = False) -> np.ndarray:
+    """Differential robots' heading at their contacts (W) [rad], (n,), for contact
+    velocities ``v_ci`` (W) and outward normals ``n_W`` (W).
+
+    - The earlier laws: along ``v_ci`` plus ``HEADING_BIAS`` along the inward normal
+      ``-n_i``, so a robot moves with its contact and faces the object where the contact
+      is slow.
+    - ``twist`` (law "twist"): the heading its :func:`heading_servo` holds, along ``v_ci``
+      or, where that points away from the object, along ``-v_ci`` (it drives backwards);
+      along the inward normal where the contact stands still (below 1 mm/s). A robot
+      that starts at the lean's heading instead must turn at the task's start, by
+      10-30 deg at the random tasks' speeds, and that turn moved robots off their
+      contacts for seconds (docs/differential_drive.md)."""
+    v = np.asarray(contact_velocities, dtype=float)
+    inward = -np.asarray(n_W, dtype=float)
+    if not twist:
+        lean = v + HEADING_BIAS * inward
+        return np.arctan2(lean[:, 1], lean[:, 0])
+    towards = np.where(np.sum(v * inward, axis=1, keepdims=True) >= 0.0, v, -v)
+    still = np.hypot(v[:, 0], v[:, 1]) < STILL_CONTACT_SPEED
+    d = np.where(still[:, None], inward, towards)
+    return np.arctan2(d[:, 1], d[:, 0])
 
 
 def contact_velocities(velocity, r_W) -> np.ndarray:
@@ -151,13 +168,14 @@ def place_directions(velocity, task_velocity, pose, p_BR) -> np.ndarray:
     return np.where(moving, np.arctan2(v_B[:, 1], v_B[:, 0]), np.nan)
 
 
-def start_headings(pose, p_BR, n_B, start_velocity) -> np.ndarray:
+def start_headings(pose, p_BR, n_B, start_velocity, twist: bool = False) -> np.ndarray:
     """The headings (W) [rad], (n,) differential robots turn to before the task starts:
-    :func:`desired_headings` of the velocities their places ``p_BR`` (B) will have when
-    the object at ``pose`` moves at ``start_velocity`` (W), outward normals ``n_B``."""
+    :func:`desired_headings` (``twist``: law "twist"'s) of the velocities their places
+    ``p_BR`` (B) will have when the object at ``pose`` moves at ``start_velocity`` (W),
+    outward normals ``n_B``."""
     R_o = rotation(pose[2])
     v_c = contact_velocities(start_velocity, np.asarray(p_BR) @ R_o.T)
-    return desired_headings(v_c, np.asarray(n_B) @ R_o.T)
+    return desired_headings(v_c, np.asarray(n_B) @ R_o.T, twist)
 
 
 def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
@@ -822,7 +840,7 @@ class RobotController(LeafSystem):
         approach = self._kp * (g.target + s[:, None] * g.n_W - g.p)
         u = np.where(ref.done[:, None], approach, point_velocity(v, omega, phi, self._d))
         velocity = self._velocity.Eval(context)  # the task's, at the paused clock
-        want = desired_headings(contact_velocities(velocity, g.r_W), g.n_W)
+        want = desired_headings(contact_velocities(velocity, g.r_W), g.n_W, self._law == "twist")
         placed = ref.done & (np.hypot(*(g.target - g.p).T) < self._place_tolerance)
         heading = np.where(placed, want, np.nan)
         discrete_state.set_value(self._heading_state, heading)
@@ -906,7 +924,8 @@ class RobotController(LeafSystem):
         if self._headings:  # approach: a robot at its place turns the way it will move
             heading = np.full(self._n, np.nan)
             if phase < PHASE_PUSH:  # start_headings from this tick's geometry
-                want = desired_headings(contact_velocities(self._start_velocity, g.r_W), g.n_W)
+                v_c = contact_velocities(self._start_velocity, g.r_W)
+                want = desired_headings(v_c, g.n_W, self._law == "twist")
                 placed = np.hypot(*(g.target - g.p).T) < self._place_tolerance
                 heading = np.where(placed, want, np.nan)
             discrete_state.set_value(self._heading_state, heading)

@@ -111,6 +111,7 @@ class PhaseSupervisor(LeafSystem):
         task_velocity: Callable[[float], np.ndarray] | None = None,
         wheels: tuple[float, float] | None = None,
         heading_tolerance: float = HEADING_TOLERANCE,
+        twist_headings: bool = False,
         loss: LossHandling | None = None,
         schedule: tuple[np.ndarray, np.ndarray] | None = None,
         shape: Shape | None = None,
@@ -120,7 +121,8 @@ class PhaseSupervisor(LeafSystem):
         angles and places (B). Differential robots (``n_B``, the outward normals at the
         places (B), and ``start_velocity``, the task's at 0 (W), given) must also be
         turned to :func:`start_headings` (from the estimated pose, as the robot
-        controller aims) within ``heading_tolerance`` [rad], read from
+        controller aims; ``twist_headings``: law "twist"'s) within ``heading_tolerance``
+        [rad], read from
         ``robot_headings`` (unused, and may stay unconnected, otherwise); after a
         re-positioning too, to the headings for the task's velocity when the clock resumes,
         ``task_velocity(tau)`` (W) [m/s, rad/s] (default: ``start_velocity``), and, with
@@ -148,7 +150,7 @@ class PhaseSupervisor(LeafSystem):
         self._n_B, self._start_velocity = n_B, start_velocity
         self._task_velocity = task_velocity or (lambda tau: start_velocity)
         self._wheels = wheels
-        self._heading_tolerance = heading_tolerance
+        self._heading_tolerance, self._twist_headings = heading_tolerance, twist_headings
         self._phase_state = self.DeclareDiscreteState(np.array([PHASE_APPROACH]))
         self._start_state = self.DeclareDiscreteState(np.array([np.inf]))
         self._angles_state = self.DeclareDiscreteState(np.asarray(theta, dtype=float))
@@ -220,7 +222,8 @@ class PhaseSupervisor(LeafSystem):
         """Differential robots: which are turned to within ``heading_tolerance`` of
         :func:`start_headings` at ``places`` (B), outward ``normals`` (B), for the object
         moving at ``velocity`` (W), (n,) bool."""
-        want = start_headings(self._pose.Eval(context), places, normals, velocity)
+        pose = self._pose.Eval(context)
+        want = start_headings(pose, places, normals, velocity, self._twist_headings)
         phi = self._robot_headings.Eval(context)
         return np.abs(wrap_angle(want - phi)) < self._heading_tolerance
 
