@@ -13,6 +13,7 @@ from drake_push.planning.contact_optimizer import evaluate_plan, optimize_contac
 from drake_push.planning.force_solver import Sensitivity, sensitivity, solve_forces
 from drake_push.planning.problem import (
     SLIDE_ANGLE,
+    SLIDE_SMOOTHING,
     SLIDE_WEIGHT_NO_SLIP,
     PushingProblem,
     contact_motion_angles,
@@ -59,24 +60,39 @@ def test_slide_speeds_are_the_tangential_velocity_at_the_robot_centres(tiny, tin
         v = U[:, :2] + U[:, 2:] * np.array([-p[1], p[0]])  # U_xy + U_z J p_BR
         np.testing.assert_allclose(tiny.slide_speeds(THETA, lam)[:, i], v @ t, atol=1e-15)
         # the excess from the motion's angle gamma from the inward normal: zero inside the
-        # slide angle, else |v| (|sin gamma| - tan(gamma_max) cos gamma)
+        # slide angle, else |v| (|sin gamma| - tan(gamma_max) cos gamma); smoothed, it is
+        # within [-delta, delta ln 2] of that, delta = SLIDE_SMOOTHING
+        delta = SLIDE_SMOOTHING
         gamma = np.arctan2(v @ t, v @ z)
         speed = np.hypot(v[:, 0], v[:, 1])
-        inside = np.abs(gamma) <= ANGLE
-        ref = np.where(inside, 0.0, speed * (np.abs(np.sin(gamma)) - np.tan(ANGLE) * np.cos(gamma)))
-        np.testing.assert_allclose(excess[:, i], ref, atol=1e-15)
-    assert 0 < np.count_nonzero(excess) < excess.size  # both sides of the angle are met
+        x = speed * (np.abs(np.sin(gamma)) - np.tan(ANGLE) * np.cos(gamma))
+        hinge = np.maximum(x, 0.0)
+        assert np.all(excess[:, i] <= hinge + np.log(2) * delta + 1e-15)
+        assert np.all(excess[:, i] >= hinge - delta - 1e-15)
+        inside, past = x < -5 * delta, x > 5 * delta  # far from the angle, either side
+        assert np.all(excess[inside, i] < 0.01 * delta)
+        np.testing.assert_allclose(excess[past, i], hinge[past] - delta, atol=0.1 * delta)
+    outside = excess > SLIDE_SMOOTHING
+    assert 0 < np.count_nonzero(outside) < excess.size  # both sides of the angle are met
+    assert np.count_nonzero(excess < 1e-4) > 0
     assert tiny.slide(THETA, lam) == pytest.approx(0.5 * 100.0 * np.sum(excess**2), rel=1e-14)
-    B = tiny.slide_blocks(THETA, lam)  # J_slide = 1/2 sum_k |B_k Lambda_k|^2 at Lambda
-    assert 0.5 * np.sum(np.einsum("kim,km->ki", B, lam) ** 2) == pytest.approx(
-        tiny.slide(THETA, lam), rel=1e-12
-    )
+    res, B = tiny.slide_residuals(THETA, lam)  # J_slide = 1/2 sum_k |r_k|^2
+    assert 0.5 * np.sum(res**2) == pytest.approx(tiny.slide(THETA, lam), rel=1e-12)
+    h = 1e-7  # B_k = dr_k / dLambda(k), one block per knot
+    for k, j in [(0, 0), (4, 3), (9, 5)]:
+        E = np.zeros_like(lam)
+        E[k, j] = h
+        fd = tiny.slide_residuals(THETA, lam + E)[0] - tiny.slide_residuals(THETA, lam - E)[0]
+        np.testing.assert_allclose(fd[k] / (2 * h), B[k, :, j], rtol=1e-5, atol=1e-9)
+        assert np.all(np.delete(fd, k, axis=0) == 0)
     assert tiny.cost(THETA, lam) == tiny.tracking(THETA, lam) + tiny.effort(lam) + tiny.slide(
         THETA, lam
     )
-    # slide angle 0: every slide speed counts, e = |s|
+    # slide angle 0: every slide speed counts, e = s, and the residuals are B_k Lambda(k)
     S = tiny_plain.slide_speeds(THETA, lam)
     assert tiny_plain.slide(THETA, lam) == pytest.approx(0.5 * 100.0 * np.sum(S**2), rel=1e-14)
+    res, B = tiny_plain.slide_residuals(THETA, lam)
+    np.testing.assert_allclose(res, np.einsum("kim,km->ki", B, lam), rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("which", ["fixed", "schedule", "plain"])
@@ -127,7 +143,7 @@ def _dense_qp(p, theta, lam, rng):
     N = p.num_knots
     op = Sensitivity(p, p.knot_mobility(theta), lam)
     A = np.column_stack([op.matvec(e) for e in np.eye(6 * N)])
-    B = p.slide_blocks(theta, lam)
+    _, B = p.slide_residuals(theta, lam)
     B_dense = np.zeros((N * 3, N * 6))
     for k in range(N):
         B_dense[3 * k : 3 * k + 3, 6 * k : 6 * k + 6] = B[k]
@@ -163,7 +179,7 @@ def test_the_inner_solution_is_the_kkt_point_of_the_new_problem(tiny, tiny_sched
     N, lb = p.num_knots, p.lambda_min
     sol = solve_forces(p, theta, tolerance=1e-10)
     assert sol.converged and np.all(sol.lam >= lb)
-    assert np.count_nonzero(p.slide_excess(theta, sol.lam)) > 0  # the term acts at the answer
+    assert np.any(p.slide_excess(theta, sol.lam) > SLIDE_SMOOTHING)  # the term acts there
     _, _, dtrack = p.tracking_and_gradient(theta, sol.lam)
     _, _, dslide = p.slide_and_gradient(theta, sol.lam)
     g = (dtrack + dslide + p.r * sol.lam).ravel()
@@ -190,7 +206,7 @@ def test_the_inner_solution_is_the_kkt_point_of_the_new_problem(tiny, tiny_sched
         jac=True,
         method="L-BFGS-B",
         bounds=[(lb, None)] * (6 * N),
-        options={"maxiter": 20000, "ftol": 1e-11, "gtol": 1e-7},
+        options={"maxiter": 50000, "maxcor": 50, "ftol": 1e-14, "gtol": 1e-9},
     )
     ref_cost = float(ref.fun)
     assert sol.cost <= ref_cost + 1e-7 * ref_cost

@@ -2,9 +2,8 @@
 
 For a fixed ``Theta`` the program of eq. 6-9 reduces to an optimal-control problem in
 ``Lambda`` alone (with ``optimizer.slide_weight`` > 0 its cost includes the slide term
-``1/2 sum_k |B_k Lambda(k)|^2``, whose residuals are block-diagonal in time and linear
-on the robots and knots where a contact moves past the slide angle; the blocks are
-re-taken at each Gauss-Newton iterate):
+``1/2 sum_k |r_k(Lambda(k))|^2``, whose residuals are block-diagonal in time: the
+Gauss-Newton model takes their Jacobian blocks ``B_k`` at each iterate):
 
     min_{Lambda >= 0}  J(Theta, Lambda)   (eq. 6 with the poses of eq. 7 substituted).
 
@@ -80,11 +79,10 @@ def solve_forces(
         e = (X[1:] - problem.X_d[1:]).ravel()
         A = Sensitivity(problem, M, lam)
         x = lam.ravel()
-        if problem.slide_weight > 0:  # the slide term's blocks B_k at this iterate
-            B = problem.slide_blocks(theta, lam)
         g = A.rmatvec(sqrt_q * e) + r * x
-        if B is not None:
-            g = g + slide_hessian(x)
+        if problem.slide_weight > 0:  # the slide term's residuals and blocks at this iterate
+            res, B = problem.slide_residuals(theta, lam)
+            g = g + np.einsum("kpm,kp->km", B, res).ravel()
         kkt = float(np.max(np.abs(np.where((x > lb) | (g < 0), g, 0.0))))
         if kkt <= tolerance * max(1.0, float(np.max(np.abs(r * x)))):
             return ForceSolution(lam, cost, iteration - 1, kkt, True, x <= lb)

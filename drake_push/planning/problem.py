@@ -50,6 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import nnls
+from scipy.special import expit
 
 from drake_push.model.dynamics import rollout, rotation, step, world_to_body
 from drake_push.model.friction_cone import friction_cone_matrix
@@ -94,6 +95,7 @@ def orientation_weight(scenario: Scenario) -> float:
 
 SLIDE_WEIGHT_NO_SLIP = 1000.0  # the slide term's weight for differential robots [s^2/m^2]
 SLIDE_ANGLE = 0.7853981633974483  # gamma_max of the slide term, 45 deg [rad]
+SLIDE_SMOOTHING = 3e-3  # delta: the slide term's excess is smoothed over this speed [m/s]
 
 
 def slide_weight(scenario: Scenario) -> float:
@@ -299,13 +301,30 @@ class PushingProblem:
         along the robot's contact tangent."""
         return self._speeds(self.knot_slide_rows(theta)[0], self.twists(theta, lam))
 
+    def _excess(self, S: np.ndarray, C: np.ndarray):
+        """``(e, de/dS, de/dC)`` of slide speeds ``S`` and normal speeds ``C`` (module
+        docstring): with ``slide_angle`` 0, ``e = S`` (linear in Lambda); otherwise the
+        smoothed excess ``e = delta softplus((sqrt(S^2 + delta^2) - delta - c C) / delta)``,
+        ``c = tan(gamma_max)``, ``delta = SLIDE_SMOOTHING``: within ``[-delta, delta ln 2]``
+        of ``max(|S| - c C, 0)`` (``delta ln 2`` at rest), and twice continuously
+        differentiable, so that Gauss-Newton
+        on it converges (on the exact hinge it cycled between active sets and stopped
+        early at most trial points of some plans)."""
+        if self.slide_angle == 0:
+            return S, np.ones_like(S), np.zeros_like(C)
+        delta, c = SLIDE_SMOOTHING, np.tan(self.slide_angle)
+        root = np.sqrt(S**2 + delta**2)
+        x = (root - delta - c * C) / delta
+        e = delta * np.logaddexp(0.0, x)
+        sigma = expit(x)
+        return e, sigma * S / root, -c * sigma
+
     def slide_excess(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """``e_ik = max(|s_ik| - tan(gamma_max) c_ik, 0)`` (N x n) [m/s] (module
-        docstring): the slide speed beyond what ``slide_angle`` allows."""
+        """``e_ik`` (N x n) [m/s] (module docstring): the slide speed beyond what
+        ``slide_angle`` allows."""
         a, b = self.knot_slide_rows(theta)
         U = self.twists(theta, lam)
-        S, C = self._speeds(a, U), self._speeds(b, U)
-        return np.maximum(np.abs(S) - np.tan(self.slide_angle) * C, 0.0)
+        return self._excess(self._speeds(a, U), self._speeds(b, U))[0]
 
     def slide(self, theta: np.ndarray, lam: np.ndarray) -> float:
         """``J_slide = w/2 sum_k sum_i e_ik^2`` (0 when ``slide_weight`` is 0)."""
@@ -313,26 +332,26 @@ class PushingProblem:
             return 0.0
         return 0.5 * self.slide_weight * float(np.sum(self.slide_excess(theta, lam) ** 2))
 
-    def slide_blocks(self, theta: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """``B_k`` (N, n, 2n), one per knot, at ``Lambda``: row i is ``sqrt(w) (sign(s_ik)
-        a_i - tan(gamma_max) b_i)' M`` where ``e_ik > 0``, else 0, so that ``J_slide =
-        1/2 sum_k |B_k Lambda(k)|^2`` and its gradient is ``B_k' B_k Lambda(k)`` there."""
+    def slide_residuals(self, theta: np.ndarray, lam: np.ndarray):
+        """``(r, B)``: the residuals ``r_k = sqrt(w) e_k`` (N, n) of ``J_slide = 1/2 sum_k
+        |r_k|^2`` and their Jacobians ``B_k = dr_k / dLambda(k)`` (N, n, 2n), one block per
+        knot (a knot's residuals depend on its own Lambda(k) only): row i is ``sqrt(w)
+        (de/dS a_i + de/dC b_i)' M``. With slide angle 0, ``r_k = B_k Lambda(k)``."""
         M = self.knot_mobility(theta)
         a, b = self.knot_slide_rows(theta)
         U = self.twists(theta, lam)
-        S, C = self._speeds(a, U), self._speeds(b, U)
-        c = np.tan(self.slide_angle)
-        on = (np.abs(S) - c * C > 0.0).astype(float)  # (N, n)
-        rows = np.sign(S)[..., None] * a - c * b  # (N, n, 3)
-        rows = np.sqrt(self.slide_weight) * on[..., None] * rows
-        return rows @ M if M.ndim == 2 else np.einsum("kij,kjm->kim", rows, M)
+        e, dS, dC = self._excess(self._speeds(a, U), self._speeds(b, U))
+        rows = dS[..., None] * a + dC[..., None] * b  # (N, n, 3)
+        root = np.sqrt(self.slide_weight)
+        B = root * (rows @ M if M.ndim == 2 else np.einsum("kij,kjm->kim", rows, M))
+        return root * e, B
 
     def slide_and_gradient(self, theta: np.ndarray, lam: np.ndarray):
         """``(J_slide, dJ_slide/dTheta, dJ_slide/dLambda (N, 2n))``; dTheta has Theta's
         shape, (n,) or a schedule's (K, n). Theta acts through ``M(Theta)`` and through
         ``t_i``, ``z_i`` and ``p_BR_i`` in the rows ``a_i`` and ``b_i``."""
         theta = np.asarray(theta, dtype=float)
-        w, c = self.slide_weight, np.tan(self.slide_angle)
+        w = self.slide_weight
         rows = theta if theta.ndim == 2 else theta[None]
         knot_segment = self.segments if theta.ndim == 2 else np.zeros(self.num_knots, dtype=int)
         J, dtheta, dlam = 0.0, np.zeros_like(rows), np.zeros_like(lam)
@@ -343,10 +362,9 @@ class PushingProblem:
             M = self.H @ np.concatenate(list(grasp_blocks(geo)), axis=1) @ self.Fhat
             L = lam[knots]
             U = L @ M.T
-            S, C = U @ a.T, U @ b.T  # (knots, n)
-            E = np.maximum(np.abs(S) - c * C, 0.0)
+            E, eS, eC = self._excess(U @ a.T, U @ b.T)  # (knots, n)
             J += 0.5 * w * float(np.sum(E**2))
-            dS, dC = w * E * np.sign(S), -c * w * E  # dJ/dS, dJ/dC
+            dS, dC = w * E * eS, w * E * eC  # dJ/dS, dJ/dC
             dU = dS @ a + dC @ b  # (knots, 3)
             dlam[knots] = dU @ M
             dtheta[s] = self._dtheta(geo, grasp_block_derivatives(geo), dU.T @ L)
