@@ -52,7 +52,7 @@ from drake_push.planning.clearance import (
     safe_angular_gap,
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
-from drake_push.planning.problem import PushingProblem, segment_starts
+from drake_push.planning.problem import PushingProblem, segment_starts, slide_weight
 from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import OptimizerConfig, Scenario, replace
 
@@ -652,6 +652,17 @@ def optimize_contacts(
         }
         initial_theta = optimize_contacts(
             replace(scenario, optimizer=warm),
+            starts=starts,
+            workers=workers,
+            with_baseline=False,
+        ).theta
+    if initial_theta is None and slide_weight(scenario) > 0:
+        # the slide term (differential robots) starts from the paper's program's optimum:
+        # from the baseline it made SNOPT end in worse optima (random_tasks_differential
+        # trial 29: a contact moving straight away from its robot, 2.2 mm predicted,
+        # where the program without the term has every contact within 26 deg, 0.65 mm)
+        initial_theta = optimize_contacts(
+            replace(scenario, optimizer={"slide_weight": 0.0}),
             starts=starts,
             workers=workers,
             with_baseline=False,
