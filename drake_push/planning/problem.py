@@ -28,16 +28,17 @@ U_xy(k) + U_z(k) J p_BR_i``. A no-slip robot keeps its place only while heading 
 ``v_ik``, and pushes only while that heading stays near its inward normal: the term
 penalises the slide speed beyond ``tan(gamma_max)`` times the normal speed, i.e. a
 contact moving more than ``gamma_max`` (``optimizer.slide_angle``) from its normal, or
-away from its robot. ``gamma_max = 0`` penalises every slide, ``e_ik = |s_ik|`` (the
-earlier term, which packs the robots where the object meets them head on and costs the
-grasp its torque). It is a sum over knots like the tracking term (not scaled by dt): ``w
-= 1 / v^2`` weighs an excess speed ``v`` as much as ``q_position = 1 / e^2`` weighs a
-position error ``e`` at one knot. On the pairs (i, k) where ``e_ik > 0`` it is linear
-least squares in ``Lambda`` (rows ``sqrt(w) (sign(s_ik) a_i - tan(gamma_max) b_i)' M``,
-the ``B_k`` of :meth:`PushingProblem.slide_blocks` at the present ``Lambda``), and
-``e_ik^2`` is continuously differentiable, so it is part of the inner problem (its
-Gauss-Newton steps take the blocks of the present iterate) and the envelope theorem
-keeps giving the exact outer gradient.
+away from its robot. ``gamma_max = 0`` penalises every slide (the earlier term, which
+packs the robots where the object meets them head on and costs the grasp its torque).
+It is a sum over knots like the tracking term (not scaled by dt): ``w = 1 / v^2`` weighs
+an excess speed ``v`` as much as ``q_position = 1 / e^2`` weighs a position error ``e``
+at one knot. The hinge is smoothed over ``SLIDE_SMOOTHING``
+(:meth:`PushingProblem._excess`), so ``e_ik`` is a smooth function of ``Lambda(k)``
+alone: the term is a nonlinear least-squares part of the inner problem (its residuals
+and their per-knot Jacobian blocks ``B_k``, :meth:`PushingProblem.slide_residuals`, are
+re-taken at each Gauss-Newton iterate), and the envelope theorem keeps giving the exact
+outer gradient. With ``gamma_max = 0`` the term is ``e_ik = s_ik``, linear in
+``Lambda``.
 
 :meth:`PushingProblem.tracking_and_gradient` gives the tracking term and its exact
 gradient by a reverse (adjoint) pass over the two cumulative sums of
@@ -307,9 +308,9 @@ class PushingProblem:
         smoothed excess ``e = delta softplus((sqrt(S^2 + delta^2) - delta - c C) / delta)``,
         ``c = tan(gamma_max)``, ``delta = SLIDE_SMOOTHING``: within ``[-delta, delta ln 2]``
         of ``max(|S| - c C, 0)`` (``delta ln 2`` at rest), and twice continuously
-        differentiable, so that Gauss-Newton
-        on it converges (on the exact hinge it cycled between active sets and stopped
-        early at most trial points of some plans)."""
+        differentiable, so that Gauss-Newton on it converges (on the exact hinge it
+        cycled between active sets and stopped early at most trial points of some
+        plans)."""
         if self.slide_angle == 0:
             return S, np.ones_like(S), np.zeros_like(C)
         delta, c = SLIDE_SMOOTHING, np.tan(self.slide_angle)
