@@ -181,12 +181,11 @@ class ControllerConfig:
     # differential robots' contact law (systems/robot_controller.py): twist (the robots head
     # along one commanded twist of the object) | centre | at_b | heading (earlier laws)
     differential_law: str = "twist"
-    # law twist's places (systems/robot_controller.py): shared (they hold the plan's,
-    # following the team's common slide up to 3 cm) | rolling (each rolls along the
-    # object with its robot's heading, s - r gamma constant, SPEC 11.1: 96 of 100 random
-    # tasks against 87, but 21 of 32 mismatch trials against 29) | follow (each
-    # follows its robot, up to 6 cm; docs/differential_drive.md has all three measured)
-    differential_places: str = "shared"
+    # law twist's places (systems/robot_controller.py): rolling (each rolls along the
+    # object with its robot's heading, s - r gamma constant, SPEC 11.1) | shared (they
+    # hold the plan's, following the team's common slide up to 3 cm) | follow (each
+    # follows its robot, up to 6 cm); docs/differential_drive.md has all three measured
+    differential_places: str = "rolling"
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]

@@ -331,10 +331,11 @@ class RobotController(LeafSystem):
       good by tilting the heading (``TWIST_PLACE_GAIN``, at most ``TWIST_PLACE_TILT``),
       and the places (``places``):
 
-      - ``"shared"`` (the default): the plan's places, following the team's shared
+      - ``"shared"`` (this class's default): the plan's places, following the team's shared
         slide along the object (:func:`shared_slide`, up to ``SHARED_SLIDE_MAX``) so
         that only each robot's own part of its place error counts against its ray gate;
-      - ``"rolling"``: each place rolls along the object with its robot's heading (SPEC
+      - ``"rolling"`` (``controller.differential_places``'s default, which needs
+        ``object_shape``): each place rolls along the object with its robot's heading (SPEC
         11.1: without slip at the contact ``s - r gamma`` stays constant;
         :func:`roll_update` along the :func:`place_directions` of the commanded twist,
         at most ``ROLL_SPEED_SHARE`` of the task's speed at the place), so that a robot
