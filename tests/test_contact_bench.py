@@ -140,11 +140,12 @@ def test_the_approach_tolerance_is_the_drives():
     ["translate 0 deg", "translate 30 deg", "spin +0.24 lever 0.1", "spin -0.24 lever 0.1"],
 )
 def test_the_twist_law_with_shared_places_meets_the_benchs_marks(epuck, name):
-    """The shipped law "twist" (wheel_turn_damping 500) with places "shared", which holds the plan's
-    place by slipping the contact, keeps SPEC 11.2's marks (steady |s - s_d| < 2 mm,
-    drift < 0.1 mm/s, peak < 5 mm, f_n within 30 % and never zero) on the cases a no-slip
-    robot can hold with its motors (docs/differential_drive.md has the others: past 60
-    deg the normal force fails)."""
+    """The shipped law "twist" (wheel_turn_damping 500) with places "shared" (the earlier
+    default; rolling places give up the spins' marks: docs/differential_drive.md), which
+    holds the plan's place by slipping the contact, keeps SPEC 11.2's marks (steady
+    |s - s_d| < 2 mm, drift < 0.1 mm/s, peak < 5 mm, f_n within 30 % and never zero) on
+    the cases a no-slip robot can hold with its motors (docs/differential_drive.md has
+    the others: past 60 deg the normal force fails)."""
     assert epuck.controller.differential_law == "twist"
     shared = replace(epuck, controller={"differential_places": "shared"})
     case = next(c for c in spec_cases() if c.name == name)

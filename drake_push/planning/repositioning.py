@@ -178,10 +178,11 @@ def present_angles(
     """The contact angles (n,) [rad] within ``span`` [rad] of ``theta`` (n,) whose robot
     places ``p_BR`` are nearest the robot centres ``p_B`` (n, 2) (B) [m]: where the robots
     are along the object (a grid of ``samples`` angles, 0.5 mrad apart by default). A
-    differential team's places follow its shared slide along the object (up to 3 cm,
-    :func:`~drake_push.systems.robot_controller.shared_slide`; each its robot, up to 6 cm,
-    with ``controller.differential_places: follow``), so a move or a re-plan
-    starts from these, not from the angles planned. NaN angles stay NaN."""
+    differential team's places roll with its robots (``controller.differential_places``,
+    default ``rolling``), or follow its shared slide along the object (``shared``, up to
+    3 cm, :func:`~drake_push.systems.robot_controller.shared_slide`) or each its robot
+    (``follow``, up to 6 cm), so a move or a re-plan starts from these, not from the
+    angles planned. NaN angles stay NaN."""
     theta = np.asarray(theta, dtype=float)
     p_B = np.reshape(np.asarray(p_B, dtype=float), (-1, 2))
     out = theta.copy()
