@@ -139,3 +139,136 @@ def test_task_player_table_gives_the_same_numbers(rng):
                 context.SetTime(t)
                 values.append(system.get_desired_state_output_port().Eval(context))
             np.testing.assert_array_equal(values[0], values[1])  # bit for bit
+
+
+def _both(kernel_func, reference, *args):
+    """The kernel, its plain-Python body and the numpy reference on the same arguments."""
+    got = kernel_func(*args)
+    return got, kernel_func.py_func(*args), reference(*args)
+
+
+def _close(a, b):
+    a, b = np.atleast_1d(a), np.atleast_1d(b)
+    np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+    np.testing.assert_allclose(a[~np.isnan(a)], b[~np.isnan(b)], rtol=0, atol=1e-12)
+
+
+def test_ellipse_frames_match_the_generic_contact_geometry(rng):
+    from drake_push.model.shapes import ContactGeometry, Ellipse
+
+    for _ in range(300):
+        shape = Ellipse(*rng.uniform(0.05, 1.0, size=2))
+        theta, radius = rng.uniform(-7.0, 7.0, size=rng.integers(1, 6)), rng.uniform(0, 0.1)
+        got, want = shape.contact(theta, radius), ContactGeometry.of(shape, theta, radius)
+        for field in ("p_BC", "dp_BC", "t", "z", "dt", "dz", "p_BR", "dp_BR"):
+            _close(getattr(got, field), getattr(want, field))
+    # any shape of angles, a scalar too
+    assert shape.contact(0.3, 0.01).p_BC.shape == (2,)
+    assert shape.contact(np.zeros((2, 3)), 0.01).dz.shape == (2, 3, 2)
+
+
+def test_contact_geometry_is_remembered_read_only():
+    from drake_push.model.polygon import rectangle
+    from drake_push.model.shapes import CONTACT_MEMO, Ellipse
+
+    for shape in (Ellipse(0.5, 0.2), rectangle(0.6, 0.4)):
+        theta = np.array([0.1, 2.0])
+        first = shape.contact(theta, 0.05)
+        theta[0] = 1.0  # the caller's array changes: the memo kept its own copy
+        assert shape.contact([0.1, 2.0], 0.05) is first
+        assert shape.contact([0.1, 2.0], 0.04) is not first  # another radius
+        with pytest.raises(ValueError, match="read-only"):
+            first.p_BR[0, 0] = 0.0
+        for k in range(CONTACT_MEMO):  # the oldest answer is forgotten
+            shape.contact([0.2 + k, 1.0], 0.05)
+        again = shape.contact([0.1, 2.0], 0.05)
+        assert again is not first
+        np.testing.assert_array_equal(again.p_BR, first.p_BR)
+
+
+def test_grasp_columns_match_the_blocks(rng):
+    from drake_push.model.grasp import grasp_blocks, grasp_matrix
+    from drake_push.model.shapes import Ellipse
+
+    for _ in range(200):
+        geo = Ellipse(0.5, 0.2).contact(rng.uniform(0, 2 * np.pi, size=rng.integers(1, 6)), 0.05)
+        _close(grasp_matrix(geo), np.concatenate(list(grasp_blocks(geo)), axis=1))
+    with pytest.raises(ValueError, match="1-D"):
+        grasp_matrix(Ellipse(0.5, 0.2).contact(0.3, 0.05))
+
+
+def test_wheel_commands_match_the_numpy_wheels(rng):
+    from drake_push.systems.differential_drive import (
+        TURN_GAIN,
+        FeedbackLinearization,
+        wheel_commands,
+    )
+
+    fl = FeedbackLinearization(
+        3, control_point=0.03, wheel_radius=0.0205, axle_length=0.053, max_wheel_speed=6.0
+    )
+    for k in range(300):
+        u = rng.normal(size=6) * 0.1 * (10 if k % 4 == 0 else 1)  # some saturate
+        phi = rng.uniform(-4, 4, size=3)
+        phi_star = np.where(rng.uniform(size=3) < 0.5, np.nan, rng.uniform(-4, 4, size=3))
+        if k == 0:
+            phi_star = phi - np.pi  # the wrap's edge
+        args = (u, phi, phi_star, 0.03, 0.0205, 0.053, 6.0, TURN_GAIN)
+        want = fl.wheels(u.reshape(3, 2), phi, phi_star).ravel()
+        _close(wheel_commands(*args), want)
+        _close(wheel_commands.py_func(*args), want)
+
+
+def test_law_kernels_match_numpy(rng):
+    from drake_push.systems import law_kernels as lk
+
+    for k in range(500):
+        n = int(rng.integers(1, 5))
+        h = rng.normal(size=(n, 2))
+        h /= np.hypot(h[:, :1], h[:, 1:])
+        v_c = rng.normal(size=(n, 2)) * (0.05 if k % 5 else 1e-3)
+        if k % 7 == 0:
+            v_c[0] = [h[0, 1], -h[0, 0]]  # straight across: forward = 0
+        for got in _both(
+            lk.heading_servo_kernel, lk.heading_servo_reference, h, v_c, 0.1, 0.03, 20, 0.01
+        )[:2]:
+            _close(got, lk.heading_servo_reference(h, v_c, 0.1, 0.03, 20, 0.01))
+
+        velocity, task, pose = (
+            rng.normal(size=3) * 0.05,
+            rng.normal(size=3) * 0.02,
+            rng.normal(size=3),
+        )
+        p_BR = rng.normal(size=(n, 2)) * 0.5
+        ref = lk.place_motion_reference(velocity, task, pose, p_BR, 0.01)
+        for got in _both(
+            lk.place_motion_kernel, lk.place_motion_reference, velocity, task, pose, p_BR, 0.01
+        )[:2]:
+            _close(got[0], ref[0])
+            _close(got[1], ref[1])
+
+        angles, speed = rng.uniform(0, 6, size=n), rng.uniform(0.1, 0.6, size=n)
+        previous = np.where(rng.uniform(size=n) < 0.2, np.nan, rng.uniform(-4, 4, size=n))
+        directions = np.where(rng.uniform(size=n) < 0.2, np.nan, rng.uniform(-4, 4, size=n))
+        max_turn = np.where(rng.uniform(size=n) < 0.5, np.inf, rng.uniform(0, 0.05, size=n))
+        args = (angles, previous, directions, speed, 0.037, max_turn)
+        ref = lk.roll_reference(*args)
+        for got in _both(lk.roll_kernel, lk.roll_reference, *args)[:2]:
+            _close(got[0], ref[0])
+            _close(got[1], ref[1])
+
+        p = rng.normal(size=(n, 2)) * 0.05  # close enough that some pairs overlap
+        u = rng.normal(size=(n, 2)) * (0.3 if k % 3 == 0 else 0.05)
+        for distance in (0.0, 0.08):
+            ref = lk.separate_and_saturate_reference(p, u, distance, 10.0, 0.13)
+            for got in _both(
+                lk.separate_and_saturate_kernel,
+                lk.separate_and_saturate_reference,
+                p,
+                u,
+                distance,
+                10.0,
+                0.13,
+            )[:2]:
+                _close(got[0], ref[0])
+                _close(got[1], ref[1])

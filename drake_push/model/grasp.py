@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_push.jit import kernel
 from drake_push.model.shapes import ContactGeometry
 
 
@@ -39,8 +40,21 @@ def grasp_block_derivatives(contacts: ContactGeometry) -> np.ndarray:
 
 
 def grasp_matrix(contacts: ContactGeometry) -> np.ndarray:
-    """The 3 x 2n grasp matrix ``G`` for a 1-D array of n contacts."""
-    blocks = grasp_blocks(contacts)
-    if blocks.ndim != 3:
+    """The 3 x 2n grasp matrix ``G`` for a 1-D array of n contacts: the blocks of
+    :func:`grasp_blocks` side by side (:func:`grasp_columns`, compiled)."""
+    if np.ndim(contacts.theta) != 1:
         raise ValueError("grasp_matrix expects a 1-D array of contact angles")
-    return np.concatenate(list(blocks), axis=1)
+    return grasp_columns(contacts.p_BC, contacts.t, contacts.z)
+
+
+@kernel
+def grasp_columns(p, t, z):
+    """``G = [G_1 .. G_n]`` (3 x 2n) from the contact points ``p`` and the frames' columns
+    ``t``, ``z`` (n, 2 each, B), in one compiled pass (:mod:`drake_push.jit`)."""
+    G = np.empty((3, 2 * p.shape[0]))
+    for i in range(p.shape[0]):
+        G[0, 2 * i], G[1, 2 * i] = t[i, 0], t[i, 1]
+        G[0, 2 * i + 1], G[1, 2 * i + 1] = z[i, 0], z[i, 1]
+        G[2, 2 * i] = p[i, 0] * t[i, 1] - p[i, 1] * t[i, 0]
+        G[2, 2 * i + 1] = p[i, 0] * z[i, 1] - p[i, 1] * z[i, 0]
+    return G

@@ -259,7 +259,7 @@ class Polygon(Shape):
 
     # --- the Shape interface -------------------------------------------------------------
 
-    def contact(self, theta, robot_radius: float = 0.0) -> ContactGeometry:
+    def _contact(self, theta, robot_radius):
         """Contact geometry at the polar angle(s) ``theta`` of the robot centre [rad]
         (module docstring); needs ``robot_radius + corner_radius > 0`` [m]."""
         r = float(robot_radius)

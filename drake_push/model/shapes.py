@@ -30,26 +30,57 @@ Through a sharp corner ``p_BC`` stays at the vertex (``dp_BC = 0``) while the fr
 turns; across an edge/arc junction ``p_BR``, ``t`` and ``z`` are continuous and their
 derivatives jump (the curvature does). All functions are vectorised over arrays of
 angles.
+
+:meth:`Shape.contact` remembers its last ``CONTACT_MEMO`` answers (by the angles' bytes
+and the radius) and hands the same :class:`ContactGeometry` back, its arrays read-only:
+the closed loop's systems ask for the same places several times per control tick (the
+robot law and the allocator, for places that roll), and on 3-4 angles the geometry is
+all numpy dispatch.
 """
 
 from __future__ import annotations
 
 import abc
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
+from drake_push.jit import kernel
+
 # 90 degree counter-clockwise rotation: J @ t turns the CCW tangent into the inward normal.
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
+CONTACT_MEMO = 8  # the contact geometries a shape remembers (module docstring)
 
 
 class Shape(abc.ABC):
     """A convex planar footprint whose centroid is the origin of B."""
 
-    @abc.abstractmethod
     def contact(self, theta, robot_radius: float = 0.0) -> ContactGeometry:
         """Contact geometry at the contact angle(s) ``theta`` [rad] for a robot of radius
-        ``robot_radius`` [m]; see the module docstring and :class:`ContactGeometry`."""
+        ``robot_radius`` [m]; see the module docstring and :class:`ContactGeometry`.
+        Remembered (module docstring): the arrays are shared, hence read-only."""
+        theta = np.array(theta, dtype=float)  # a copy: the memo keeps it
+        key = (theta.shape, theta.tobytes(), float(robot_radius))
+        memo = self.__dict__.get("_contact_memo")
+        if memo is None:  # frozen dataclasses: set past their __setattr__
+            memo = OrderedDict()
+            object.__setattr__(self, "_contact_memo", memo)
+        geo = memo.get(key)
+        if geo is not None:
+            memo.move_to_end(key)
+            return geo
+        geo = self._contact(theta, float(robot_radius))
+        for value in vars(geo).values():
+            value.setflags(write=False)
+        memo[key] = geo
+        if len(memo) > CONTACT_MEMO:
+            memo.popitem(last=False)
+        return geo
+
+    @abc.abstractmethod
+    def _contact(self, theta: np.ndarray, robot_radius: float) -> ContactGeometry:
+        """:meth:`contact`, computed (``theta`` a float array the result may keep)."""
 
     @abc.abstractmethod
     def outline(self, num_points: int) -> np.ndarray:
@@ -103,9 +134,9 @@ class SmoothShape(Shape):
         its first and second derivatives with respect to ``theta`` [m/rad, m/rad^2].
         """
 
-    def contact(self, theta, robot_radius: float = 0.0) -> ContactGeometry:
+    def _contact(self, theta, robot_radius):
         """Contact geometry at the polar angle(s) ``theta`` of the contact point."""
-        return ContactGeometry.of(self, np.asarray(theta, dtype=float), robot_radius)
+        return ContactGeometry.of(self, theta, robot_radius)
 
 
 @dataclass(frozen=True)
@@ -137,6 +168,14 @@ class Ellipse(SmoothShape):
         drho = -0.5 * ab * d**-1.5 * dd
         ddrho = 0.75 * ab * d**-2.5 * dd**2 - 0.5 * ab * d**-1.5 * ddd
         return rho, drho, ddrho
+
+    def _contact(self, theta, robot_radius):
+        """Contact geometry at the polar angle(s) ``theta`` of the contact point: the
+        compiled :func:`ellipse_frames`, the same numbers as the generic
+        :meth:`ContactGeometry.of` (the tests hold them to 1e-12)."""
+        f = ellipse_frames(np.ravel(theta), self.a, self.b, float(robot_radius))
+        f = f.reshape((8, *theta.shape, 2))
+        return ContactGeometry(theta, *f)
 
     def perimeter(self, theta):
         theta = np.asarray(theta, dtype=float)
@@ -176,6 +215,40 @@ class Ellipse(SmoothShape):
         sectors`` [m] (:mod:`drake_push.sim.mesh`)."""
         phi = 2.0 * np.pi * np.arange(sectors) / sectors
         return np.column_stack([self.a * np.cos(phi), self.b * np.sin(phi)])
+
+
+@kernel
+def ellipse_frames(theta, a, b, r):
+    """:meth:`ContactGeometry.of` for the ellipse of semi-axes ``a``, ``b`` [m] at the
+    polar angles ``theta`` (k,) [rad] and a robot of radius ``r`` [m], in one compiled
+    pass (:mod:`drake_push.jit`): ``(8, k, 2)``, the fields ``p_BC, dp_BC, t, z, dt, dz,
+    p_BR, dp_BR`` in that order (:meth:`Ellipse.radius`, :meth:`Ellipse.perimeter`)."""
+    out = np.empty((8, theta.shape[0], 2))
+    a2, b2, ab = a * a, b * b, a * b
+    for i in range(theta.shape[0]):
+        c, s = np.cos(theta[i]), np.sin(theta[i])
+        d = b2 * c**2 + a2 * s**2
+        dd = (a2 - b2) * np.sin(2 * theta[i])
+        ddd = 2 * (a2 - b2) * np.cos(2 * theta[i])
+        rho = ab / np.sqrt(d)
+        drho = -0.5 * ab * d**-1.5 * dd
+        ddrho = 0.75 * ab * d**-2.5 * dd**2 - 0.5 * ab * d**-1.5 * ddd
+        px, py = rho * c, rho * s
+        dpx, dpy = drho * c + rho * -s, drho * s + rho * c
+        ddpx, ddpy = (ddrho - rho) * c + 2 * drho * -s, (ddrho - rho) * s + 2 * drho * c
+        speed = np.sqrt(dpx * dpx + dpy * dpy)
+        tx, ty = dpx / speed, dpy / speed
+        along = tx * ddpx + ty * ddpy
+        dtx, dty = (ddpx - tx * along) / speed, (ddpy - ty * along) / speed
+        out[0, i, 0], out[0, i, 1] = px, py
+        out[1, i, 0], out[1, i, 1] = dpx, dpy
+        out[2, i, 0], out[2, i, 1] = tx, ty
+        out[3, i, 0], out[3, i, 1] = -ty, tx  # z = J t
+        out[4, i, 0], out[4, i, 1] = dtx, dty
+        out[5, i, 0], out[5, i, 1] = -dty, dtx
+        out[6, i, 0], out[6, i, 1] = px + r * ty, py - r * tx  # p_BC - r z
+        out[7, i, 0], out[7, i, 1] = dpx + r * dty, dpy - r * dtx
+    return out
 
 
 @dataclass(frozen=True)

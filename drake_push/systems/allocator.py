@@ -153,7 +153,8 @@ class AllocationQP:
         m = self.A.shape[1]
         self.prog = MathematicalProgram()
         self.lam = self.prog.NewContinuousVariables(m, "lambda")
-        self._Q = self.A.T @ self.A + rho * np.eye(m)
+        self._rho_eye, self._lower = rho * np.eye(m), np.full(m, lower_bound)
+        self._Q = self.A.T @ self.A + self._rho_eye
         self._cost = self.prog.AddQuadraticCost(self._Q, np.zeros(m), self.lam, is_convex=True)
         self.prog.AddBoundingBoxConstraint(lower_bound, np.inf, self.lam)
         self.options = SolverOptions()
@@ -190,11 +191,10 @@ class AllocationQP:
         if A.shape != self.A.shape:
             raise ValueError(f"A must be {self.A.shape}, got {A.shape}")
         self.A = A
-        m = A.shape[1]
-        self._Q = A.T @ A + self.rho * np.eye(m)
+        self._Q = A.T @ A + self._rho_eye
         if self.solver is None:
             self._stacked[:3] = A
-            self._offset[:3] = A @ np.full(m, self.lower_bound)
+            self._offset[:3] = A @ self._lower
 
     def solve(self, F_od: np.ndarray):
         """Returns ``(Lambda, success, status)``."""
@@ -276,8 +276,11 @@ class ContactForceAllocator(LeafSystem):
         self._qp_args = (rho, solver, lower)
         self._contacts_model = contacts_model
         self._contacts_key = None if theta is None else np.asarray(theta, dtype=float).tobytes()
-        self._columns = np.arange(self._Fhat.shape[1])  # the Lambda entries the QP sets
         m = self._Fhat.shape[1]
+        self._columns = np.arange(m)  # the Lambda entries the QP sets
+        # the working robots the QP is built for: their mask's bytes, indices and cones
+        self._working_key = np.ones(m // 2, dtype=bool).tobytes()
+        self._working_set = (np.arange(m // 2), self._Fhat)
         self._input = self.DeclareVectorInputPort("desired_body_wrench", 3)
         self._angles = self.DeclareVectorInputPort("contact_angles", m // 2)
         self._working = self.DeclareVectorInputPort("working_robots", m // 2)
@@ -320,19 +323,26 @@ class ContactForceAllocator(LeafSystem):
         working = np.isfinite(angles)
         if self._working.HasValue(context):
             working &= self._working.Eval(context) > 0.5
-        working = np.flatnonzero(working)
+        same_robots = working.tobytes() == self._working_key
+        if not same_robots:
+            self._working_key = working.tobytes()
+            working = np.flatnonzero(working)
+            self._columns = np.ravel([2 * working, 2 * working + 1], order="F")
+            self._working_set = (working, self._Fhat[np.ix_(self._columns, self._columns)])
+        working, Fhat = self._working_set
         G = grasp_matrix(shape.contact(angles[working], radius))
         n = len(angles)
-        columns = np.ravel([2 * working, 2 * working + 1], order="F")
-        self._G = np.zeros((3, 2 * n))
-        self._G[:, columns] = G
-        if np.array_equal(columns, self._columns) and self.qp.A.shape == (3, len(columns)):
-            self.qp.update_matrix(G @ self._Fhat[np.ix_(columns, columns)])  # new places
+        if len(working) == n:
+            self._G = G
+        else:
+            self._G = np.zeros((3, 2 * n))
+            self._G[:, self._columns] = G
+        if same_robots:
+            self.qp.update_matrix(G @ Fhat)  # new places
         else:
             rho, solver, lower = self._qp_args
             Fhat = friction_cone_matrix(mu, len(working))
             self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)
-        self._columns = columns
         self._contacts_key = key
 
     def get_wrench_residual_output_port(self):

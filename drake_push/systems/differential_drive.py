@@ -41,6 +41,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_push.jit import kernel
 from drake_push.model.dynamics import wrap_angle
 
 TURN_GAIN = 2.0  # turning on the spot towards a desired heading [1/s]
@@ -164,7 +165,9 @@ class FeedbackLinearization(LeafSystem):
 
     def wheels(self, u, phi, phi_star) -> np.ndarray:
         """The saturated wheel speeds (n, 2) [rad/s] for commands ``u`` (n, 2), headings
-        and desired headings (n,; NaN: none)."""
+        and desired headings (n,; NaN: none): :func:`linearise`, the turn on the spot,
+        :func:`wheel_speeds` and :func:`saturate_wheels` (:func:`wheel_commands`, compiled,
+        gives the same numbers in one pass)."""
         v, omega = linearise(u, phi, self._d)
         turn = TURN_GAIN * wrap_angle(np.asarray(phi_star) - phi)
         on_spot = np.isfinite(turn)
@@ -173,10 +176,40 @@ class FeedbackLinearization(LeafSystem):
         return saturate_wheels(w, self._max)
 
     def _calc(self, context, output):
-        wheels = self.wheels(
-            self._u.Eval(context), self._phi.Eval(context), self._phi_star.Eval(context)
+        wheels = wheel_commands(
+            self._u.Eval(context),
+            self._phi.Eval(context),
+            self._phi_star.Eval(context),
+            self._d,
+            self._r,
+            self._a,
+            self._max,
+            TURN_GAIN,
         )
-        output.SetFromVector(wheels.ravel())
+        output.SetFromVector(wheels)
+
+
+@kernel
+def wheel_commands(u, phi, phi_star, d, wheel_radius, axle_length, max_wheel_speed, turn_gain):
+    """:meth:`FeedbackLinearization.wheels` in one compiled pass (:mod:`drake_push.jit`):
+    the saturated ``[omega_L, omega_R]`` per robot, flat (2n) [rad/s], for commands ``u``
+    (2n) [m/s], headings ``phi`` and desired headings ``phi_star`` (n; NaN: none) [rad],
+    turning on the spot at ``turn_gain`` [1/s] (``TURN_GAIN``)."""
+    out = np.empty(2 * phi.shape[0])
+    for i in range(phi.shape[0]):
+        c, s = np.cos(phi[i]), np.sin(phi[i])
+        v = c * u[2 * i] + s * u[2 * i + 1]
+        omega = (-s * u[2 * i] + c * u[2 * i + 1]) / d
+        wrapped = np.mod(phi_star[i] - phi[i] + np.pi, 2 * np.pi) - np.pi
+        turn = turn_gain * (np.pi if wrapped == -np.pi else wrapped)
+        if np.isfinite(turn):  # turn on the spot
+            v, omega = 0.0, turn
+        half = 0.5 * axle_length * omega
+        left, right = (v - half) / wheel_radius, (v + half) / wheel_radius
+        peak = max(abs(left), abs(right))
+        scale = min(1.0, max_wheel_speed / max(peak, 1e-12))
+        out[2 * i], out[2 * i + 1] = left * scale, right * scale
+    return out
 
 
 def wheel_motion(v, omega, *, axle_length: float) -> np.ndarray:

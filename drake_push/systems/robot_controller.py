@@ -13,6 +13,12 @@ from drake_push.planning.repositioning import RepositioningPath, present_angles
 from drake_push.planning.unicycle import UnicycleRepositioning, within_speed
 from drake_push.scenario import DIFFERENTIAL_LAWS, DIFFERENTIAL_PLACES
 from drake_push.systems.differential_drive import TURN_GAIN, point_velocity, track_unicycle
+from drake_push.systems.law_kernels import (
+    heading_servo_kernel,
+    place_motion_kernel,
+    roll_kernel,
+    separate_and_saturate_kernel,
+)
 
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
@@ -141,16 +147,20 @@ def roll_update(angles, previous, directions, shape: Shape, radius: float, max_t
     / (1 + kappa r)``, i.e. ``dtheta = r dpsi / |dp_BR/dtheta|`` along the robots' centre
     curve: along a face the place rolls, round a sharp corner the robot pivots about the
     vertex (``gamma`` stays). ``dpsi`` is taken modulo pi (a reversal is no turn) and at
-    most ``max_turn`` [rad] (n,) per tick; the rest rolls on later ticks."""
+    most ``max_turn`` [rad] (n,) per tick; the rest rolls on later ticks
+    (:func:`~drake_push.systems.law_kernels.roll_kernel`)."""
     angles = np.asarray(angles, dtype=float)
-    previous = np.asarray(previous, dtype=float)
-    step = np.asarray(directions, dtype=float) - previous
-    ok = np.isfinite(step)
-    step = np.where(ok, np.mod(np.where(ok, step, 0.0) + np.pi / 2, np.pi) - np.pi / 2, 0.0)
-    step = np.clip(step, -np.asarray(max_turn), np.asarray(max_turn))
-    speed = np.linalg.norm(shape.contact(angles, radius).dp_BR, axis=1)  # > 0 (a corner: r)
-    rolled = np.where(np.isfinite(previous), previous + step, directions)
-    return angles + radius * step / speed, rolled
+    n = angles.shape[0]
+    dp = shape.contact(angles, radius).dp_BR
+    speed = np.sqrt(dp[:, 0] * dp[:, 0] + dp[:, 1] * dp[:, 1])  # > 0 (a corner: r)
+    previous, directions, max_turn = (_vector(x, n) for x in (previous, directions, max_turn))
+    return roll_kernel(angles, previous, directions, speed, float(radius), max_turn)
+
+
+def _vector(x, n: int) -> np.ndarray:
+    """``x`` as a float array of shape (n,) (a scalar repeated)."""
+    x = np.asarray(x, dtype=float)
+    return x if x.shape == (n,) else np.full(n, x)
 
 
 def place_directions(velocity, task_velocity, pose, p_BR) -> np.ndarray:
@@ -159,13 +169,13 @@ def place_directions(velocity, task_velocity, pose, p_BR) -> np.ndarray:
     (law twist's commanded twist: the headings the robots servo to); NaN where the task
     itself (``task_velocity``, W) moves the place slower than ``TWIST_FADE_SPEED`` (the
     task's start and end, a stop: there the commanded twist is the pose error's alone,
-    and its direction no heading to roll with)."""
-    R_o = rotation(pose[2])
-    r_W = np.asarray(p_BR) @ R_o.T
-    v_B = contact_velocities(velocity, r_W) @ R_o
-    task = contact_velocities(task_velocity, r_W)
-    moving = np.hypot(task[:, 0], task[:, 1]) >= TWIST_FADE_SPEED
-    return np.where(moving, np.arctan2(v_B[:, 1], v_B[:, 0]), np.nan)
+    and its direction no heading to roll with)
+    (:func:`~drake_push.systems.law_kernels.place_motion_kernel`)."""
+    return place_motion_kernel(*_floats(velocity, task_velocity, pose, p_BR), TWIST_FADE_SPEED)[0]
+
+
+def _floats(*arrays):
+    return tuple(np.asarray(a, dtype=float) for a in arrays)
 
 
 def start_headings(pose, p_BR, n_B, start_velocity, twist: bool = False) -> np.ndarray:
@@ -198,10 +208,11 @@ def shared_slide(along, limit: float) -> float:
     shares: the one nearest zero when all lie the same way round, else 0; within
     ``+-limit`` [m]. A no-slip team can make a shared slide good only by sliding all
     together, against the orientation loop; law "twist" follows it instead."""
-    along = np.asarray(along, dtype=float)
-    if len(along) < 2 or not (np.all(along > 0) or np.all(along < 0)):
+    along = [float(x) for x in np.ravel(along)]  # a few robots: plain floats are faster
+    if len(along) < 2 or not (min(along) > 0 or max(along) < 0):
         return 0.0
-    return float(np.clip(along[np.argmin(np.abs(along))], -limit, limit))
+    nearest = min(along, key=abs)  # the first of the nearest, as argmin
+    return float(min(max(nearest, -limit), limit))
 
 
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
@@ -213,16 +224,12 @@ def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
     ``delta`` the angle from ``h`` to ``v_c`` (n, 2), its place's velocity, or to ``-v_c``
     where ``h . v_c < 0`` (it drives backwards: never a turn of more than 90 deg), and
     ``omega_o`` the object's turn rate [rad/s]. Feedback linearisation (``v = h . u``,
-    ``omega = h_perp . u / d``) turns it back into exactly these."""
-    h = np.asarray(h, dtype=float)
-    v_c = np.asarray(v_c, dtype=float)
-    h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
-    forward = np.sum(h * v_c, axis=1)
-    across = np.sum(h_perp * v_c, axis=1)
-    delta = np.arctan(across / np.where(np.abs(forward) > 1e-12, forward, 1e-12))
-    rate = TWIST_HEADING_GAIN * np.minimum(1.0, np.hypot(forward, across) / TWIST_FADE_SPEED)
-    omega = omega_o + rate * delta
-    return forward[:, None] * h + (d * omega)[:, None] * h_perp
+    ``omega = h_perp . u / d``) turns it back into exactly these
+    (:func:`~drake_push.systems.law_kernels.heading_servo_kernel`)."""
+    h, v_c = _floats(h, v_c)
+    return heading_servo_kernel(
+        h, v_c, float(omega_o), float(d), TWIST_HEADING_GAIN, TWIST_FADE_SPEED
+    )
 
 
 def contact_targets(pose: np.ndarray, p_BR: np.ndarray) -> np.ndarray:
@@ -696,18 +703,14 @@ class RobotController(LeafSystem):
         return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
 
     def _separate_and_saturate(self, p, u, with_scale: bool = False):
-        if self._separation > 0:
-            # robots never touch: push apart any pair closer than 2 r + separation
-            d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
-            dist = np.sqrt(np.sum(d * d, axis=2))
-            overlap = np.maximum(2 * self._radius + self._separation - dist, 0.0)
-            np.fill_diagonal(overlap, 0.0)
-            if np.any(overlap > 0):
-                rate = np.divide(overlap, dist, out=np.zeros_like(dist), where=dist > 1e-9)
-                u = u + SEPARATION_GAIN * np.einsum("ij,ijk->ik", rate, d)
-        speed = np.sqrt(np.sum(u * u, axis=1))
-        scale = np.minimum(1.0, self._vmax / np.maximum(speed, 1e-12))
-        return (u * scale[:, None], scale) if with_scale else u * scale[:, None]
+        """Robots never touch: any pair closer than ``2 r + separation`` is pushed apart;
+        then each command is saturated at ``max_speed``
+        (:func:`~drake_push.systems.law_kernels.separate_and_saturate_kernel`)."""
+        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
+        u, scale = separate_and_saturate_kernel(
+            *_floats(p, u), float(distance), SEPARATION_GAIN, float(self._vmax)
+        )
+        return (u, scale) if with_scale else u
 
     def rolled_angles(self, context) -> np.ndarray:
         """The angles [rad] (n,) of the places in use (places "rolling": as rolled so far,
@@ -737,11 +740,12 @@ class RobotController(LeafSystem):
             return None if phase < PHASE_PUSH else self._theta
         rolled, previous = state[n : 2 * n], state[2 * n :]
         p_BR = self._object_shape.contact(rolled, self._radius).p_BR
-        psi = place_directions(velocity, task_velocity, pose, p_BR)
+        psi, task_speed = place_motion_kernel(
+            *_floats(velocity, task_velocity, pose), p_BR, TWIST_FADE_SPEED
+        )  # place_directions, and the task's speed at the places
         # the places roll at most ROLL_SPEED_SHARE of the task's speed at them: a robot rolls
         # as it moves; where the task turns on the spot (a corner of its path) it pivots
-        task = contact_velocities(task_velocity, p_BR @ rotation(pose[2]).T)
-        max_turn = ROLL_SPEED_SHARE * np.hypot(task[:, 0], task[:, 1]) * self._period / self._radius
+        max_turn = ROLL_SPEED_SHARE * task_speed * self._period / self._radius
         rolled, psi = roll_update(rolled, previous, psi, self._object_shape, self._radius, max_turn)
         discrete_state.set_value(self._roll_state, np.concatenate([self._theta, rolled, psi]))
         return state[n : 2 * n]

@@ -1,0 +1,155 @@
+"""The robot law's per-tick kernels for differential robots (law "twist", places
+"rolling"), compiled (:mod:`drake_push.jit`), each beside the numpy reference the tests
+hold it to (1e-12).
+
+:mod:`drake_push.systems.robot_controller` documents what each computes and calls them
+through its functions of the same names (:func:`~drake_push.systems.robot_controller.heading_servo`,
+:func:`~drake_push.systems.robot_controller.place_directions`,
+:func:`~drake_push.systems.robot_controller.roll_update`). On 3-4 robots numpy spends
+its time in dispatch (a microsecond or more per operation, some 40 operations a tick);
+these do each step in one pass. The law's constants are arguments, not globals: a
+compiled kernel would freeze a global's value (and its on-disk cache would keep it).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_push.jit import kernel
+
+
+@kernel
+def heading_servo_kernel(h, v_c, omega_o, d, gain, fade):
+    """The heading servo's commands of the points ``B`` (n, 2) [m/s] for headings ``h``
+    and place velocities ``v_c`` (n, 2), the object's turn rate ``omega_o`` [rad/s], the
+    control point ``d`` [m], the servo's rate ``gain`` [1/s] in full from ``fade`` [m/s]."""
+    out = np.empty((h.shape[0], 2))
+    for i in range(h.shape[0]):
+        hx, hy = h[i, 0], h[i, 1]
+        forward = hx * v_c[i, 0] + hy * v_c[i, 1]
+        across = -hy * v_c[i, 0] + hx * v_c[i, 1]
+        delta = np.arctan(across / (forward if abs(forward) > 1e-12 else 1e-12))
+        rate = gain * min(1.0, np.hypot(forward, across) / fade)
+        turn = d * (omega_o + rate * delta)
+        out[i, 0] = forward * hx + turn * -hy
+        out[i, 1] = forward * hy + turn * hx
+    return out
+
+
+def heading_servo_reference(h, v_c, omega_o, d, gain, fade):
+    """:func:`heading_servo_kernel` in numpy."""
+    h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
+    forward = np.sum(h * v_c, axis=1)
+    across = np.sum(h_perp * v_c, axis=1)
+    delta = np.arctan(across / np.where(np.abs(forward) > 1e-12, forward, 1e-12))
+    rate = gain * np.minimum(1.0, np.hypot(forward, across) / fade)
+    omega = omega_o + rate * delta
+    return forward[:, None] * h + (d * omega)[:, None] * h_perp
+
+
+@kernel
+def place_motion_kernel(velocity, task_velocity, pose, p_BR, fade):
+    """``(directions, task_speeds)`` (n,) each: the directions (B) [rad] of the object's
+    motion at the places ``p_BR`` (n, 2, B) when the object at ``pose`` moves at
+    ``velocity`` (W), NaN where the task's own motion ``task_velocity`` moves the place
+    slower than ``fade`` [m/s]; and that speed of the task at each place [m/s]."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    n = p_BR.shape[0]
+    directions, speeds = np.empty(n), np.empty(n)
+    for i in range(n):
+        rx = p_BR[i, 0] * c + p_BR[i, 1] * -s  # r_W = R_o p_BR
+        ry = p_BR[i, 0] * s + p_BR[i, 1] * c
+        vx = velocity[0] + velocity[2] * -ry
+        vy = velocity[1] + velocity[2] * rx
+        bx, by = vx * c + vy * s, vx * -s + vy * c  # R_o^T v: in B
+        tx = task_velocity[0] + task_velocity[2] * -ry
+        ty = task_velocity[1] + task_velocity[2] * rx
+        speeds[i] = np.hypot(tx, ty)
+        directions[i] = np.arctan2(by, bx) if speeds[i] >= fade else np.nan
+    return directions, speeds
+
+
+def place_motion_reference(velocity, task_velocity, pose, p_BR, fade):
+    """:func:`place_motion_kernel` in numpy."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    R_o = np.array([[c, -s], [s, c]])
+    r_W = p_BR @ R_o.T
+    turn = np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+    v_B = (velocity[:2] + velocity[2] * turn) @ R_o
+    task = task_velocity[:2] + task_velocity[2] * turn
+    speeds = np.hypot(task[:, 0], task[:, 1])
+    return np.where(speeds >= fade, np.arctan2(v_B[:, 1], v_B[:, 0]), np.nan), speeds
+
+
+@kernel
+def roll_kernel(angles, previous, directions, speed, radius, max_turn):
+    """``(angles', previous')`` (n,) each [rad]: one tick of places rolling, from the
+    places' ``angles``, the directions their robots headed along at the last roll
+    (``previous``) and now (``directions``; NaN in either: no roll), the places' speed
+    along the robots' centre curve ``|dp_BR/dtheta|`` [m/rad], the robot ``radius`` [m]
+    and the largest turn per tick ``max_turn`` (n,) [rad]."""
+    n = angles.shape[0]
+    out, rolled = np.empty(n), np.empty(n)
+    for i in range(n):
+        step = directions[i] - previous[i]
+        if np.isfinite(step):  # modulo pi: a reversal is no turn
+            step = np.mod(step + np.pi / 2, np.pi) - np.pi / 2
+        else:
+            step = 0.0
+        step = min(max(step, -max_turn[i]), max_turn[i])
+        out[i] = angles[i] + radius * step / speed[i]
+        rolled[i] = previous[i] + step if np.isfinite(previous[i]) else directions[i]
+    return out, rolled
+
+
+def roll_reference(angles, previous, directions, speed, radius, max_turn):
+    """:func:`roll_kernel` in numpy."""
+    step = directions - previous
+    ok = np.isfinite(step)
+    step = np.where(ok, np.mod(np.where(ok, step, 0.0) + np.pi / 2, np.pi) - np.pi / 2, 0.0)
+    step = np.clip(step, -max_turn, max_turn)
+    rolled = np.where(np.isfinite(previous), previous + step, directions)
+    return angles + radius * step / speed, rolled
+
+
+@kernel
+def separate_and_saturate_kernel(p, u, distance, gain, vmax):
+    """``(u', scale)``: the commands ``u`` (n, 2) [m/s] of robots at ``p`` (n, 2) [m] with
+    every pair closer than ``distance`` [m] pushed apart at ``gain`` [1/s] times the
+    overlap (``distance`` <= 0: none), then each scaled to at most ``vmax`` [m/s] by
+    ``scale`` (n,)."""
+    n = p.shape[0]
+    out, scale = u.copy(), np.empty(n)
+    if distance > 0:
+        for i in range(n):
+            push_x, push_y = 0.0, 0.0
+            for j in range(n):
+                dx, dy = p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]
+                dist = np.sqrt(dx * dx + dy * dy)
+                overlap = max(distance - dist, 0.0) if i != j else 0.0
+                rate = overlap / dist if dist > 1e-9 else 0.0
+                push_x += rate * dx
+                push_y += rate * dy
+            out[i, 0] += gain * push_x
+            out[i, 1] += gain * push_y
+    for i in range(n):
+        speed = np.sqrt(out[i, 0] * out[i, 0] + out[i, 1] * out[i, 1])
+        scale[i] = min(1.0, vmax / max(speed, 1e-12))
+        out[i, 0] *= scale[i]
+        out[i, 1] *= scale[i]
+    return out, scale
+
+
+def separate_and_saturate_reference(p, u, distance, gain, vmax):
+    """:func:`separate_and_saturate_kernel` in numpy."""
+    if distance > 0:
+        d = p[:, None, :] - p[None, :, :]  # d[i, j] = p_i - p_j
+        dist = np.sqrt(np.sum(d * d, axis=2))
+        overlap = np.maximum(distance - dist, 0.0)
+        np.fill_diagonal(overlap, 0.0)
+        if np.any(overlap > 0):
+            rate = np.divide(overlap, dist, out=np.zeros_like(dist), where=dist > 1e-9)
+            u = u + gain * np.einsum("ij,ijk->ik", rate, d)
+    speed = np.sqrt(np.sum(u * u, axis=1))
+    scale = np.minimum(1.0, vmax / np.maximum(speed, 1e-12))
+    return u * scale[:, None], scale
