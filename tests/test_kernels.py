@@ -272,3 +272,37 @@ def test_law_kernels_match_numpy(rng):
             )[:2]:
                 _close(got[0], ref[0])
                 _close(got[1], ref[1])
+
+
+def test_twist_contact_kernel_matches_numpy(rng):
+    from drake_push.systems import law_kernels as lk
+
+    constants = np.array([0.03, 0.5, 2.0, 0.1, np.tan(0.17), 20.0, 0.01, 0.002])
+    for k in range(500):
+        n = int(rng.integers(1, 5))
+        h = rng.normal(size=(n, 2))
+        h /= np.hypot(h[:, :1], h[:, 1:])
+        normals = rng.normal(size=(n, 2))
+        normals /= np.hypot(normals[:, :1], normals[:, 1:])
+        tangents = normals @ np.array([[0.0, -1.0], [1.0, 0.0]])
+        args = (
+            rng.normal(size=(n, 2)) * 0.05,  # u
+            rng.normal(size=(n, 2)) * 0.02,  # pressing
+            rng.normal(size=(n, 2)) * (0.05 if k % 5 else 1e-3),  # v_B
+            h,
+            rng.normal(size=(n, 2)),  # target
+            rng.normal(size=(n, 2)),  # p
+            rng.normal(size=(n, 2)) * 0.01 * (k % 2),  # shared
+            tangents,
+            normals,
+            rng.uniform(size=n) < 0.7,  # near
+            rng.normal(size=(n, 2)),  # f
+            rng.uniform(0, 0.05, size=n) * (k % 3 > 0),  # keep
+            rng.normal(size=n) * 0.01,  # normal
+            float(rng.normal() * 0.1),
+            constants,
+        )
+        ref = lk.twist_contact_reference(*args)
+        for got in _both(lk.twist_contact_kernel, lk.twist_contact_reference, *args)[:2]:
+            _close(got[0], ref[0])
+            _close(got[1], ref[1])

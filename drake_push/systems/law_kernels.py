@@ -153,3 +153,67 @@ def separate_and_saturate_reference(p, u, distance, gain, vmax):
     speed = np.sqrt(np.sum(u * u, axis=1))
     scale = np.minimum(1.0, vmax / np.maximum(speed, 1e-12))
     return u * scale[:, None], scale
+
+
+@kernel
+def twist_contact_kernel(
+    u, pressing, v_B, h, g_target, g_p, shared, t_W, n_W, near, f, keep, normal, omega_o, c
+):
+    """Law "twist" for the robots in contact (``RobotController._heading_law``): the
+    commands and their pressing part (n, 2) each [m/s], where ``near``; elsewhere ``u``
+    and ``pressing`` as given. ``v_B`` the object's velocity at the points ``B`` (n, 2),
+    ``h`` the headings (n, 2), ``g_target``/``g_p`` the places and robots (n, 2) [m],
+    ``shared`` the team's shared slide (n, 2) [m], ``t_W``/``n_W`` the tangents and outward
+    normals, ``f`` the allocated ``[f_t, f_n]`` (n, 2) [N], ``keep`` the keeper's speeds (n,),
+    ``normal`` the position term along the normal (n,) [m/s], ``omega_o`` the commanded
+    turn rate [rad/s]; ``c`` the constants ``(d, k_v, k_p, TWIST_PLACE_GAIN,
+    tan TWIST_PLACE_TILT, TWIST_HEADING_GAIN, TWIST_FADE_SPEED, CONTACT_SLACK)``."""
+    d, kv, kp, place_gain, tilt, gain, fade, slack = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    u_out, pressing_out = u.copy(), pressing.copy()
+    for i in range(u.shape[0]):
+        if not near[i]:
+            continue
+        tx, ty, zx, zy = t_W[i, 0], t_W[i, 1], -n_W[i, 0], -n_W[i, 1]
+        hx, hy = h[i, 0], h[i, 1]
+        e_t = ((g_target[i, 0] - g_p[i, 0]) - shared[i, 0]) * tx + (
+            (g_target[i, 1] - g_p[i, 1]) - shared[i, 1]
+        ) * ty
+        vx, vy = v_B[i, 0] - d * omega_o * -hy, v_B[i, 1] - d * omega_o * hx
+        limit = np.hypot(vx, vy) * tilt
+        tilt_in = min(max(place_gain * e_t, -limit), limit)
+        vx, vy = vx + tilt_in * tx, vy + tilt_in * ty
+        forward = hx * vx + hy * vy  # the heading servo (heading_servo_kernel)
+        across = -hy * vx + hx * vy
+        delta = np.arctan(across / (forward if abs(forward) > 1e-12 else 1e-12))
+        turn = d * (omega_o + gain * min(1.0, np.hypot(forward, across) / fade) * delta)
+        mx, my = forward * hx + turn * -hy, forward * hy + turn * hx
+        gap = max(-normal[i], 0.0)
+        force = kv * max(f[i, 1], 0.0) + keep[i]
+        out = min(max(gap / (kp * slack), 0.0), 1.0)
+        speed = pressing[i, 0] * hx + pressing[i, 1] * hy
+        ax = (1.0 - out) * speed * hx + out * force * zx
+        ay = (1.0 - out) * speed * hy + out * force * zy
+        u_out[i, 0], u_out[i, 1] = (mx + gap * zx) + ax, (my + gap * zy) + ay
+        pressing_out[i, 0], pressing_out[i, 1] = ax, ay
+    return u_out, pressing_out
+
+
+def twist_contact_reference(
+    u, pressing, v_B, h, g_target, g_p, shared, t_W, n_W, near, f, keep, normal, omega_o, c
+):
+    """:func:`twist_contact_kernel` in numpy."""
+    d, kv, kp, place_gain, tilt, gain, fade, slack = c
+    z_W = -n_W
+    e_t = np.sum((g_target - g_p - shared) * t_W, axis=1)
+    h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
+    v_c = v_B - d * omega_o * h_perp
+    limit = np.hypot(v_c[:, 0], v_c[:, 1]) * tilt
+    v_c = v_c + np.clip(place_gain * e_t, -limit, limit)[:, None] * t_W
+    motion = heading_servo_reference(h, v_c, omega_o, d, gain, fade)
+    gap = np.maximum(-normal, 0.0)
+    force = kv * np.maximum(f[:, 1], 0.0) + keep
+    out = np.clip(gap / (kp * slack), 0.0, 1.0)[:, None]
+    speed = np.sum(pressing * h, axis=1)
+    along = (1.0 - out) * speed[:, None] * h + out * force[:, None] * z_W
+    motion = motion + gap[:, None] * z_W
+    return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)

@@ -18,6 +18,7 @@ from drake_push.systems.law_kernels import (
     place_motion_kernel,
     roll_kernel,
     separate_and_saturate_kernel,
+    twist_contact_kernel,
 )
 
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
@@ -667,7 +668,34 @@ class RobotController(LeafSystem):
         object coming at the robot, it brakes: ``cos g - mu |sin g|``). A robot outside its
         place adds ``K_PR`` times the gap along the normal and, from ``CONTACT_SLACK`` out,
         presses along the normal too.
+
+        Law "twist" (its heading servo instead of the motion part, and the allocated
+        force's part along ``h`` as the pressing speed) runs compiled,
+        :func:`~drake_push.systems.law_kernels.twist_contact_kernel`.
         """
+        if self._law == "twist":
+            n = self._n
+            shared = g.shared if np.shape(g.shared) == (n, 2) else np.zeros((n, 2))
+            constants = np.array(
+                [
+                    self._d,
+                    self._kv,
+                    self._kp,
+                    TWIST_PLACE_GAIN,
+                    np.tan(TWIST_PLACE_TILT),
+                    TWIST_HEADING_GAIN,
+                    TWIST_FADE_SPEED,
+                    CONTACT_SLACK,
+                ],
+                dtype=float,
+            )
+            return twist_contact_kernel(
+                *_floats(u, pressing, v_B, h, g.target, g.p, shared, g.t_W, g.n_W),
+                np.asarray(g.near, dtype=bool),
+                *_floats(f, np.zeros(n) if keep is None else keep, normal),
+                float(omega_o),
+                constants,
+            )
         p, target, n_W, near, t_W = g.p, g.target, g.n_W, g.near, g.t_W
         z_W = -n_W
         e = target - p
@@ -677,12 +705,6 @@ class RobotController(LeafSystem):
         h_perp = np.stack([-h[:, 1], h[:, 0]], axis=1)
         across = np.sum(t_W * h_perp, axis=1)
         motion = v_B + (HEADING_GAIN * e_t * across)[:, None] * h_perp
-        if self._law == "twist":
-            v_c = v_B - self._d * omega_o * h_perp  # the place's velocity (at the centre)
-            # the place error along the object made good by tilting the heading
-            limit = np.hypot(v_c[:, 0], v_c[:, 1]) * np.tan(TWIST_PLACE_TILT)
-            v_c = v_c + np.clip(TWIST_PLACE_GAIN * e_t, -limit, limit)[:, None] * t_W
-            motion = heading_servo(h, v_c, omega_o, self._d)
         cos = np.sum(h * z_W, axis=1)
         sin = np.abs(np.sum(h * t_W, axis=1))
         gap = np.maximum(-normal, 0.0)  # the robot outside its place along the normal [m/s]
@@ -694,10 +716,7 @@ class RobotController(LeafSystem):
         # normal too once it is CONTACT_SLACK out (turned along the object, it would
         # otherwise close the gap only at cos g of its speed)
         out = np.clip(gap / (self._kp * CONTACT_SLACK), 0.0, 1.0)[:, None]
-        if self._law == "twist":  # the motors make the allocated force's part along h
-            speed = np.sum(pressing * h, axis=1)
-        else:
-            speed = force * factor
+        speed = force * factor
         along = (1.0 - out) * speed[:, None] * h + out * force[:, None] * z_W
         motion = motion + gap[:, None] * z_W
         return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
