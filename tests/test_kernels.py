@@ -306,3 +306,34 @@ def test_twist_contact_kernel_matches_numpy(rng):
         for got in _both(lk.twist_contact_kernel, lk.twist_contact_reference, *args)[:2]:
             _close(got[0], ref[0])
             _close(got[1], ref[1])
+
+
+def test_loss_update_matches_numpy(rng):
+    from drake_push.systems.robot_loss import loss_update, loss_update_reference
+
+    for k in range(500):
+        n = int(rng.integers(1, 5))
+        expected = rng.normal(size=2 * n) * (0.02 if k % 2 else 0.005)
+        velocities = rng.normal(size=2 * n) * (0.003 if k % 3 else 0.02)
+        if k % 4 == 0:
+            velocities[:2] = 0.6 * expected[:2]  # one robot follows
+        working = rng.uniform(size=n) < 0.8
+        suspect = rng.uniform(0, 0.5, size=n)
+        kwargs = dict(dt=1 / 128, loss_time=0.5)
+        timer, lost = loss_update(suspect, expected, velocities, working, **kwargs)
+        ref_timer, ref_lost = loss_update_reference(
+            suspect, expected, velocities, working, **kwargs
+        )
+        _close(timer, ref_timer)
+        np.testing.assert_array_equal(lost, ref_lost)
+
+
+def test_command_wheel_motion_matches_numpy(rng):
+    from drake_push.systems.differential_drive import command_wheel_motion, linearise, wheel_motion
+
+    for _ in range(300):
+        u, phi = rng.normal(size=6) * 0.1, rng.uniform(-4, 4, size=3)
+        v, omega = linearise(u, phi, 0.03)
+        want = wheel_motion(v, omega, axle_length=0.053).ravel()
+        _close(command_wheel_motion(u, phi, 0.03, 0.053), want)
+        _close(command_wheel_motion.py_func(u, phi, 0.03, 0.053), want)

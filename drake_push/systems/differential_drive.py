@@ -220,6 +220,19 @@ def wheel_motion(v, omega, *, axle_length: float) -> np.ndarray:
     return np.stack([np.asarray(v, dtype=float), 0.5 * axle_length * np.asarray(omega)], axis=1)
 
 
+@kernel
+def command_wheel_motion(u, phi, d, axle_length):
+    """:func:`wheel_motion` of :func:`linearise` in one compiled pass: the wheel motion
+    ``[v, a omega / 2]`` per robot, flat (2n) [m/s], that moves the points ``d`` [m]
+    ahead of the axles at ``u`` (2n) [m/s], the robots at headings ``phi`` (n) [rad]."""
+    out = np.empty(2 * phi.shape[0])
+    for i in range(phi.shape[0]):
+        c, s = np.cos(phi[i]), np.sin(phi[i])
+        out[2 * i] = c * u[2 * i] + s * u[2 * i + 1]
+        out[2 * i + 1] = 0.5 * axle_length * ((-s * u[2 * i] + c * u[2 * i + 1]) / d)
+    return out
+
+
 class WheelOdometry(LeafSystem):
     """The differential robots' wheel motion, :func:`wheel_motion` of their states.
 

@@ -40,6 +40,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_push.jit import kernel
+
 LOSS_MIN_COMMAND = 0.01  # a robot expected to move slower than this is never suspect [m/s]
 LOSS_PROGRESS = 0.25  # ... nor one achieving more than this share of its expected velocity [-]
 FOLLOW_PROGRESS = 0.5  # a robot achieving this share of its expected velocity follows [-]
@@ -52,7 +54,48 @@ def loss_update(suspect_time, expected, velocities, working, *, dt: float, loss_
     ``suspect_time`` [s] is each robot's time of consecutive suspect ticks (see the
     module docstring), ``expected`` and ``velocities`` (2n,) [m/s] are the robots'
     ``e_i`` and ``v_i``, ``working`` (n,) bool the robots not yet lost. ``lost`` marks
-    the working robots whose suspect time reaches ``loss_time`` [s] on this tick."""
+    the working robots whose suspect time reaches ``loss_time`` [s] on this tick
+    (:func:`loss_kernel`, compiled; :func:`loss_update_reference` in numpy)."""
+    constants = (LOSS_MIN_COMMAND, LOSS_PROGRESS, FOLLOW_PROGRESS, LOSS_MAX_SPEED)
+    return loss_kernel(
+        np.asarray(suspect_time, dtype=float),
+        np.asarray(expected, dtype=float),
+        np.asarray(velocities, dtype=float),
+        np.asarray(working, dtype=bool),
+        float(dt),
+        float(loss_time),
+        *constants,
+    )
+
+
+@kernel
+def loss_kernel(suspect_time, expected, velocities, working, dt, loss_time, *constants):
+    """:func:`loss_update` in one compiled pass (:mod:`drake_push.jit`); ``constants``
+    are ``LOSS_MIN_COMMAND, LOSS_PROGRESS, FOLLOW_PROGRESS, LOSS_MAX_SPEED``."""
+    min_command, loss_progress, follow_progress, max_speed = constants
+    n = working.shape[0]
+    progress, asked = np.empty(n), np.empty(n, dtype=np.bool_)
+    follows = 0
+    for i in range(n):
+        ux, uy = expected[2 * i], expected[2 * i + 1]
+        vx, vy = velocities[2 * i], velocities[2 * i + 1]
+        speed_u2 = ux**2 + uy**2
+        asked[i] = speed_u2 >= min_command**2 and working[i]
+        progress[i] = (vx * ux + vy * uy) / max(speed_u2, 1e-12)
+        follows += asked[i] and progress[i] >= follow_progress
+    timer, lost = np.empty(n), np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        vx, vy = velocities[2 * i], velocities[2 * i + 1]
+        others = follows - (asked[i] and progress[i] >= follow_progress) > 0
+        still = vx**2 + vy**2 <= max_speed**2
+        suspect = asked[i] and still and progress[i] <= loss_progress and others
+        timer[i] = suspect_time[i] + dt if suspect else 0.0
+        lost[i] = suspect and timer[i] >= loss_time - 1e-9
+    return timer, lost
+
+
+def loss_update_reference(suspect_time, expected, velocities, working, *, dt, loss_time):
+    """:func:`loss_update` in numpy."""
     u = np.reshape(expected, (-1, 2))
     v = np.reshape(velocities, (-1, 2))
     speed_u2 = u[:, 0] ** 2 + u[:, 1] ** 2

@@ -14,7 +14,7 @@ from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import Shape
 from drake_push.planning.replan import Replanner
 from drake_push.planning.repositioning import present_angles
-from drake_push.systems.differential_drive import linearise, wheel_motion
+from drake_push.systems.differential_drive import command_wheel_motion
 from drake_push.systems.robot_controller import (
     HEADING_TOLERANCE,
     PHASE_APPROACH,
@@ -262,8 +262,8 @@ class PhaseSupervisor(LeafSystem):
         expected = self._expected.Eval(context)
         if self._wheels is not None:  # the commands' wheel motion (differential robots)
             d, axle = self._wheels
-            v, omega = linearise(expected, self._robot_headings.Eval(context), d)
-            expected = wheel_motion(v, omega, axle_length=axle).ravel()
+            headings = self._robot_headings.Eval(context)
+            expected = command_wheel_motion(expected, headings, float(d), float(axle))
         timer, lost = loss_update(
             self._state(context, self._suspect_state),
             expected,
