@@ -337,3 +337,28 @@ def test_command_wheel_motion_matches_numpy(rng):
         want = wheel_motion(v, omega, axle_length=0.053).ravel()
         _close(command_wheel_motion(u, phi, 0.03, 0.053), want)
         _close(command_wheel_motion.py_func(u, phi, 0.03, 0.053), want)
+
+
+def test_shared_frames_kernel_matches_numpy(rng):
+    from drake_push.model.shapes import Ellipse
+    from drake_push.systems import law_kernels as lk
+    from drake_push.systems.robot_controller import shared_slide
+
+    shape = Ellipse(0.5, 0.2)
+    for k in range(500):
+        n = int(rng.integers(1, 5))
+        geo = shape.contact(rng.uniform(0, 2 * np.pi, size=n), 0.05)
+        pose = rng.normal(size=3)
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        targets = pose[:2] + geo.p_BR @ np.array([[c, -s], [s, c]]).T
+        # robots near their places, some all slid the same way round (a shared slide)
+        p = targets + rng.normal(size=(n, 2)) * 0.01 + (k % 2) * 0.02 * geo.t
+        args = (p, pose, geo.p_BR, geo.n, geo.t, 0.03)
+        ref = lk.shared_frames_reference(*args)
+        for got in _both(lk.shared_frames_kernel, lk.shared_frames_reference, *args)[:2]:
+            for a, b in zip(got, ref, strict=True):
+                _close(a, b)
+        # the slide is shared_slide's rule
+        along = np.sum((p - targets) * (geo.t @ np.array([[c, -s], [s, c]]).T), axis=1)
+        slide = shared_slide(along, 0.03)
+        _close(ref[4], slide * (geo.t @ np.array([[c, -s], [s, c]]).T))

@@ -217,3 +217,60 @@ def twist_contact_reference(
     along = (1.0 - out) * speed[:, None] * h + out * force[:, None] * z_W
     motion = motion + gap[:, None] * z_W
     return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
+
+
+@kernel
+def shared_frames_kernel(p, pose, p_BR, n_B, t_B, shared_max):
+    """The robots against places that follow the team's shared slide (places "shared"
+    and "rolling", ``RobotController._geometry``): ``(r_W, target, n_W, t_W, shared,
+    off_ray)`` for robots at ``p`` (n, 2, W) [m], the object at ``pose``, the places
+    ``p_BR`` and their outward normals ``n_B`` and tangents ``t_B`` (n, 2, B); the shared
+    slide is :func:`~drake_push.systems.robot_controller.shared_slide` within
+    ``shared_max`` [m]."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    n = p.shape[0]
+    r_W, target, n_W, t_W = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    along = np.empty(n)
+    for i in range(n):
+        r_W[i, 0] = c * p_BR[i, 0] - s * p_BR[i, 1]
+        r_W[i, 1] = s * p_BR[i, 0] + c * p_BR[i, 1]
+        n_W[i, 0], n_W[i, 1] = c * n_B[i, 0] - s * n_B[i, 1], s * n_B[i, 0] + c * n_B[i, 1]
+        t_W[i, 0], t_W[i, 1] = c * t_B[i, 0] - s * t_B[i, 1], s * t_B[i, 0] + c * t_B[i, 1]
+        target[i, 0], target[i, 1] = pose[0] + r_W[i, 0], pose[1] + r_W[i, 1]
+        along[i] = (p[i, 0] - target[i, 0]) * t_W[i, 0] + (p[i, 1] - target[i, 1]) * t_W[i, 1]
+    slide = 0.0
+    if n >= 2 and (np.all(along > 0) or np.all(along < 0)):
+        nearest = along[np.argmin(np.abs(along))]
+        slide = min(max(nearest, -shared_max), shared_max)
+    shared, off_ray = np.empty((n, 2)), np.empty(n)
+    for i in range(n):
+        shared[i, 0], shared[i, 1] = slide * t_W[i, 0], slide * t_W[i, 1]
+        target[i, 0] += shared[i, 0]
+        target[i, 1] += shared[i, 1]
+        ox, oy = p[i, 0] - target[i, 0], p[i, 1] - target[i, 1]
+        off_ray[i] = abs(ox * n_W[i, 1] - oy * n_W[i, 0])
+    return r_W, target, n_W, t_W, shared, off_ray
+
+
+def shared_frames_reference(p, pose, p_BR, n_B, t_B, shared_max):
+    """:func:`shared_frames_kernel` in numpy."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    R_o = np.array([[c, -s], [s, c]])
+    r_W = p_BR @ R_o.T
+    target = pose[:2] + r_W
+    n_W, t_W = n_B @ R_o.T, t_B @ R_o.T
+    along = np.sum((p - target) * t_W, axis=1)
+    slide = 0.0
+    if len(along) >= 2 and (np.all(along > 0) or np.all(along < 0)):
+        slide = float(np.clip(along[np.argmin(np.abs(along))], -shared_max, shared_max))
+    shared = slide * t_W
+    target = target + shared
+    offset = p - target
+    return (
+        r_W,
+        target,
+        n_W,
+        t_W,
+        shared,
+        np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0]),
+    )

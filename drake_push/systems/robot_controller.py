@@ -18,6 +18,7 @@ from drake_push.systems.law_kernels import (
     place_motion_kernel,
     roll_kernel,
     separate_and_saturate_kernel,
+    shared_frames_kernel,
     twist_contact_kernel,
 )
 
@@ -565,18 +566,21 @@ class RobotController(LeafSystem):
         if pushing and rolled is not None:
             geo = self._object_shape.contact(rolled, self._radius)
             p_BR, n_B, t_B = geo.p_BR, geo.n, geo.t
+        if pushing and self._law == "twist" and self._places in ("shared", "rolling"):
+            # the team's shared slide along the object: the places follow it, and only each
+            # robot's own part of its place error counts against its ray (compiled:
+            # law_kernels.shared_frames_kernel, with shared_slide's rule)
+            r_W, target, n_W, t_W, shared, off_ray = shared_frames_kernel(
+                *_floats(p, pose, p_BR, n_B, t_B), SHARED_SLIDE_MAX
+            )
+            near = off_ray < RAY_GATE
+            return _Geometry(p, R_o, r_W, target, n_W, off_ray, near, t_W, shared)
         r_W = p_BR @ R_o.T
         target = pose[:2] + r_W
         n_W = n_B @ R_o.T
         t_W = t_B @ R_o.T
         shared = 0.0
-        if pushing and self._law == "twist" and self._places in ("shared", "rolling"):
-            # the team's shared slide along the object: the places follow it, and only each
-            # robot's own part of its place error counts against its ray
-            along = np.sum((p - target) * t_W, axis=1)
-            shared = shared_slide(along, SHARED_SLIDE_MAX) * t_W
-            target = target + shared
-        elif pushing and self._law == "twist":
+        if pushing and self._law == "twist":
             # each robot's place follows it along the object (up to TWIST_SLIDE_MAX): its
             # contact is where it is, and its gap, normal and tangent are measured there
             angles = nearest_places(
