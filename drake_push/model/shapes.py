@@ -31,8 +31,9 @@ turns; across an edge/arc junction ``p_BR``, ``t`` and ``z`` are continuous and 
 derivatives jump (the curvature does). All functions are vectorised over arrays of
 angles.
 
-:meth:`Shape.contact` remembers its last ``CONTACT_MEMO`` answers (by the angles' bytes
-and the radius) and hands the same :class:`ContactGeometry` back, its arrays read-only:
+:meth:`Shape.contact` remembers its last ``CONTACT_MEMO`` answers of up to
+``CONTACT_MEMO_ANGLES`` angles (by the angles' bytes and the radius) and hands the same
+:class:`ContactGeometry` back; its arrays are read-only (every answer's, kept or not):
 the closed loop's systems ask for the same places several times per control tick (the
 robot law and the allocator, for places that roll), and on 3-4 angles the geometry is
 all numpy dispatch.
@@ -50,7 +51,8 @@ from drake_push.jit import kernel
 
 # 90 degree counter-clockwise rotation: J @ t turns the CCW tangent into the inward normal.
 _J = np.array([[0.0, -1.0], [1.0, 0.0]])
-CONTACT_MEMO = 8  # the contact geometries a shape remembers (module docstring)
+CONTACT_MEMO = 8  # the contact geometries a shape remembers (module docstring) ...
+CONTACT_MEMO_ANGLES = 16  # ... each of at most this many angles (a team's places)
 
 
 class Shape(abc.ABC):
@@ -61,6 +63,11 @@ class Shape(abc.ABC):
         ``robot_radius`` [m]; see the module docstring and :class:`ContactGeometry`.
         Remembered (module docstring): the arrays are shared, hence read-only."""
         theta = np.array(theta, dtype=float)  # a copy: the memo keeps it
+        if theta.size > CONTACT_MEMO_ANGLES:  # sampled outlines, plans' knots: not kept
+            geo = self._contact(theta, float(robot_radius))
+            for value in vars(geo).values():
+                value.setflags(write=False)
+            return geo
         key = (theta.shape, theta.tobytes(), float(robot_radius))
         memo = self.__dict__.get("_contact_memo")
         if memo is None:  # frozen dataclasses: set past their __setattr__
