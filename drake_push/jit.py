@@ -1,7 +1,9 @@
 """Compiled per-tick kernels: numba's ``njit`` with an on-disk cache, or the plain function.
 
 The closed loop's systems call a few small numeric kernels on every control tick (the
-estimator's filter step, the wrench law, the allocator's active-set solve). On arrays of
+estimator's filter step, the wrench law, the allocator's active-set solve, the ellipse's
+contact frames and the grasp map, the loss detector, the differential robots' wheel
+drive, feedback linearisation and law: ``systems/law_kernels.py``). On arrays of
 3-9 entries numpy spends microseconds per operation in dispatch; a kernel compiled by
 numba does the whole step in well under one. Each kernel is written in plain Python on
 numpy scalars and loops, and its module keeps the numpy version beside it as the tests'

@@ -1,14 +1,17 @@
-"""The robot law's per-tick kernels for differential robots (law "twist", places
-"rolling"), compiled (:mod:`drake_push.jit`), each beside the numpy reference the tests
-hold it to (1e-12).
+"""The robot law's per-tick kernels, compiled (:mod:`drake_push.jit`), each beside the
+numpy reference the tests hold it to (1e-12, ``tests/test_kernels.py``).
 
-:mod:`drake_push.systems.robot_controller` documents what each computes and calls them
-through its functions of the same names (:func:`~drake_push.systems.robot_controller.heading_servo`,
-:func:`~drake_push.systems.robot_controller.place_directions`,
-:func:`~drake_push.systems.robot_controller.roll_update`). On 3-4 robots numpy spends
-its time in dispatch (a microsecond or more per operation, some 40 operations a tick);
-these do each step in one pass. The law's constants are arguments, not globals: a
-compiled kernel would freeze a global's value (and its on-disk cache would keep it).
+For differential robots (law "twist", places "rolling"): the heading servo, the places'
+motion and roll, the shared-slide frames and the in-contact step; for every robot the
+separation and saturation of the commands.
+:class:`~drake_push.systems.robot_controller.RobotController` documents what each step
+computes; its functions :func:`~drake_push.systems.robot_controller.heading_servo`,
+:func:`~drake_push.systems.robot_controller.place_directions` and
+:func:`~drake_push.systems.robot_controller.roll_update` call them. On 3-4 robots numpy
+spends its time in dispatch (a microsecond or more per operation, some 150 operations a
+tick in these steps); each kernel does its step in one pass. The law's constants are
+arguments, not globals: a compiled kernel would freeze a global's value (and its on-disk
+cache would keep it).
 """
 
 from __future__ import annotations
