@@ -169,7 +169,7 @@ def test_ellipse_frames_match_the_generic_contact_geometry(rng):
 
 def test_contact_geometry_is_remembered_read_only():
     from drake_push.model.polygon import rectangle
-    from drake_push.model.shapes import CONTACT_MEMO, Ellipse
+    from drake_push.model.shapes import CONTACT_MEMO, CONTACT_MEMO_ANGLES, Ellipse
 
     for shape in (Ellipse(0.5, 0.2), rectangle(0.6, 0.4)):
         theta = np.array([0.1, 2.0])
@@ -184,6 +184,10 @@ def test_contact_geometry_is_remembered_read_only():
         again = shape.contact([0.1, 2.0], 0.05)
         assert again is not first
         np.testing.assert_array_equal(again.p_BR, first.p_BR)
+        # many angles (an outline, a plan's knots) are computed afresh, read-only too
+        many = np.linspace(0.0, 6.0, CONTACT_MEMO_ANGLES + 1)
+        big = shape.contact(many, 0.05)
+        assert shape.contact(many, 0.05) is not big and not big.t.flags.writeable
 
 
 def test_grasp_columns_match_the_blocks(rng):
