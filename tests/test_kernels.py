@@ -346,7 +346,6 @@ def test_command_wheel_motion_matches_numpy(rng):
 def test_shared_frames_kernel_matches_numpy(rng):
     from drake_push.model.shapes import Ellipse
     from drake_push.systems import law_kernels as lk
-    from drake_push.systems.robot_controller import shared_slide
 
     shape = Ellipse(0.5, 0.2)
     for k in range(500):
@@ -364,5 +363,5 @@ def test_shared_frames_kernel_matches_numpy(rng):
                 _close(a, b)
         # the slide is shared_slide's rule
         along = np.sum((p - targets) * (geo.t @ np.array([[c, -s], [s, c]]).T), axis=1)
-        slide = shared_slide(along, 0.03)
+        slide = lk.shared_slide(along, 0.03)
         _close(ref[4], slide * (geo.t @ np.array([[c, -s], [s, c]]).T))

@@ -6,6 +6,7 @@ import pytest
 from drake_push.model.polygon import Polygon
 from drake_push.model.shapes import Ellipse
 from drake_push.systems.differential_drive import linearise
+from drake_push.systems.law_kernels import shared_slide
 from drake_push.systems.robot_controller import (
     PHASE_PUSH,
     RAY_GATE,
@@ -20,7 +21,6 @@ from drake_push.systems.robot_controller import (
     motion_angles,
     place_directions,
     roll_update,
-    shared_slide,
 )
 
 from .conftest import differential_controller

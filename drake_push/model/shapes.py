@@ -63,26 +63,22 @@ class Shape(abc.ABC):
         ``robot_radius`` [m]; see the module docstring and :class:`ContactGeometry`.
         Remembered (module docstring): the arrays are shared, hence read-only."""
         theta = np.array(theta, dtype=float)  # a copy: the memo keeps it
-        if theta.size > CONTACT_MEMO_ANGLES:  # sampled outlines, plans' knots: not kept
-            geo = self._contact(theta, float(robot_radius))
-            for value in vars(geo).values():
-                value.setflags(write=False)
-            return geo
-        key = (theta.shape, theta.tobytes(), float(robot_radius))
         memo = self.__dict__.get("_contact_memo")
         if memo is None:  # frozen dataclasses: set past their __setattr__
             memo = OrderedDict()
             object.__setattr__(self, "_contact_memo", memo)
-        geo = memo.get(key)
-        if geo is not None:
+        kept = theta.size <= CONTACT_MEMO_ANGLES  # not sampled outlines, plans' knots
+        key = (theta.shape, theta.tobytes(), float(robot_radius)) if kept else None
+        if kept and key in memo:
             memo.move_to_end(key)
-            return geo
+            return memo[key]
         geo = self._contact(theta, float(robot_radius))
         for value in vars(geo).values():
             value.setflags(write=False)
-        memo[key] = geo
-        if len(memo) > CONTACT_MEMO:
-            memo.popitem(last=False)
+        if kept:
+            memo[key] = geo
+            if len(memo) > CONTACT_MEMO:
+                memo.popitem(last=False)
         return geo
 
     @abc.abstractmethod

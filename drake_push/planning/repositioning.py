@@ -180,7 +180,7 @@ def present_angles(
     are along the object (a grid of ``samples`` angles, 0.5 mrad apart by default). A
     differential team's places roll with its robots (``controller.differential_places``,
     default ``rolling``), or follow its shared slide along the object (``shared``, up to
-    3 cm, :func:`~drake_push.systems.robot_controller.shared_slide`) or each its robot
+    3 cm, :func:`~drake_push.systems.law_kernels.shared_slide`) or each its robot
     (``follow``, up to 6 cm), so a move or a re-plan starts from these, not from the
     angles planned. NaN angles stay NaN."""
     theta = np.asarray(theta, dtype=float)

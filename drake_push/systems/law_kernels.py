@@ -2,7 +2,8 @@
 numpy reference the tests hold it to (1e-12, ``tests/test_kernels.py``).
 
 For differential robots (law "twist", places "rolling"): the heading servo, the places'
-motion and roll, the shared-slide frames and the in-contact step; for every robot the
+motion and roll, the shared-slide frames (:func:`shared_slide`'s rule) and the
+in-contact step; for every robot the
 separation and saturation of the commands.
 :class:`~drake_push.systems.robot_controller.RobotController` documents what each step
 computes; its functions :func:`~drake_push.systems.robot_controller.heading_servo`,
@@ -222,14 +223,24 @@ def twist_contact_reference(
     return np.where(near[:, None], motion + along, u), np.where(near[:, None], along, pressing)
 
 
+def shared_slide(along, limit: float) -> float:
+    """The part of the robots' place errors ``along`` the object (n,) [m] that every robot
+    shares: the one nearest zero when all lie the same way round, else 0; within
+    ``+-limit`` [m]. A no-slip team can make a shared slide good only by sliding all
+    together, against the orientation loop; law "twist" follows it instead."""
+    along = np.asarray(along, dtype=float)
+    if len(along) < 2 or not (np.all(along > 0) or np.all(along < 0)):
+        return 0.0
+    return float(np.clip(along[np.argmin(np.abs(along))], -limit, limit))
+
+
 @kernel
 def shared_frames_kernel(p, pose, p_BR, n_B, t_B, shared_max):
     """The robots against places that follow the team's shared slide (places "shared"
     and "rolling", ``RobotController._geometry``): ``(r_W, target, n_W, t_W, shared,
     off_ray)`` for robots at ``p`` (n, 2, W) [m], the object at ``pose``, the places
     ``p_BR`` and their outward normals ``n_B`` and tangents ``t_B`` (n, 2, B); the shared
-    slide is :func:`~drake_push.systems.robot_controller.shared_slide` within
-    ``shared_max`` [m]."""
+    slide is :func:`shared_slide`'s within ``shared_max`` [m]."""
     c, s = np.cos(pose[2]), np.sin(pose[2])
     n = p.shape[0]
     r_W, target, n_W, t_W = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
@@ -262,11 +273,7 @@ def shared_frames_reference(p, pose, p_BR, n_B, t_B, shared_max):
     r_W = p_BR @ R_o.T
     target = pose[:2] + r_W
     n_W, t_W = n_B @ R_o.T, t_B @ R_o.T
-    along = np.sum((p - target) * t_W, axis=1)
-    slide = 0.0
-    if len(along) >= 2 and (np.all(along > 0) or np.all(along < 0)):
-        slide = float(np.clip(along[np.argmin(np.abs(along))], -shared_max, shared_max))
-    shared = slide * t_W
+    shared = shared_slide(np.sum((p - target) * t_W, axis=1), shared_max) * t_W
     target = target + shared
     offset = p - target
     return (

@@ -205,18 +205,6 @@ def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
     return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
 
 
-def shared_slide(along, limit: float) -> float:
-    """The part of the robots' place errors ``along`` the object (n,) [m] that every robot
-    shares: the one nearest zero when all lie the same way round, else 0; within
-    ``+-limit`` [m]. A no-slip team can make a shared slide good only by sliding all
-    together, against the orientation loop; law "twist" follows it instead."""
-    along = [float(x) for x in np.ravel(along)]  # a few robots: plain floats are faster
-    if len(along) < 2 or not (min(along) > 0 or max(along) < 0):
-        return 0.0
-    nearest = min(along, key=abs)  # the first of the nearest, as argmin
-    return float(min(max(nearest, -limit), limit))
-
-
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
     """Law "twist": the command of the linearised point ``B = p + d h`` (W) [m/s], (n, 2),
     that moves a robot headed along ``h`` (n, 2) at ``v = h . v_c`` and turns it at
@@ -341,8 +329,9 @@ class RobotController(LeafSystem):
       and the places (``places``):
 
       - ``"shared"`` (this class's default): the plan's places, following the team's shared
-        slide along the object (:func:`shared_slide`, up to ``SHARED_SLIDE_MAX``) so
-        that only each robot's own part of its place error counts against its ray gate;
+        slide along the object (:func:`~drake_push.systems.law_kernels.shared_slide`, up
+        to ``SHARED_SLIDE_MAX``) so that only each robot's own part of its place error
+        counts against its ray gate;
       - ``"rolling"`` (``controller.differential_places``'s default, which needs
         ``object_shape``): each place rolls along the object with its robot's heading (SPEC
         11.1: without slip at the contact ``s - r gamma`` stays constant;
@@ -568,8 +557,8 @@ class RobotController(LeafSystem):
             p_BR, n_B, t_B = geo.p_BR, geo.n, geo.t
         if pushing and self._law == "twist" and self._places in ("shared", "rolling"):
             # the team's shared slide along the object: the places follow it, and only each
-            # robot's own part of its place error counts against its ray (compiled:
-            # law_kernels.shared_frames_kernel, with shared_slide's rule)
+            # robot's own part of its place error counts against its ray (shared_slide's
+            # rule, compiled in law_kernels.shared_frames_kernel)
             r_W, target, n_W, t_W, shared, off_ray = shared_frames_kernel(
                 *_floats(p, pose, p_BR, n_B, t_B), SHARED_SLIDE_MAX
             )
