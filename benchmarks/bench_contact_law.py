@@ -4,6 +4,8 @@
         [--servos 50:500,50:0,500:0] [--cases translate,spin] [--duration 20]
         [--places rolling,shared] [--scenario paper_bspline_3_differential]
 
+The cases are SPEC 11.2's (:func:`~drake_push.sim.contact_bench.spec_cases`) and two
+sweeps of the translation's direction (:func:`~drake_push.sim.contact_bench.sweep_cases`).
 Each row is one :func:`drake_push.sim.contact_bench.run_bench` run (one differential
 robot against the prescribed object, the loop's plant, wheels and law): the steady place
 error ``|s - s_d|`` and its drift over the last 4 s, the peak after the start, the normal
@@ -24,7 +26,7 @@ import argparse
 import time
 
 from drake_push.scenario import load_scenario, replace
-from drake_push.sim.contact_bench import figures, run_bench, spec_cases
+from drake_push.sim.contact_bench import figures, run_bench, spec_cases, sweep_cases
 
 
 def main() -> None:
@@ -39,7 +41,9 @@ def main() -> None:
     base = load_scenario(args.scenario)
     filters = [f for f in args.cases.split(",") if f]
     cases = [
-        c for c in spec_cases(args.duration) if not filters or any(f in c.name for f in filters)
+        c
+        for c in spec_cases(args.duration) + sweep_cases(args.duration)
+        if not filters or any(f in c.name for f in filters)
     ]
     print(
         "| case | law | k_d:k_t [N s/m] | steady [mm] | drift [mm/s] | peak [mm] | f_n error | "

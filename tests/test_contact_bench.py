@@ -174,3 +174,46 @@ def test_the_twist_law_holds_its_place_at_60_degrees(epuck):
     case = next(c for c in spec_cases() if c.name == "translate 60 deg")
     f = figures(run_bench(epuck, case, law="twist"))
     assert f.steady < 2e-3 and f.peak < 5e-3 and f.drift < 1e-4, f
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("places", ["rolling", "shared"])
+def test_the_bench_feeds_the_law_the_prescribed_velocity(epuck, places):
+    """The law's feed-forward is the task's velocity, in the loop the trajectory source's
+    and on the bench the prescribed motion's, not the object's measured velocity: fed the
+    measured one, the servo-held object's velocity followed the robot's force (by about
+    f / k_d of its servo) and closed a loop the robot's law does not have in the team, a
+    10.7 Hz limit cycle of the turn rate (+-0.12 rad/s) on a straight push. On the 0-degree
+    translation the shipped law now commands a turn rate constant to 1e-4 rad/s, the
+    wheels follow it (SPEC 11.2: within 5 %) and the heading stays on the object's
+    velocity."""
+    scenario = replace(epuck, controller={"differential_places": places})
+    case = next(c for c in spec_cases(8.0) if c.name == "translate 0 deg")
+    log = run_bench(scenario, case, law="twist")
+    late = log.t >= log.t[-1] - 4.0
+    assert np.ptp(log.omega_cmd[late]) < 1e-4
+    f = figures(log)
+    assert f.omega_error < 0.05, f
+    assert f.heading < 1e-3, f
+    assert f.passes(), f
+
+
+def test_a_sweep_turns_the_translation_and_back():
+    """A sweep case turns the translation's direction by ``sweep`` with the spin's
+    schedule (held from 8 s to 14 s) and back by 16 s, at the case's speed; the prescribed
+    object's velocity (in B) follows it."""
+    from drake_push.sim.contact_bench import _object_motion, sweep_cases
+
+    case = next(c for c in sweep_cases() if c.name == "sweep 30->120 deg")
+    assert case.direction_angle(4.0) == pytest.approx(np.radians(30))
+    assert case.direction_angle(10.0) == pytest.approx(np.radians(120))
+    assert case.direction_angle(17.0) == pytest.approx(np.radians(30))
+    z_B, t_B = np.array([0.0, 1.0]), np.array([1.0, 0.0])
+    motion = _object_motion(case, np.array([0.0, -0.1]), t_B, z_B)
+    for t in (4.0, 7.0, 10.0, 15.0):
+        x = motion.value(t).ravel()
+        v = motion.EvalDerivative(t, 1).ravel()
+        c, s = np.cos(x[2]), np.sin(x[2])
+        v_B = np.array([[c, s], [-s, c]]) @ v[:2]
+        a = case.direction_angle(t)
+        np.testing.assert_allclose(v_B, 0.05 * (np.cos(a) * z_B + np.sin(a) * t_B), atol=1e-6)

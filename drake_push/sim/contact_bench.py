@@ -9,7 +9,10 @@ tyres and servo gains of ``robots.drive``), driven by the loop's
 phase, the allocated force ``[0, f_d]`` fixed) through
 :class:`~drake_push.systems.differential_drive.FeedbackLinearization` and
 :class:`~drake_push.sim.wheels.WheelDrive`. Sensing is exact: the law reads the object's
-true pose and velocity and the robot's true state.
+true pose and the robot's true state; its desired pose and velocity (the loop's trajectory
+source) are the prescribed motion's. (Fed the object's measured velocity instead, the law
+closed a loop through the object's servo, which the team does not have: a 10.7 Hz limit
+cycle of the turn rate on a straight push.)
 
 The contact is at the object's polar angle ``3 pi / 2`` (the middle of the long side,
 inward normal ``z = +y`` of B, tangent ``t = +x``). A case (:class:`BenchCase`) moves
@@ -80,6 +83,7 @@ class BenchCase:
     omega: float = 0.0  # peak spin [rad/s]
     lever: float = 0.0  # the centre of rotation's distance from the contact along t [m]
     duration: float = 20.0  # [s]
+    sweep: float = 0.0  # the translation's angle turns by this and back, as the spin [rad]
 
     def speed_scale(self, t):
         """0 until START, a smooth ramp to 1 over RAMP."""
@@ -88,11 +92,20 @@ class BenchCase:
 
     def spin(self, t):
         """``Omega(t)`` [rad/s]."""
-        t0, ramp, _, end = SPIN
-        up = np.clip((np.asarray(t) - t0) / ramp, 0.0, 1.0)
-        down = np.clip((end - np.asarray(t)) / ramp, 0.0, 1.0)
-        x = np.minimum(up, down)
-        return self.omega * x * x * (3 - 2 * x)
+        return self.omega * _spin_schedule(t)
+
+    def direction_angle(self, t):
+        """The translation's angle from the inward normal at ``t`` [rad]."""
+        return self.angle + self.sweep * _spin_schedule(t)
+
+
+def _spin_schedule(t):
+    """0 until SPIN's start, a smooth ramp to 1, held, a smooth ramp back to 0."""
+    t0, ramp, _, end = SPIN
+    up = np.clip((np.asarray(t) - t0) / ramp, 0.0, 1.0)
+    down = np.clip((end - np.asarray(t)) / ramp, 0.0, 1.0)
+    x = np.minimum(up, down)
+    return x * x * (3 - 2 * x)
 
 
 def spec_cases(duration: float = 20.0) -> list[BenchCase]:
@@ -113,15 +126,31 @@ def spec_cases(duration: float = 20.0) -> list[BenchCase]:
     return cases
 
 
+def sweep_cases(duration: float = 20.0) -> list[BenchCase]:
+    """Beyond SPEC 11.2: a translation at 5 cm/s whose direction turns, with the spin's
+    schedule, from 30 deg to 120 deg from the inward normal and back (the contact's
+    velocity turning out of the object, as a plan's corner turns it), and from 0 to 60 deg
+    (inside the range the law holds)."""
+    return [
+        BenchCase(
+            f"sweep {a:g}->{a + s:g} deg",
+            angle=np.radians(a),
+            sweep=np.radians(s),
+            duration=duration,
+        )
+        for a, s in ((0, 60), (30, 90))
+    ]
+
+
 def _object_motion(case: BenchCase, contact_B, t_B, z_B, dt: float = 1.0 / 512):
     """World pose ``[x, y, theta]`` and velocity samples (RK4 of the body twist) as a
     cubic Hermite trajectory."""
     centre = contact_B - case.lever * t_B  # centre of rotation in B
-    direction = np.cos(case.angle) * z_B + np.sin(case.angle) * t_B
 
     def rate(t, x):
         omega = float(case.spin(t))
-        v_B = case.speed * float(case.speed_scale(t)) * direction
+        a = float(case.direction_angle(t))
+        v_B = case.speed * float(case.speed_scale(t)) * (np.cos(a) * z_B + np.sin(a) * t_B)
         v_B = v_B + omega * np.array([centre[1], -centre[0]])  # Omega J (0 - centre)
         return np.array([*(rotation(x[2]) @ v_B), omega])
 
@@ -296,15 +325,15 @@ def run_bench(
     state = plant.get_state_output_port(robot.instance)  # [x, y, phi, vx, vy, omega]
     robot_split = builder.AddSystem(Demultiplexer([2, 1, 2, 1]))
     builder.Connect(state, robot_split.get_input_port())
+    motion_split = builder.AddSystem(Demultiplexer([3, 3]))  # the prescribed pose: no error
+    builder.Connect(source.get_output_port(), motion_split.get_input_port())
     object_split = builder.AddSystem(Demultiplexer([3, 3]))
     builder.Connect(plant.get_state_output_port(instance), object_split.get_input_port())
     builder.Connect(robot_split.get_output_port(0), law_system.get_robot_positions_input_port())
     builder.Connect(robot_split.get_output_port(2), law_system.get_robot_velocities_input_port())
     builder.Connect(robot_split.get_output_port(1), law_system.get_robot_headings_input_port())
     builder.Connect(object_split.get_output_port(0), law_system.get_estimated_pose_input_port())
-    builder.Connect(object_split.get_output_port(1), law_system.get_desired_velocity_input_port())
-    motion_split = builder.AddSystem(Demultiplexer([3, 3]))  # the prescribed pose: no error
-    builder.Connect(source.get_output_port(), motion_split.get_input_port())
+    builder.Connect(motion_split.get_output_port(1), law_system.get_desired_velocity_input_port())
     builder.Connect(motion_split.get_output_port(0), law_system.get_desired_pose_input_port())
     for port, value in (
         (law_system.get_contact_forces_input_port(), [0.0, f_d]),
