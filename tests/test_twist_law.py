@@ -18,6 +18,7 @@ from drake_push.systems.robot_controller import (
     commanded_twist,
     desired_headings,
     heading_servo,
+    hold_to_robots,
     motion_angles,
     place_directions,
     roll_update,
@@ -326,6 +327,24 @@ def test_a_place_rolls_at_most_max_turn_per_tick_and_catches_up_later():
         np.testing.assert_allclose(previous, 0.1 * (k + 1), atol=1e-12)
     np.testing.assert_allclose(angles, free, rtol=1e-3)  # the same roll (Euler steps apart)
     assert angles[0] > theta[0]
+
+
+def test_a_rolled_place_is_held_within_its_hold_of_its_robot():
+    """``hold_to_robots``: a rolled place within ``hold`` of arc length of its robot's
+    measured place stays; one further is brought back to ``hold`` of arc length, to first
+    order in the curve's speed (1 % here; the arc measured on the ellipse's centre curve
+    by quadrature), on either side."""
+    shape, r, hold = Ellipse(0.5, 0.2), 0.05, 0.002
+    measured = np.array([4.2, 4.2, 4.2, 1.0])
+    rolled = np.array([4.2 + 0.001, 4.3, 4.1, 1.0 - 0.5])
+    speed = np.hypot(*shape.contact(measured, r).dp_BR.T)
+    held = hold_to_robots(rolled, measured, speed, hold)
+    assert held[0] == rolled[0]
+    for k in (1, 2, 3):
+        a = np.linspace(measured[k], held[k], 201)
+        arc = np.trapezoid(np.hypot(*shape.contact(a, r).dp_BR.T), a)
+        np.testing.assert_allclose(abs(arc), hold, rtol=1e-2)
+        assert np.sign(held[k] - measured[k]) == np.sign(rolled[k] - measured[k])
 
 
 def test_place_directions_are_the_commanded_motions_while_the_task_moves():

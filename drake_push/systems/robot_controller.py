@@ -51,6 +51,7 @@ TWIST_SLIDE_MAX = 0.06  # places "follow": a place follows its robot up to this 
 TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
 # (65 deg) and further than at the plan's place [rad]
 ROLL_SPEED_SHARE = 0.25  # places "rolling": a place rolls at most this share of its speed [-]
+ROLL_HOLD = 0.002  # ... and never further than this along the object from its robot [m]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -157,6 +158,17 @@ def roll_update(angles, previous, directions, shape: Shape, radius: float, max_t
     speed = np.sqrt(dp[:, 0] * dp[:, 0] + dp[:, 1] * dp[:, 1])  # > 0 (a corner: r)
     previous, directions, max_turn = (_vector(x, n) for x in (previous, directions, max_turn))
     return roll_kernel(angles, previous, directions, speed, float(radius), max_turn)
+
+
+def hold_to_robots(rolled, measured, arc_speed, hold: float) -> np.ndarray:
+    """Rolled places (n,) [rad] kept within ``hold`` [m] of arc length of their robots'
+    measured places ``measured`` (n,) [rad], ``arc_speed`` the curve's ``|dp_BR/dtheta|``
+    there [m/rad]. Rolling assumes the contact does not slip; a robot whose heading turns
+    faster than its friction lets it roll slips instead and stays where it is, and its
+    rolled place would run away from it (the bench's spins and sweeps: 20-50 mm)."""
+    width = hold / np.maximum(np.asarray(arc_speed, dtype=float), 1e-9)
+    measured = np.asarray(measured, dtype=float)
+    return np.clip(np.asarray(rolled, dtype=float), measured - width, measured + width)
 
 
 def _vector(x, n: int) -> np.ndarray:
@@ -737,12 +749,15 @@ class RobotController(LeafSystem):
         """The rolling state of places at the contacts in use, not yet rolled."""
         return np.concatenate([self._theta, self._theta, np.full(self._n, np.nan)])
 
-    def _rolled_places(self, context, discrete_state, velocity, task_velocity, pose, phase):
+    def _rolled_places(
+        self, context, discrete_state, velocity, task_velocity, pose, phase, positions
+    ):
         """Places "rolling" (law twist): the rolled angles in use while pushing (None
         otherwise: the plan's places), one :func:`roll_update` per tick with the
         :func:`place_directions` of the commanded twist ``velocity`` at the rolled places,
-        rolling at most ``ROLL_SPEED_SHARE`` of the task's speed there; they start again
-        from the plan's at every approach, move and new contact set."""
+        rolling at most ``ROLL_SPEED_SHARE`` of the task's speed there and held within
+        ``ROLL_HOLD`` of the robots at ``positions`` (W) (:func:`hold_to_robots`); they
+        start again from the plan's at every approach, move and new contact set."""
         if self._places != "rolling" or self._law != "twist":
             return None
         state = context.get_discrete_state(self._roll_state).get_value()
@@ -751,14 +766,22 @@ class RobotController(LeafSystem):
             discrete_state.set_value(self._roll_state, self._unrolled())
             return None if phase < PHASE_PUSH else self._theta
         rolled, previous = state[n : 2 * n], state[2 * n :]
-        p_BR = self._object_shape.contact(rolled, self._radius).p_BR
+        geo = self._object_shape.contact(rolled, self._radius)
+        p_BR = geo.p_BR
         psi, task_speed = place_motion_kernel(
             *_floats(velocity, task_velocity, pose), p_BR, TWIST_FADE_SPEED
         )  # place_directions, and the task's speed at the places
         # the places roll at most ROLL_SPEED_SHARE of the task's speed at them: a robot rolls
         # as it moves; where the task turns on the spot (a corner of its path) it pivots
         max_turn = ROLL_SPEED_SHARE * task_speed * self._period / self._radius
+        rolled_now = rolled
         rolled, psi = roll_update(rolled, previous, psi, self._object_shape, self._radius, max_turn)
+        q_B = (np.reshape(positions, (n, 2)) - pose[:2]) @ rotation(pose[2])
+        measured = nearest_places(
+            self._object_shape, rolled_now, q_B, self._radius, TWIST_SLIDE_MAX
+        )
+        arc_speed = np.hypot(geo.dp_BR[:, 0], geo.dp_BR[:, 1])
+        rolled = hold_to_robots(rolled, measured, arc_speed, ROLL_HOLD)
         discrete_state.set_value(self._roll_state, np.concatenate([self._theta, rolled, psi]))
         return state[n : 2 * n]
 
@@ -897,10 +920,11 @@ class RobotController(LeafSystem):
                 pose,
                 self._twist_gains,
             )
-        rolled = self._rolled_places(context, discrete_state, velocity, task_velocity, pose, phase)
-        g = self._geometry(
-            self._positions.Eval(context), pose, phase >= PHASE_PUSH, velocity, rolled
+        positions = self._positions.Eval(context)
+        rolled = self._rolled_places(
+            context, discrete_state, velocity, task_velocity, pose, phase, positions
         )
+        g = self._geometry(positions, pose, phase >= PHASE_PUSH, velocity, rolled)
         if self._gate_filter > 0:  # noisy poses: the gate on the low-passed distance
             filtered = context.get_discrete_state(self._gate_state).get_value()
             if phase < PHASE_PUSH:
