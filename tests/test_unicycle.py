@@ -16,6 +16,7 @@ from drake_push.systems.differential_drive import (
     TRACK_LATERAL_GAIN,
     WheelOdometry,
     linearise,
+    park_unicycle,
     point_velocity,
     track_unicycle,
     wheel_motion,
@@ -195,6 +196,41 @@ def test_a_kinematic_unicycle_tracking_the_plan_from_off_it_converges():
     end = SHAPE.contact(path.end, R).p_BR
     assert np.linalg.norm(p - end, axis=1).max() < 5e-4
     assert np.abs(wrap_angle(phi - plan.reference(plan.duration).phi)).max() < 1e-3
+
+
+def _park(law, p, phi, target, seconds, d=0.01, dt=2e-3):
+    """Distances from ``target`` of a kinematic unicycle under ``law`` (through the
+    linearised point, as in the loop), every ``dt`` for ``seconds``."""
+    distances = []
+    for _ in range(int(seconds / dt)):
+        distances.append(np.linalg.norm(p - target, axis=1))
+        v, w = linearise(law(p, phi), phi, d)
+        p = p + dt * v[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        phi = phi + dt * w
+    return np.array(distances)
+
+
+def test_parking_closes_a_sideways_error_that_linearisation_creeps_over():
+    """A robot 3 mm beside its target (square to it, forwards and backwards) is within 1
+    mm after 3 s under ``park_unicycle`` (gain 1 1/s: it turns to the line and drives), and
+    within 0.2 mm after 10 s; under the approach law through the linearised point, ``u = 1
+    1/s (target - p)``, it is still more than 1 mm off after 30 s (the sideways error
+    decays only as ``1 / sqrt(t)``)."""
+    target = np.zeros((3, 2))
+    p = np.array([[0.0, 0.003], [0.0, -0.003], [0.003, 0.0]])
+    phi = np.array([0.0, np.pi, np.pi / 2])  # across the error; the third along it
+    parked = _park(
+        lambda q, h: point_velocity(*park_unicycle(q, h, target, 1.0), h, 0.01),
+        p,
+        phi,
+        target,
+        10.0,
+    )
+    assert parked[int(3.0 / 2e-3)].max() < 1e-3
+    assert parked[-1].max() < 2e-4
+    assert np.all(np.diff(parked, axis=0) <= 1e-12)  # never further
+    linearised = _park(lambda q, h: 1.0 * (target[:2] - q), p[:2], phi[:2], target[:2], 30.0)
+    assert linearised[-1].min() > 1e-3
 
 
 def test_wheel_odometry_is_the_wheels_motion_and_matches_the_commands(rng):

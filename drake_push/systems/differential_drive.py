@@ -50,6 +50,7 @@ TURN_GAIN = 2.0  # turning on the spot towards a desired heading [1/s]
 # of lateral decay at 8 cm/s: v_ref^2 K_Y / TRACK_GAIN)
 TRACK_GAIN = 5.0
 TRACK_LATERAL_GAIN = 1500.0  # K_Y [1/m^2]
+PARK_STILL = 2e-4  # park_unicycle leaves the heading alone this near its target [m]
 
 
 def linearise(u, phi, d: float) -> tuple[np.ndarray, np.ndarray]:
@@ -88,6 +89,29 @@ def track_unicycle(p, phi, p_ref, phi_ref, v_ref, omega_ref) -> tuple[np.ndarray
     v = np.asarray(v_ref) * np.cos(e_phi) + TRACK_GAIN * e_x
     omega = np.asarray(omega_ref) + TRACK_LATERAL_GAIN * np.asarray(v_ref) * e_y
     return v, omega + TRACK_GAIN * np.sin(e_phi)
+
+
+def park_unicycle(p, phi, target, gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(v, omega)`` that bring robots at centres ``p`` (n, 2) [m], headings ``phi`` (n,)
+    [rad] to the points ``target`` (n, 2) (W), position only: turn towards the target (or
+    away from it, driving backwards, where that is the shorter turn) at ``TURN_GAIN``
+    times the heading's error, and drive at ``gain`` [1/s] times the error's part along
+    the heading. The distance decays at ``gain`` once the heading is on the line, from any
+    side: feedback linearisation of a point ahead (``u = gain (target - p)`` for that
+    point) closes a sideways error only through its heading's zero dynamics, as ``1 /
+    sqrt(t)`` (test ``test_parking_closes_a_sideways_error_that_linearisation_creeps_over``).
+    Within ``PARK_STILL`` of the target the heading is left alone (the direction to it is
+    noise there)."""
+    p, target = np.reshape(p, (-1, 2)), np.reshape(target, (-1, 2))
+    phi = np.asarray(phi, dtype=float)
+    e = target - p
+    c, s = np.cos(phi), np.sin(phi)
+    along = c * e[:, 0] + s * e[:, 1]
+    across = -s * e[:, 0] + c * e[:, 1]
+    # the angle from the heading to the line to the target, within +-90 deg (backwards)
+    delta = np.arctan(across / np.where(np.abs(along) > 1e-12, along, 1e-12))
+    far = np.hypot(e[:, 0], e[:, 1]) > PARK_STILL
+    return gain * along, np.where(far, TURN_GAIN * delta, 0.0)
 
 
 def wheel_speeds(v, omega, *, wheel_radius: float, axle_length: float) -> np.ndarray:

@@ -12,7 +12,12 @@ from drake_push.model.shapes import ContactGeometry, Shape, nearest_places
 from drake_push.planning.repositioning import RepositioningPath, present_angles
 from drake_push.planning.unicycle import UnicycleRepositioning, within_speed
 from drake_push.scenario import DIFFERENTIAL_LAWS, DIFFERENTIAL_PLACES
-from drake_push.systems.differential_drive import TURN_GAIN, point_velocity, track_unicycle
+from drake_push.systems.differential_drive import (
+    TURN_GAIN,
+    park_unicycle,
+    point_velocity,
+    track_unicycle,
+)
 from drake_push.systems.law_kernels import (
     heading_servo_kernel,
     place_motion_kernel,
@@ -877,8 +882,9 @@ class RobotController(LeafSystem):
         p_ref = pose[:2] + ref.p @ R_o.T
         v, omega = track_unicycle(g.p, phi, p_ref, ref.phi + pose[2], ref.v, ref.omega)
         s = np.clip(2.0 * (g.off_ray - FUNNEL), 0.0, self._standoff)  # the approach law
-        approach = self._kp * (g.target + s[:, None] * g.n_W - g.p)
-        u = np.where(ref.done[:, None], approach, point_velocity(v, omega, phi, self._d))
+        park_v, park_omega = park_unicycle(g.p, phi, g.target + s[:, None] * g.n_W, self._kp)
+        parked = point_velocity(park_v, park_omega, phi, self._d)  # a unicycle's parking
+        u = np.where(ref.done[:, None], parked, point_velocity(v, omega, phi, self._d))
         velocity = self._velocity.Eval(context)  # the task's, at the paused clock
         want = desired_headings(contact_velocities(velocity, g.r_W), g.n_W, self._law == "twist")
         placed = ref.done & (np.hypot(*(g.target - g.p).T) < self._place_tolerance)
