@@ -12,6 +12,7 @@ from drake_push.planning.replan import free_arcs
 from drake_push.planning.repositioning import RepositioningPath, present_angles
 from drake_push.planning.unicycle import UnicycleRepositioning, within_speed
 from drake_push.systems.differential_drive import (
+    TRACK_ALIGN,
     TRACK_GAIN,
     TRACK_LATERAL_GAIN,
     WheelOdometry,
@@ -172,6 +173,14 @@ def test_unicycle_tracking_law_closed_forms():
     v, w = track_unicycle(p, phi, p, phi + 0.2, np.zeros(2), np.zeros(2))  # turn on the spot
     np.testing.assert_allclose(v, 0.0, atol=1e-15)
     np.testing.assert_allclose(w, TRACK_GAIN * np.sin(0.2))
+    # a robot turned off the reference's heading moves slower, and not at all past
+    # TRACK_ALIGN: it would go sideways of the path (into a neighbour)
+    for e in (0.5 * TRACK_ALIGN, TRACK_ALIGN, 2.0 * TRACK_ALIGN):
+        v, w = track_unicycle(p, phi, p, phi + e, v_ref, w_ref)
+        np.testing.assert_allclose(
+            v, v_ref * np.cos(e) * max(1.0 - e / TRACK_ALIGN, 0.0), atol=1e-15
+        )
+        np.testing.assert_allclose(w, w_ref + TRACK_GAIN * np.sin(e))
 
 
 def test_a_kinematic_unicycle_tracking_the_plan_from_off_it_converges():

@@ -50,6 +50,7 @@ TURN_GAIN = 2.0  # turning on the spot towards a desired heading [1/s]
 # of lateral decay at 8 cm/s: v_ref^2 K_Y / TRACK_GAIN)
 TRACK_GAIN = 5.0
 TRACK_LATERAL_GAIN = 1500.0  # K_Y [1/m^2]
+TRACK_ALIGN = 0.3  # ... moving at (1 - |e_phi| / TRACK_ALIGN) of that speed, none past it [rad]
 PARK_STILL = 2e-4  # park_unicycle leaves the heading alone this near its target [m]
 
 
@@ -75,12 +76,15 @@ def track_unicycle(p, phi, p_ref, phi_ref, v_ref, omega_ref) -> tuple[np.ndarray
     errors in the robot's frame ``e_x = h . (p_ref - p)``, ``e_y = h_perp . (p_ref - p)``,
     ``e_phi = wrap(phi_ref - phi)``:
 
-        v = v_ref cos e_phi + TRACK_GAIN e_x,
-        omega = omega_ref + TRACK_LATERAL_GAIN v_ref e_y + TRACK_GAIN sin e_phi;
+        v = (v_ref cos e_phi + TRACK_GAIN e_x) max(0, 1 - |e_phi| / TRACK_ALIGN),
+        omega = omega_ref + TRACK_LATERAL_GAIN v_ref e_y + TRACK_GAIN sin e_phi.
 
-    the heading term does not scale with ``v_ref`` (Kanayama's ``v_ref k_theta``), so it
+    The heading term does not scale with ``v_ref`` (Kanayama's ``v_ref k_theta``), so it
     holds the heading in a turn on the spot and keeps its sign driving backwards, where
-    the lateral term, by ``v_ref``'s sign, still turns the right way."""
+    the lateral term, by ``v_ref``'s sign, still turns the right way. The last factor is
+    not Kanayama's: a robot that lags a turn of its plan (turning against the object it
+    pressed on) waits for it rather than set off across its path, into its neighbour, as
+    a re-positioning robot did beside a lost one."""
     p, p_ref = np.reshape(p, (-1, 2)), np.reshape(p_ref, (-1, 2))
     c, s = np.cos(phi), np.sin(phi)
     e = p_ref - p
@@ -88,6 +92,7 @@ def track_unicycle(p, phi, p_ref, phi_ref, v_ref, omega_ref) -> tuple[np.ndarray
     e_phi = wrap_angle(np.asarray(phi_ref) - phi)
     v = np.asarray(v_ref) * np.cos(e_phi) + TRACK_GAIN * e_x
     omega = np.asarray(omega_ref) + TRACK_LATERAL_GAIN * np.asarray(v_ref) * e_y
+    v = v * np.clip(1.0 - np.abs(e_phi) / TRACK_ALIGN, 0.0, 1.0)
     return v, omega + TRACK_GAIN * np.sin(e_phi)
 
 
