@@ -168,9 +168,10 @@ def roll_update(angles, previous, directions, shape: Shape, radius: float, max_t
 def hold_to_robots(rolled, measured, arc_speed, hold: float) -> np.ndarray:
     """Rolled places (n,) [rad] kept within ``hold`` [m] of arc length of their robots'
     measured places ``measured`` (n,) [rad], ``arc_speed`` the curve's ``|dp_BR/dtheta|``
-    there [m/rad]. Rolling assumes the contact does not slip; a robot whose heading turns
-    faster than its friction lets it roll slips instead and stays where it is, and its
-    rolled place would run away from it (the bench's spins and sweeps: 20-50 mm)."""
+    near them [m/rad] (to first order). Rolling assumes the contact does not slip; a robot
+    whose heading turns faster than its friction lets it roll slips instead and stays where
+    it is, and its rolled place would run away from it (the bench's spins and sweeps: 5-79
+    mm)."""
     width = hold / np.maximum(np.asarray(arc_speed, dtype=float), 1e-9)
     measured = np.asarray(measured, dtype=float)
     return np.clip(np.asarray(rolled, dtype=float), measured - width, measured + width)
