@@ -167,6 +167,23 @@ def test_ellipse_frames_match_the_generic_contact_geometry(rng):
     assert shape.contact(np.zeros((2, 3)), 0.01).dz.shape == (2, 3, 2)
 
 
+def test_ellipse_nearest_places_match_the_generic_path(rng):
+    from drake_push.model.shapes import Ellipse, nearest_places, nearest_places_reference
+
+    for _ in range(300):
+        shape = Ellipse(*rng.uniform(0.05, 1.0, size=2))
+        k, radius = int(rng.integers(1, 6)), rng.uniform(0, 0.1)
+        theta = rng.uniform(-7.0, 7.0, size=k)
+        near = shape.contact(theta + rng.normal(0, 0.1, size=k), radius).p_BR
+        q = near + rng.normal(0, 0.005, size=(k, 2))
+        limit = rng.uniform(0.001, 0.1)
+        got = nearest_places(shape, theta, q, radius, limit)
+        _close(got, nearest_places_reference(shape, theta, q, radius, limit))
+        assert np.all(
+            np.abs(got - theta) <= limit / np.hypot(*shape.contact(theta, radius).dp_BR.T) + 1e-12
+        )
+
+
 def test_contact_geometry_is_remembered_read_only():
     from drake_push.model.polygon import rectangle
     from drake_push.model.shapes import CONTACT_MEMO, CONTACT_MEMO_ANGLES, Ellipse

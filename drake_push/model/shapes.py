@@ -345,6 +345,16 @@ def nearest_places(shape: Shape, theta, q_B, robot_radius: float, limit: float) 
     times ``|dp_BR|`` at ``theta``."""
     theta = np.asarray(theta, dtype=float)
     q = np.asarray(q_B, dtype=float)
+    if isinstance(shape, Ellipse) and theta.ndim == 1:  # compiled, the same steps
+        return ellipse_nearest_kernel(theta, q, shape.a, shape.b, float(robot_radius), limit)
+    return nearest_places_reference(shape, theta, q, robot_radius, limit)
+
+
+def nearest_places_reference(shape: Shape, theta, q_B, robot_radius: float, limit: float):
+    """:func:`nearest_places` through :meth:`Shape.contact` (any shape; the tests'
+    reference for :func:`ellipse_nearest_kernel`)."""
+    theta = np.asarray(theta, dtype=float)
+    q = np.asarray(q_B, dtype=float)
     speed0 = np.linalg.norm(shape.contact(theta, robot_radius).dp_BR, axis=-1)
     reach = limit / np.maximum(speed0, 1e-9)
     a = theta.copy()
@@ -354,3 +364,25 @@ def nearest_places(shape: Shape, theta, q_B, robot_radius: float, limit: float) 
         step = np.sum((q - g.p_BR) * dp, axis=-1) / np.maximum(np.sum(dp * dp, axis=-1), 1e-12)
         a = np.clip(a + step, theta - reach, theta + reach)
     return a
+
+
+@kernel
+def ellipse_nearest_kernel(theta, q, a, b, r, limit):
+    """:func:`nearest_places` on an :class:`Ellipse` of semi-axes ``a``, ``b`` [m], compiled:
+    the same three Gauss-Newton steps on :func:`ellipse_frames` (the tests hold it to the
+    generic path to 1e-12)."""
+    n = theta.shape[0]
+    f = ellipse_frames(theta, a, b, r)
+    reach = np.empty(n)
+    for i in range(n):
+        reach[i] = limit / max(np.sqrt(f[7, i, 0] ** 2 + f[7, i, 1] ** 2), 1e-9)
+    angles = theta.copy()
+    for _ in range(3):
+        f = ellipse_frames(angles, a, b, r)
+        for i in range(n):
+            dx, dy = f[7, i, 0], f[7, i, 1]
+            step = ((q[i, 0] - f[6, i, 0]) * dx + (q[i, 1] - f[6, i, 1]) * dy) / max(
+                dx * dx + dy * dy, 1e-12
+            )
+            angles[i] = min(max(angles[i] + step, theta[i] - reach[i]), theta[i] + reach[i])
+    return angles
