@@ -12,14 +12,11 @@ from drake_push.systems.robot_controller import (
     RAY_GATE,
     STILL_CONTACT_SPEED,
     TWIST_FADE_SPEED,
-    TWIST_FEEDBACK_ANGLE,
     TWIST_FOLLOW_ANGLE,
     TWIST_HEADING_GAIN,
     TWIST_SLIDE_MAX,
     commanded_twist,
-    contact_velocities,
     desired_headings,
-    feedback_scale,
     heading_servo,
     hold_to_robots,
     motion_angles,
@@ -47,63 +44,6 @@ def test_the_commanded_twist_is_the_tasks_plus_the_wrapped_pose_error():
     x_o = np.array([0.25, 0.22, -np.pi + 0.1])  # 0.2 rad behind across the cut
     V = commanded_twist(v_d, x_d, x_o, gains)
     np.testing.assert_allclose(V, v_d + gains * np.array([0.05, -0.02, -0.2]), atol=1e-12)
-
-
-def _angle_between(f, g):
-    return np.abs(np.arctan2(f[0] * g[1] - f[1] * g[0], f @ g))
-
-
-def test_the_twists_feedback_turns_no_place_past_its_angle(rng):
-    """``feedback_scale``: with the feedback across a place's motion, the largest scale
-    turns it by exactly the angle (closed form ``s = |f| tan(A) / |b|``); one along it sets
-    no bound, one against it stops at a tenth of the speed; the team's scale is its
-    places' least, places the task moves slower than TWIST_FADE_SPEED set none; and for
-    random twists the scaled motion of every moving place is within the angle, the scale
-    the largest (a little more turns some place past it) or 1."""
-    A = np.radians(5.0)
-    r = np.array([[0.2, 0.0]])
-    v = np.array([0.0, 0.0, 0.25])  # the place moves along +y at 0.05 m/s
-    across = np.array([0.01, 0.0, 0.0])  # 1 cm/s along +x at it
-    s = feedback_scale(v, across, r, A)
-    np.testing.assert_allclose(s, 0.05 * np.tan(A) / 0.01, rtol=1e-12)
-    assert feedback_scale(v, np.array([0.0, 0.02, 0.0]), r, A) == 1.0
-    np.testing.assert_allclose(feedback_scale(v, np.array([0.0, -0.1, 0.0]), r, A), 0.45)
-    two = np.array([[0.2, 0.0], [-0.1, 0.0]])  # the second moves at half the speed
-    np.testing.assert_allclose(feedback_scale(v, across, two, A), 0.5 * s, rtol=1e-12)
-    still = np.array([[0.2, 0.0], [1e-3, 0.0]])  # 0.25 mm/s: no bound from it
-    np.testing.assert_allclose(feedback_scale(v, across, still, A), s, rtol=1e-12)
-    for _ in range(300):
-        v, b = rng.normal(size=3) * [0.05, 0.05, 0.2], rng.normal(size=3) * [0.02, 0.02, 0.1]
-        places = rng.normal(size=(3, 2)) * 0.3
-        s = feedback_scale(v, b, places, A)
-        assert 0.0 <= s <= 1.0
-        moved = [contact_velocities(v, places), contact_velocities(v + s * b, places)]
-        more = contact_velocities(v + min(s * 1.01 + 1e-9, 1.0) * b, places)
-        fast = np.hypot(*moved[0].T) >= TWIST_FADE_SPEED
-        for k in np.where(fast)[0]:
-            assert _angle_between(moved[0][k], moved[1][k]) <= A + 1e-9
-        if s < 1.0:
-            worst = max(
-                (_angle_between(moved[0][k], more[k]) for k in np.where(fast)[0]), default=0
-            )
-            slow = min(
-                (moved[0][k] @ more[k] / (moved[0][k] @ moved[0][k]) for k in np.where(fast)[0]),
-                default=1,
-            )
-            assert worst > A or slow < 0.1 + 1e-6
-
-
-def test_the_commanded_twist_without_places_is_the_full_feedback():
-    """Without places the commanded twist is the task's plus the whole feedback; with a
-    place, a feedback across the task's motion there is scaled to turn it by exactly
-    TWIST_FEEDBACK_ANGLE."""
-    gains = np.array([1.0, 1.0, 1.0])
-    v_d, x_d, x_o = np.array([0.05, 0.0, 0.0]), np.array([0.0, 0.05, 0.0]), np.zeros(3)
-    full = commanded_twist(v_d, x_d, x_o, gains)
-    np.testing.assert_allclose(full, [0.05, 0.05, 0.0], atol=1e-15)
-    scaled = commanded_twist(v_d, x_d, x_o, gains, np.zeros((1, 2)))
-    f, g = v_d[:2], scaled[:2]
-    np.testing.assert_allclose(_angle_between(f, g), TWIST_FEEDBACK_ANGLE, rtol=1e-9)
 
 
 @pytest.mark.parametrize("backwards", [False, True])

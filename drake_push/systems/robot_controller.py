@@ -55,7 +55,6 @@ SHARED_SLIDE_MAX = 0.03  # places "shared": a team's common slide is followed up
 TWIST_SLIDE_MAX = 0.06  # places "follow": a place follows its robot up to this far [m] ...
 TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
 # (65 deg) and further than at the plan's place [rad]
-TWIST_FEEDBACK_ANGLE = 0.087  # the twist's feedback turns no place's motion further [rad]
 ROLL_SPEED_SHARE = 0.25  # places "rolling": a place rolls at most this share of its speed [-]
 ROLL_HOLD = 0.002  # ... and never further than this along the object from its robot [m]
 
@@ -209,60 +208,19 @@ def start_headings(pose, p_BR, n_B, start_velocity, twist: bool = False) -> np.n
     return desired_headings(v_c, np.asarray(n_B) @ R_o.T, twist)
 
 
-def commanded_twist(velocity, desired_pose, pose, gains, r_W=None) -> np.ndarray:
+def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
     """Law "twist": the one twist every robot of the team follows (W) [m/s, m/s, rad/s],
 
-        V = v_d + s diag(omega_p, omega_p, omega_theta) (x_d - x_o),
+        V = v_d + diag(omega_p, omega_p, omega_theta) (x_d - x_o),
 
     the task's velocity plus the pose error (the angle wrapped) made good at the wrench
     law's bandwidths ``gains`` = ``(omega_p, omega_p, omega_theta)`` [1/s]. With every
     robot's heading along V at its centre, the no-slip robots agree on one motion of the
     object (a jammed robot fixes the velocity of the object's point under it across its
-    heading; robots headed for different motions would fight through their tyres).
-
-    ``s`` = 1, or with the robots' places ``r_W`` (n, 2) [m] from the object's origin (W)
-    the team's :func:`feedback_scale`: the feedback turns no robot's motion more than
-    ``TWIST_FEEDBACK_ANGLE`` off the task's own there."""
+    heading; robots headed for different motions would fight through their tyres)."""
     error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
     error[2] = wrap_angle(error[2])
-    velocity = np.asarray(velocity, dtype=float)
-    feedback = np.asarray(gains, dtype=float) * error
-    if r_W is None:
-        return velocity + feedback
-    return velocity + feedback_scale(velocity, feedback, r_W, TWIST_FEEDBACK_ANGLE) * feedback
-
-
-def feedback_scale(velocity, feedback, r_W, max_angle: float) -> float:
-    """The largest ``s`` in [0, 1] for which the twist ``velocity + s feedback`` (W) moves
-    every place ``r_W`` (n, 2) [m] (from the object's origin, W) within ``max_angle``
-    [rad] of the direction ``velocity`` moves it, and at no less than a tenth of that
-    speed; places that ``velocity`` moves slower than ``TWIST_FADE_SPEED`` set no bound.
-    With ``f``, ``b`` the two twists' velocities at a place, ``a`` and ``c`` the parts of
-    ``b`` along ``f`` and across it, the angle is ``atan(s c / (|f| + s a))``, so the bound
-    is ``s <= |f| tan(max_angle) / (|c| - a tan(max_angle))`` where the denominator is
-    positive (and ``s <= 0.9 |f| / -a`` where ``a < 0``).
-
-    Why: the feedback is the team's correction, and a no-slip robot can follow its
-    heading only where that keeps its contact; on paper_diagonal_2 the pose error turned
-    one robot's motion 25-30 deg off the object's real motion there for seconds, and it
-    lost its contact (docs/differential_drive.md)."""
-    r = np.reshape(np.asarray(r_W, dtype=float), (-1, 2))
-    v, b = np.asarray(velocity, dtype=float), np.asarray(feedback, dtype=float)
-    f = v[:2] + v[2] * np.stack([-r[:, 1], r[:, 0]], axis=1)  # contact_velocities
-    g = b[:2] + b[2] * np.stack([-r[:, 1], r[:, 0]], axis=1)
-    m = np.hypot(f[:, 0], f[:, 1])
-    moving = m >= TWIST_FADE_SPEED
-    if not np.any(moving):
-        return 1.0
-    f, g, m = f[moving], g[moving], m[moving]
-    u = f / m[:, None]
-    a = np.sum(g * u, axis=1)
-    c = np.abs(u[:, 0] * g[:, 1] - u[:, 1] * g[:, 0])
-    t = np.tan(max_angle)
-    den = c - a * t
-    bounds = np.where(den > 0, m * t / np.where(den > 0, den, 1.0), np.inf)
-    bounds = np.minimum(bounds, np.where(a < 0, 0.9 * m / np.where(a < 0, -a, 1.0), np.inf))
-    return float(np.clip(np.min(bounds), 0.0, 1.0))
+    return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
 
 
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
@@ -963,13 +921,11 @@ class RobotController(LeafSystem):
         pose = self._pose.Eval(context)
         velocity = task_velocity = self._velocity.Eval(context)
         if self._law == "twist":
-            places = self._p_BR if working is None else self._p_BR[working]
             velocity = commanded_twist(
                 velocity,
                 self._desired_pose.Eval(context),
                 pose,
                 self._twist_gains,
-                places @ rotation(pose[2]).T,  # the feedback within reach of the team
             )
         positions = self._positions.Eval(context)
         rolled = self._rolled_places(
