@@ -284,3 +284,66 @@ def shared_frames_reference(p, pose, p_BR, n_B, t_B, shared_max):
         shared,
         np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0]),
     )
+
+
+@kernel
+def feedback_scale_kernel(velocity, feedback, r_W, z_W, max_angle, fade):
+    """The largest ``s`` in [0, 1] for which the twist ``velocity + s feedback`` (W) moves
+    no place ``r_W`` (n, 2) [m, from the object's origin] along a line further than
+    ``max_angle`` [rad] from its inward normal ``z_W`` (n, 2), or further than
+    ``velocity`` itself moves it where that is further; places ``velocity`` moves slower
+    than ``fade`` [m/s] set no bound. At a place the motion's parts along the tangent and
+    the normal are linear in ``s``, ``alpha + s beta`` and ``gamma + s delta``, so the
+    margin ``g(s) = tan(bound) |gamma + s delta| - |alpha + s beta|`` is piecewise linear:
+    its first root in (0, 1] is found exactly, piece by piece."""
+    s_max = 1.0
+    for i in range(r_W.shape[0]):
+        rx, ry = r_W[i, 0], r_W[i, 1]
+        fx, fy = velocity[0] - velocity[2] * ry, velocity[1] + velocity[2] * rx
+        if np.hypot(fx, fy) < fade:
+            continue
+        bx, by = feedback[0] - feedback[2] * ry, feedback[1] + feedback[2] * rx
+        zx, zy = z_W[i, 0], z_W[i, 1]
+        alpha, beta = fx * zy - fy * zx, bx * zy - by * zx  # along the tangent (J z)
+        gamma, delta = fx * zx + fy * zy, bx * zx + by * zy  # along the normal
+        t = np.tan(max(max_angle, np.arctan2(abs(alpha), abs(gamma))))
+        # the margin's kinks in (0, s_max), then s_max, in order
+        points = np.array([s_max, s_max, s_max])
+        if beta != 0.0:
+            points[0] = -alpha / beta
+        if delta != 0.0:
+            points[1] = -gamma / delta
+        points.sort()
+        left, g_left = 0.0, max(t * abs(gamma) - abs(alpha), 0.0)  # >= 0 (rounding)
+        for right in points:
+            if right <= left or right > s_max:
+                continue
+            g_right = t * abs(gamma + right * delta) - abs(alpha + right * beta)
+            if g_right < 0.0:
+                s_max = left + (right - left) * g_left / (g_left - g_right)
+                break
+            left, g_left = right, g_right
+    return max(s_max, 0.0)
+
+
+def feedback_scale_reference(velocity, feedback, r_W, z_W, max_angle, fade, samples=20000):
+    """:func:`feedback_scale_kernel` in numpy by sampling: the last of ``samples`` equal
+    steps of ``s`` from 0 before the first that breaks a bound (to ``1 / samples``)."""
+    r, z = np.asarray(r_W, dtype=float), np.asarray(z_W, dtype=float)
+    J = np.stack([-r[:, 1], r[:, 0]], axis=1)
+    f = velocity[:2] + velocity[2] * J
+    b = feedback[:2] + feedback[2] * J
+    moving = np.hypot(f[:, 0], f[:, 1]) >= fade
+
+    def angles(m):
+        along = np.abs(m[:, 0] * z[:, 1] - m[:, 1] * z[:, 0])
+        return np.arctan2(along, np.abs(np.sum(m * z, axis=1)))
+
+    bound = np.maximum(max_angle, angles(f))
+    s = np.linspace(0.0, 1.0, samples + 1)
+    m = f[None] + s[:, None, None] * b[None]  # (samples + 1, n, 2)
+    along = np.abs(m[..., 0] * z[None, :, 1] - m[..., 1] * z[None, :, 0])
+    a = np.arctan2(along, np.abs(np.sum(m * z[None], axis=2)))
+    broken = np.any((a > bound[None] + 1e-9) & moving[None], axis=1)
+    first = np.argmax(broken) if np.any(broken) else None
+    return 1.0 if first is None else float(s[max(first - 1, 0)])
