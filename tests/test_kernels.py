@@ -184,26 +184,6 @@ def test_ellipse_nearest_places_match_the_generic_path(rng):
         )
 
 
-def test_feedback_scale_kernel_matches_its_sampled_reference(rng):
-    """The exact first root of the piecewise-linear margin against sampling ``s`` in
-    20000 steps (the reference's resolution), on random twists, places and normals."""
-    from drake_push.systems.law_kernels import feedback_scale_kernel, feedback_scale_reference
-
-    interior = 0
-    for _ in range(300):
-        v = rng.normal(size=3) * [0.05, 0.05, 0.2]
-        b = rng.normal(size=3) * [0.03, 0.03, 0.2]
-        r = rng.normal(size=(3, 2)) * 0.3
-        a = rng.uniform(0, 2 * np.pi, size=3)
-        z = np.stack([np.cos(a), np.sin(a)], axis=1)
-        angle = rng.uniform(0.3, 1.2)
-        got = feedback_scale_kernel(v, b, r, z, angle, 0.01)
-        want = feedback_scale_reference(v, b, r, z, angle, 0.01)
-        assert abs(got - want) <= 1.0 / 20000 + 1e-12
-        interior += 0.0 < got < 1.0
-    assert interior > 50  # the bound is exercised, not only its ends
-
-
 def test_contact_geometry_is_remembered_read_only():
     from drake_push.model.polygon import rectangle
     from drake_push.model.shapes import CONTACT_MEMO, CONTACT_MEMO_ANGLES, Ellipse

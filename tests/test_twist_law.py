@@ -14,7 +14,6 @@ from drake_push.systems.robot_controller import (
     TWIST_FADE_SPEED,
     TWIST_FOLLOW_ANGLE,
     TWIST_HEADING_GAIN,
-    TWIST_MOTION_ANGLE,
     TWIST_SLIDE_MAX,
     commanded_twist,
     desired_headings,
@@ -45,30 +44,6 @@ def test_the_commanded_twist_is_the_tasks_plus_the_wrapped_pose_error():
     x_o = np.array([0.25, 0.22, -np.pi + 0.1])  # 0.2 rad behind across the cut
     V = commanded_twist(v_d, x_d, x_o, gains)
     np.testing.assert_allclose(V, v_d + gains * np.array([0.05, -0.02, -0.2]), atol=1e-12)
-
-
-def test_the_twists_feedback_moves_no_place_past_its_angle_from_the_normal():
-    """With places and normals the commanded twist's feedback is scaled so that no place
-    moves along a line further than TWIST_MOTION_ANGLE from its normal: a place the task
-    moves along its normal at 5 cm/s, a feedback across it of 10 cm/s is scaled to
-    exactly tan(TWIST_MOTION_ANGLE) / 2 (closed form); a place already moved further
-    than the angle by the task keeps that as its bound; one the task barely moves sets
-    none; without places the feedback is whole."""
-    gains = np.ones(3)
-    v_d, x_o = np.array([0.0, 0.05, 0.0]), np.zeros(3)
-    x_d = np.array([0.1, 0.0, 0.0])  # a position error across the motion
-    r, z = np.array([[0.0, -0.2]]), np.array([[0.0, 1.0]])  # the place below, normal +y
-    np.testing.assert_allclose(commanded_twist(v_d, x_d, x_o, gains), [0.1, 0.05, 0.0])
-    V = commanded_twist(v_d, x_d, x_o, gains, r, z)
-    np.testing.assert_allclose(V, [0.1 * np.tan(TWIST_MOTION_ANGLE) / 2, 0.05, 0.0], atol=1e-12)
-    steep = np.array([[np.sin(1.0), np.cos(1.0)]])  # the task's motion 1 rad off it
-    V = commanded_twist(v_d, x_d, x_o, gains, r, steep)
-    angle = np.arctan2(abs(V[0] * steep[0, 1] - V[1] * steep[0, 0]), abs(V[:2] @ steep[0]))
-    assert angle <= 1.0 + 1e-9  # no further than the task's own 1 rad
-    slow = np.array([0.0, 0.5 * TWIST_FADE_SPEED, 0.0])
-    np.testing.assert_allclose(
-        commanded_twist(slow, x_d, x_o, gains, r, z), slow + gains * (x_d - x_o)
-    )
 
 
 @pytest.mark.parametrize("backwards", [False, True])

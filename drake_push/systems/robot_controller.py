@@ -19,7 +19,6 @@ from drake_push.systems.differential_drive import (
     track_unicycle,
 )
 from drake_push.systems.law_kernels import (
-    feedback_scale_kernel,
     heading_servo_kernel,
     place_motion_kernel,
     roll_kernel,
@@ -56,7 +55,6 @@ SHARED_SLIDE_MAX = 0.03  # places "shared": a team's common slide is followed up
 TWIST_SLIDE_MAX = 0.06  # places "follow": a place follows its robot up to this far [m] ...
 TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
 # (65 deg) and further than at the plan's place [rad]
-TWIST_MOTION_ANGLE = 0.785  # the twist's feedback moves no place further from its normal [rad]
 ROLL_SPEED_SHARE = 0.25  # places "rolling": a place rolls at most this share of its speed [-]
 ROLL_HOLD = 0.002  # ... and never further than this along the object from its robot [m]
 
@@ -210,34 +208,19 @@ def start_headings(pose, p_BR, n_B, start_velocity, twist: bool = False) -> np.n
     return desired_headings(v_c, np.asarray(n_B) @ R_o.T, twist)
 
 
-def commanded_twist(velocity, desired_pose, pose, gains, r_W=None, z_W=None) -> np.ndarray:
+def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
     """Law "twist": the one twist every robot of the team follows (W) [m/s, m/s, rad/s],
 
-        V = v_d + s diag(omega_p, omega_p, omega_theta) (x_d - x_o),
+        V = v_d + diag(omega_p, omega_p, omega_theta) (x_d - x_o),
 
     the task's velocity plus the pose error (the angle wrapped) made good at the wrench
     law's bandwidths ``gains`` = ``(omega_p, omega_p, omega_theta)`` [1/s]. With every
     robot's heading along V at its centre, the no-slip robots agree on one motion of the
     object (a jammed robot fixes the velocity of the object's point under it across its
-    heading; robots headed for different motions would fight through their tyres).
-
-    ``s`` = 1, or with the robots' places ``r_W`` (n, 2) [m, from the object's origin] and
-    inward normals ``z_W`` (n, 2) (W) the team's largest ``s`` in [0, 1] that moves no
-    robot's place along a line further than ``TWIST_MOTION_ANGLE`` from its normal (or
-    than the task's own motion moves it, where that is further)
-    (:func:`~drake_push.systems.law_kernels.feedback_scale_kernel`): past it a no-slip
-    robot keeps up with its contact only by running along the object, and loses it
-    (paper_diagonal_2, docs/differential_drive.md)."""
+    heading; robots headed for different motions would fight through their tyres)."""
     error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
     error[2] = wrap_angle(error[2])
-    velocity = np.asarray(velocity, dtype=float)
-    feedback = np.asarray(gains, dtype=float) * error
-    if r_W is None:
-        return velocity + feedback
-    s = feedback_scale_kernel(
-        velocity, feedback, *_floats(r_W, z_W), TWIST_MOTION_ANGLE, TWIST_FADE_SPEED
-    )
-    return velocity + s * feedback
+    return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
 
 
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
@@ -938,15 +921,11 @@ class RobotController(LeafSystem):
         pose = self._pose.Eval(context)
         velocity = task_velocity = self._velocity.Eval(context)
         if self._law == "twist":
-            R_o = rotation(pose[2])
-            on = slice(None) if working is None else working
-            velocity = commanded_twist(  # the feedback within what the contacts allow
+            velocity = commanded_twist(
                 velocity,
                 self._desired_pose.Eval(context),
                 pose,
                 self._twist_gains,
-                self._p_BR[on] @ R_o.T,
-                -(self._n_B[on] @ R_o.T),
             )
         positions = self._positions.Eval(context)
         rolled = self._rolled_places(
