@@ -350,6 +350,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             friction=scenario.friction.robot_object,
             object_shape=a.shape if a.differential else None,
             places=c.differential_places,
+            roll_hold=c.rolling_hold,
             gate_filter=GATE_FILTER if filtered else 0.0,
         ),
     )

@@ -186,6 +186,10 @@ class ControllerConfig:
     # hold the plan's, following the team's common slide up to 3 cm) | follow (each
     # follows its robot, up to 6 cm); docs/differential_drive.md has all three measured
     differential_places: str = "rolling"
+    # places "rolling": each rolled place held within this of its robot's measured place
+    # along the object [m]; 0 = not held (the default: held at 2 mm, the bench's spins and
+    # sweeps pass, but the mismatch campaign loses trials; docs/differential_drive.md)
+    rolling_hold: float = 0.0
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
@@ -690,6 +694,7 @@ def validate(s: Scenario) -> None:
         "approach_standoff",
         "contact_keeping",
         "robot_separation",
+        "rolling_hold",
         "loss_time",
     ):
         _non_negative(f"controller.{name}", getattr(c, name), "")

@@ -222,14 +222,18 @@ def test_a_sweep_turns_the_translation_and_back():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["spin +0.24 lever 0.1", "spin -0.24 lever 0.1"])
 def test_held_rolling_places_meet_the_marks_through_the_near_spins(epuck, name):
-    """The shipped places ("rolling", held within ROLL_HOLD of their robots): through a
-    spin about a centre 0.1 m from the contact the robot slips rather than roll, its place
-    is held with it (within 2 mm of the plan's), and it meets SPEC 11.2's marks once its
-    place correction has settled (the window 26-30 s of a 30 s case; in the 20 s case the
-    drift is still 0.13 mm/s: docs/differential_drive.md). Without the hold the place
-    rolled 8-28 mm away and, at -0.24 rad/s, the robot lost its force."""
+    """Places "rolling" held within ``controller.rolling_hold`` = 2 mm of their robots:
+    through a spin about a centre 0.1 m from the contact the robot slips rather than roll,
+    its place is held with it (within 2 mm of the plan's), and it meets SPEC 11.2's marks
+    once its place correction has settled (the window 26-30 s of a 30 s case; in the 20 s
+    case the drift is still 0.13 mm/s: docs/differential_drive.md). Not held (the
+    default), the place rolls 8-28 mm away and, at -0.24 rad/s, the robot loses its
+    force."""
     assert epuck.controller.differential_places == "rolling"
+    held = replace(epuck, controller={"rolling_hold": 0.002})
     case = next(c for c in spec_cases(30.0) if c.name == name)
-    f = figures(run_bench(epuck, case, law="twist"))
+    f = figures(run_bench(held, case, law="twist"))
     assert f.passes(), f
     assert f.peak < 2.5e-3, f
+    unheld = figures(run_bench(epuck, case, law="twist"))
+    assert not unheld.passes() and unheld.peak > 4e-3, unheld

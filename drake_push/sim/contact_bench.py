@@ -320,6 +320,7 @@ def run_bench(
             friction=scenario.friction.robot_object,
             object_shape=shape,  # as in the loop (diagram.py)
             places=c.differential_places,
+            roll_hold=c.rolling_hold,
         )
     )
     state = plant.get_state_output_port(robot.instance)  # [x, y, phi, vx, vy, omega]

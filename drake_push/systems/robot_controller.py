@@ -56,7 +56,6 @@ TWIST_SLIDE_MAX = 0.06  # places "follow": a place follows its robot up to this 
 TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
 # (65 deg) and further than at the plan's place [rad]
 ROLL_SPEED_SHARE = 0.25  # places "rolling": a place rolls at most this share of its speed [-]
-ROLL_HOLD = 0.002  # ... and never further than this along the object from its robot [m]
 
 
 def actuator_forces(commands, velocities, damping: float) -> np.ndarray:
@@ -441,6 +440,7 @@ class RobotController(LeafSystem):
         friction: float = 0.2,
         object_shape: Shape | None = None,
         places: str = "shared",
+        roll_hold: float = 0.0,
         gate_filter: float = 0.0,
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
@@ -454,7 +454,8 @@ class RobotController(LeafSystem):
         ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist"),
         ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist");
         ``places`` (law "twist"): "shared" or "follow", each place following its robot
-        along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`);
+        along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`), or
+        "rolling", held within ``roll_hold`` [m] of its robot if that is > 0;
         ``gate_filter`` [s]: the ray gate's low-pass (0: none). See the class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
@@ -463,6 +464,7 @@ class RobotController(LeafSystem):
         if places in ("follow", "rolling") and law == "twist" and object_shape is None:
             raise ValueError(f"places {places!r} needs the object_shape")
         self._object_shape, self._places = object_shape, places
+        self._roll_hold = float(roll_hold)
         self._gate_filter = gate_filter
         self._theta = np.asarray(contacts.theta, dtype=float)  # the places' angles in use
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
@@ -762,7 +764,8 @@ class RobotController(LeafSystem):
         otherwise: the plan's places), one :func:`roll_update` per tick with the
         :func:`place_directions` of the commanded twist ``velocity`` at the rolled places,
         rolling at most ``ROLL_SPEED_SHARE`` of the task's speed there and held within
-        ``ROLL_HOLD`` of the robots at ``positions`` (W) (:func:`hold_to_robots`); they
+        ``roll_hold`` of the robots at ``positions`` (W) if that is > 0
+        (:func:`hold_to_robots`); they
         start again from the plan's at every approach, move and new contact set."""
         if self._places != "rolling" or self._law != "twist":
             return None
@@ -782,12 +785,13 @@ class RobotController(LeafSystem):
         max_turn = ROLL_SPEED_SHARE * task_speed * self._period / self._radius
         rolled_now = rolled
         rolled, psi = roll_update(rolled, previous, psi, self._object_shape, self._radius, max_turn)
-        q_B = (np.reshape(positions, (n, 2)) - pose[:2]) @ rotation(pose[2])
-        measured = nearest_places(
-            self._object_shape, rolled_now, q_B, self._radius, TWIST_SLIDE_MAX
-        )
-        arc_speed = np.hypot(geo.dp_BR[:, 0], geo.dp_BR[:, 1])
-        rolled = hold_to_robots(rolled, measured, arc_speed, ROLL_HOLD)
+        if self._roll_hold > 0:  # controller.rolling_hold
+            q_B = (np.reshape(positions, (n, 2)) - pose[:2]) @ rotation(pose[2])
+            measured = nearest_places(
+                self._object_shape, rolled_now, q_B, self._radius, TWIST_SLIDE_MAX
+            )
+            arc_speed = np.hypot(geo.dp_BR[:, 0], geo.dp_BR[:, 1])
+            rolled = hold_to_robots(rolled, measured, arc_speed, self._roll_hold)
         discrete_state.set_value(self._roll_state, np.concatenate([self._theta, rolled, psi]))
         return state[n : 2 * n]
 
