@@ -187,8 +187,8 @@ class ControllerConfig:
     # follows its robot, up to 6 cm); docs/differential_drive.md has all three measured
     differential_places: str = "rolling"
     # places "rolling": each rolled place held within this of its robot's measured place
-    # along the object [m]; 0 = not held (the default: held at 2 mm, the bench's spins and
-    # sweeps pass, but the mismatch campaign loses trials; docs/differential_drive.md)
+    # along the object [m]; 0 = not held, the default (held at 2 mm the bench's near spins
+    # pass, but the mismatch campaign loses trials; docs/differential_drive.md)
     rolling_hold: float = 0.0
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
