@@ -85,6 +85,11 @@ class Shape(abc.ABC):
     def _contact(self, theta: np.ndarray, robot_radius: float) -> ContactGeometry:
         """:meth:`contact`, computed (``theta`` a float array the result may keep)."""
 
+    def _nearest(self, theta, q, robot_radius: float, limit: float) -> np.ndarray:
+        """:func:`nearest_places` (float arrays): through :meth:`contact`, unless a shape
+        has a faster way to the same steps."""
+        return nearest_places_reference(self, theta, q, robot_radius, limit)
+
     @abc.abstractmethod
     def outline(self, num_points: int) -> np.ndarray:
         """About ``num_points`` x 2 boundary points in B, counter-clockwise [m] (polygons
@@ -179,6 +184,12 @@ class Ellipse(SmoothShape):
         f = ellipse_frames(np.ravel(theta), self.a, self.b, float(robot_radius))
         f = f.reshape((8, *theta.shape, 2))
         return ContactGeometry(theta, *f)
+
+    def _nearest(self, theta, q, robot_radius, limit):
+        """:func:`nearest_places` compiled (:func:`ellipse_nearest_kernel`, the same steps)."""
+        if theta.ndim != 1:
+            return super()._nearest(theta, q, robot_radius, limit)
+        return ellipse_nearest_kernel(theta, q, self.a, self.b, float(robot_radius), limit)
 
     def perimeter(self, theta):
         theta = np.asarray(theta, dtype=float)
@@ -345,9 +356,7 @@ def nearest_places(shape: Shape, theta, q_B, robot_radius: float, limit: float) 
     times ``|dp_BR|`` at ``theta``."""
     theta = np.asarray(theta, dtype=float)
     q = np.asarray(q_B, dtype=float)
-    if isinstance(shape, Ellipse) and theta.ndim == 1:  # compiled, the same steps
-        return ellipse_nearest_kernel(theta, q, shape.a, shape.b, float(robot_radius), limit)
-    return nearest_places_reference(shape, theta, q, robot_radius, limit)
+    return shape._nearest(theta, q, robot_radius, limit)  # an ellipse's is compiled
 
 
 def nearest_places_reference(shape: Shape, theta, q_B, robot_radius: float, limit: float):
