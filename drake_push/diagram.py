@@ -346,6 +346,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             reposition=(c.reposition_standoff, c.reposition_speed),
             law=c.differential_law if a.differential else "centre",
             twist_gains=(c.position_bandwidth, c.orientation_bandwidth),
+            feedforward=c.robot_feedforward if not a.differential else "task",
             control_point=scenario.robots.control_point,
             friction=scenario.friction.robot_object,
             object_shape=a.shape if a.differential else None,

@@ -23,6 +23,7 @@ SOLVERS = ("snopt", "ipopt")
 QP_SOLVERS = ("clarabel", "osqp", "nnls")  # the allocator's (systems/allocator.py)
 # differential robots' contact laws (systems/robot_controller.py)
 DIFFERENTIAL_LAWS = ("centre", "at_b", "heading", "twist")
+ROBOT_FEEDFORWARDS = ("task", "twist")
 DIFFERENTIAL_PLACES = ("shared", "follow", "rolling")  # controller.differential_places
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
@@ -178,6 +179,12 @@ class ControllerConfig:
     kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
     kv_robot: float = 0.0  # K_VR [m/(N s)]; 0 = 1 / plant.robot_damping (achieved = commanded)
     contact_keeping: float = 50.0  # rate of the robots' contact keeper [1/s]; 0 = off
+    # holonomic robots' feed-forward in eq. 15 (twist_feedforward in
+    # systems/robot_controller.py): twist (the task's velocity at each contact plus the
+    # pose error's correction at the bandwidths above, capped, along the normal in full and
+    # along the object in the robot's share of the normal force) | task (the earlier
+    # default: the task's velocity alone). Differential robots' law "twist" has its own.
+    robot_feedforward: str = "twist"
     # differential robots' contact law (systems/robot_controller.py): twist (the robots head
     # along one commanded twist of the object) | centre | at_b | heading (earlier laws)
     differential_law: str = "twist"
@@ -703,6 +710,7 @@ def validate(s: Scenario) -> None:
     _positive("controller.reposition_speed", c.reposition_speed, "m/s")
     _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
+    _choice("controller.robot_feedforward", c.robot_feedforward, ROBOT_FEEDFORWARDS)
     _choice("controller.differential_law", c.differential_law, DIFFERENTIAL_LAWS)
     _choice("controller.differential_places", c.differential_places, DIFFERENTIAL_PLACES)
     _positive("controller.differential_approach_tolerance", c.differential_approach_tolerance, "m")

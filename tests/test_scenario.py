@@ -46,6 +46,7 @@ def test_wrong_type_is_named():
         ("optimizer", {"knots": 1}, "optimizer.knots"),
         ("optimizer", {"gap_constraint": "none"}, "optimizer.gap_constraint"),
         ("controller", {"differential_law": "magic"}, "controller.differential_law"),
+        ("controller", {"robot_feedforward": "model"}, "controller.robot_feedforward"),
         (
             "controller",
             {"differential_approach_tolerance": 0.0},

@@ -319,6 +319,60 @@ def test_robot_controller_eq15_in_contact(ellipse):
     np.testing.assert_allclose(u, v_c + 0.02 * f_W, atol=1e-12)
 
 
+@pytest.mark.parametrize(
+    "feedforward, error",
+    [
+        ("task", [0.02, -0.01, 0.05]),
+        ("twist", [0.006, -0.003, 0.03]),
+        ("twist", [0.05, -0.02, 0.2]),
+    ],
+)
+def test_robot_controller_feeds_forward_the_commanded_twist_in_contact(ellipse, feedforward, error):
+    """Holonomic robots at their places, the object off its desired pose: with
+    ``feedforward="twist"`` eq. 15's contact velocities are v_d's plus the
+    correction ``dV`` of ``V = v_d + diag(w_p, w_p, w_theta) (x_d - x_o)``, along each
+    normal in full and along each tangent in the share f_n / max f_n of the allocated
+    normal forces (closed form), dV's linear part capped at 1 cm/s and its rate at 0.05
+    rad/s (the last case); with "task" they are v_d's."""
+    contacts, rc = _robot_controller(
+        ellipse, twist_gains=(0.7, 1.3), feedforward=feedforward, keep_rate=0.0
+    )
+    pose = np.array([0.3, -0.2, 0.4])
+    desired = pose + np.array(error)
+    v_d = np.array([0.01, 0.03, 0.05])
+    forces = np.array([0.05, 0.6, -0.02, 0.4, 0.0, 0.9])
+    ctx = rc.CreateDefaultContext()
+    positions = contact_targets(pose, contacts.p_BR)
+    rc.get_robot_positions_input_port().FixValue(ctx, positions.ravel())
+    rc.get_estimated_pose_input_port().FixValue(ctx, pose)
+    rc.get_desired_pose_input_port().FixValue(ctx, desired)
+    rc.get_desired_velocity_input_port().FixValue(ctx, v_d)
+    rc.get_robot_velocities_input_port().FixValue(ctx, np.zeros(6))
+    rc.get_contact_forces_input_port().FixValue(ctx, forces)
+    rc.get_phase_input_port().FixValue(ctx, [PHASE_PUSH])
+    _discrete_step(rc, ctx)
+    u = rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)
+    R = rotation(pose[2])
+    r_W = contacts.p_BR @ R.T
+    v_c = v_d[:2] + v_d[2] * np.stack([-r_W[:, 1], r_W[:, 0]], 1)
+    if feedforward == "twist":
+        dV = np.array([0.7, 0.7, 1.3]) * (desired - pose)
+        dV[:2] *= min(1.0, 0.01 / np.hypot(*dV[:2]))  # the caps
+        dV[2] = np.clip(dV[2], -0.05, 0.05)
+        share = np.array([0.6, 0.4, 0.9]) / 0.9  # the normal forces' share of the largest
+        for i in range(3):
+            dv = dV[:2] + dV[2] * np.array([-r_W[i, 1], r_W[i, 0]])
+            n, t = R @ contacts.n[i], R @ contacts.t[i]
+            v_c[i] += (dv @ n) * n + share[i] * (dv @ t) * t
+    f_W = np.array([R @ contacts.R_BC[i] @ forces[2 * i : 2 * i + 2] for i in range(3)])
+    np.testing.assert_allclose(u, v_c + 0.02 * f_W, atol=1e-12)
+
+
+def test_robot_controller_refuses_an_unknown_feedforward(ellipse):
+    with pytest.raises(ValueError, match="feedforward must be one of"):
+        _robot_controller(ellipse, feedforward="model")
+
+
 def test_robot_controller_saturates_and_approaches_along_the_normal(ellipse):
     contacts, rc = _robot_controller(ellipse)
     pose = np.zeros(3)

@@ -11,7 +11,7 @@ from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shapes import ContactGeometry, Shape, nearest_places
 from drake_push.planning.repositioning import RepositioningPath, present_angles
 from drake_push.planning.unicycle import UnicycleRepositioning, within_speed
-from drake_push.scenario import DIFFERENTIAL_LAWS, DIFFERENTIAL_PLACES
+from drake_push.scenario import DIFFERENTIAL_LAWS, DIFFERENTIAL_PLACES, ROBOT_FEEDFORWARDS
 from drake_push.systems.differential_drive import (
     TURN_GAIN,
     park_unicycle,
@@ -55,6 +55,11 @@ SHARED_SLIDE_MAX = 0.03  # places "shared": a team's common slide is followed up
 TWIST_SLIDE_MAX = 0.06  # places "follow": a place follows its robot up to this far [m] ...
 TWIST_FOLLOW_ANGLE = 1.13  # ... but not where its motion is further than this from the normal
 # (65 deg) and further than at the plan's place [rad]
+# robot_feedforward "twist" (holonomic robots): the commanded twist's correction is capped
+# at this speed [m/s] and rate [rad/s] (twist_feedforward; paper_bspline_3's baseline
+# contacts ended 34 cm off uncapped, 7.3 cm capped, 8.3 cm with the task's feed-forward)
+TWIST_CORRECTION_SPEED = 0.01
+TWIST_CORRECTION_RATE = 0.05
 ROLL_SPEED_SHARE = 0.25  # places "rolling": a place rolls at most this share of its speed [-]
 
 
@@ -130,6 +135,46 @@ def contact_velocities(velocity, r_W) -> np.ndarray:
     (relative to the object's origin, W) when the object moves at ``[v_x, v_y, omega]``."""
     v = np.asarray(velocity, dtype=float)
     return v[:2] + v[2] * np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)
+
+
+def twist_feedforward(
+    task_velocity,
+    twist,
+    r_W,
+    n_W,
+    t_W,
+    normal_forces,
+    max_speed: float = TWIST_CORRECTION_SPEED,
+    max_rate: float = TWIST_CORRECTION_RATE,
+) -> np.ndarray:
+    """Holonomic robots' contact velocities (W) [m/s], (n, 2), with ``robot_feedforward:
+    twist``: the task's velocity at each place plus the correction ``dV = V - v_d`` of
+    the commanded twist ``V`` (:func:`commanded_twist`) there,
+
+        v_ci = v_d(r_i) + (n_i . dV(r_i)) n_i + s_i (t_i . dV(r_i)) t_i,
+        s_i = f_ni / max_j f_nj,
+
+    along its normal ``n_i`` in full and along its tangent ``t_i`` in proportion to the
+    normal force ``f_ni`` it is allocated (``normal_forces`` [N], (n,); s = 0 where none
+    is). A robot makes its contact move with it along the object only by friction, up to
+    ``mu f_n``: the most loaded robot drags the object with the correction, while one at
+    the preload would only slide off its place. ``dV``'s linear part is capped at
+    ``max_speed`` [m/s] (its direction kept) and its rate at ``max_rate`` [rad/s]: a
+    larger correction is one the grasp could not make (docs/closed_loop.md has the
+    measurements)."""
+    v_t = contact_velocities(task_velocity, r_W)
+    d = np.asarray(twist, float) - np.asarray(task_velocity, float)
+    speed = np.hypot(d[0], d[1])
+    if speed > max_speed:
+        d[:2] *= max_speed / speed
+    d[2] = min(max(d[2], -max_rate), max_rate)
+    dv = contact_velocities(d, r_W)
+    f = np.maximum(np.asarray(normal_forces, dtype=float), 0.0)
+    top = f.max() if f.size else 0.0
+    share = f / top if top > 0.0 else np.zeros_like(f)
+    along_n = np.sum(dv * n_W, axis=1)
+    along_t = np.sum(dv * t_W, axis=1)
+    return v_t + along_n[:, None] * n_W + (share * along_t)[:, None] * t_W
 
 
 def motion_angles(velocity, R_o, p_BR, t_B, z_B) -> np.ndarray:
@@ -272,8 +317,10 @@ class RobotController(LeafSystem):
         u_i = v_ci + K_PR (p*_i - p_i) + K_VR R_o R_ci f_ci,
 
     where ``p*_i = p_o + R_o c_i`` is the robot centre's place on the object, ``v_ci`` the
-    *desired* velocity of that point (``v_d + omega_d x R_o c_i``, from the task) and
-    ``f_ci`` the allocated force in C_i. The ``v_ci`` term is not in the paper: a
+    *desired* velocity of that point (``v_d + omega_d x R_o c_i``, from the task; with
+    ``feedforward="twist"``, the default of ``controller.robot_feedforward``, plus the
+    correction of the commanded twist, :func:`twist_feedforward`) and ``f_ci`` the
+    allocated force in C_i. The ``v_ci`` term is not in the paper: a
     velocity-servoed robot (the plant's actuators apply ``k_d (u - v)``) otherwise needs a
     position lag ``|v_o| / K_PR`` behind the object to keep up, i.e. it loses contact.
     With it, a robot in contact moving with the object presses with about
@@ -436,6 +483,7 @@ class RobotController(LeafSystem):
         reposition: tuple[float, float] = (0.03, 0.08),
         law: str = "centre",
         twist_gains=(1.0, 1.0),
+        feedforward: str = "task",
         control_point: float = 0.0,
         friction: float = 0.2,
         object_shape: Shape | None = None,
@@ -451,7 +499,9 @@ class RobotController(LeafSystem):
         NaN otherwise; no tangential position term in contact); ``shape`` (the
         object's): follow the supervisor's contacts and re-position after a robot loss,
         along paths ``reposition = (standoff [m], speed [m/s])``; ``twist_gains`` =
-        ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist"),
+        ``(omega_p, omega_theta)`` [1/s] of :func:`commanded_twist` (law "twist", and
+        law "centre" with ``feedforward`` "twist": :func:`twist_feedforward`; "task":
+        the task's velocity alone),
         ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist");
         ``places`` (law "twist"): "shared" or "follow", each place following its robot
         along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`), or
@@ -483,6 +533,12 @@ class RobotController(LeafSystem):
             raise ValueError(f"law must be one of {DIFFERENTIAL_LAWS}, got {law!r}")
         self._law, self._d, self._mu = law, control_point, friction
         self._twist_gains = np.array([twist_gains[0], twist_gains[0], twist_gains[1]], float)
+        if feedforward not in ROBOT_FEEDFORWARDS:
+            raise ValueError(
+                f"feedforward must be one of {ROBOT_FEEDFORWARDS}, got {feedforward!r}"
+            )
+        # eq. 15's contact velocities from the commanded twist (twist_feedforward)
+        self._twist_feedforward = feedforward == "twist" and law == "centre"
         n = self._n
         self._positions = self.DeclareVectorInputPort("robot_positions", 2 * n)
         self._robot_velocities = self.DeclareVectorInputPort("robot_velocities", 2 * n)
@@ -627,10 +683,14 @@ class RobotController(LeafSystem):
         g = self._geometry(positions, pose, phase >= PHASE_PUSH, velocity)
         return self._commands_and_pressing(g, velocity, forces, phase, keep, headings)[0]
 
-    def _commands_and_pressing(self, g: _Geometry, velocity, forces, phase, keep, headings=None):
+    def _commands_and_pressing(
+        self, g: _Geometry, velocity, forces, phase, keep, headings=None, task_velocity=None
+    ):
         """The saturated commands (n, 2) and the part of them that presses rather than
         moves, ``K_VR R_o R_ci f_ci - w_i n_i`` (n, 2): a robot in sticking contact that
-        presses as commanded moves at ``u_i`` less that (its *expected velocity*)."""
+        presses as commanded moves at ``u_i`` less that (its *expected velocity*). With
+        ``task_velocity`` (law "centre"), ``velocity`` is the commanded twist and the
+        contact velocities are :func:`twist_feedforward`'s."""
         p, R_o, r_W, target, n_W, off_ray, near = g[:7]
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
@@ -648,7 +708,9 @@ class RobotController(LeafSystem):
             if keep is not None:
                 outward = outward + keep  # the keeper's extra inward speed
             f = np.reshape(forces, (self._n, 2))
-            if self._law == "centre":
+            if self._law == "centre" and task_velocity is not None:
+                v_c = twist_feedforward(task_velocity, velocity, r_W, n_W, g.t_W, f[:, 1])
+            elif self._law == "centre":
                 v_c = contact_velocities(velocity, r_W)
             else:  # the object's velocity at the linearised point B = p + d h
                 h = np.stack([np.cos(headings), np.sin(headings)], axis=1)
@@ -924,7 +986,7 @@ class RobotController(LeafSystem):
         """The approach and push law of the class docstring (``working``: None = all)."""
         pose = self._pose.Eval(context)
         velocity = task_velocity = self._velocity.Eval(context)
-        if self._law == "twist":
+        if self._law == "twist" or self._twist_feedforward:
             velocity = commanded_twist(
                 velocity,
                 self._desired_pose.Eval(context),
@@ -960,7 +1022,15 @@ class RobotController(LeafSystem):
                 active=g.near & (phase >= PHASE_PUSH),
             )
         headings = self._robot_headings.Eval(context) if self._law != "centre" else None
-        u, pressing = self._commands_and_pressing(g, velocity, forces, phase, keep, headings)
+        u, pressing = self._commands_and_pressing(
+            g,
+            velocity,
+            forces,
+            phase,
+            keep,
+            headings,
+            task_velocity if self._twist_feedforward else None,
+        )
         if working is not None:  # lost robots get nothing (their actuators are dead)
             u = u * working[:, None]
             pressing = pressing * working[:, None]
