@@ -15,16 +15,17 @@ pytestmark = pytest.mark.slow
 
 # RMS position error over the first 10 s of the task with the one default controller,
 # measured on this project's 2-core machine (1/128 s plant step, hydroelastic):
-# paper_bspline_3 1.41 mm, paper_polynomial_3 1.07 mm, paper_diagonal_2 1.55 mm,
-# real_ellipse_diagonal_2 1.00 mm, small_bspline_3 1.39 mm; paper_bspline_2 21.6 mm (its
-# contacts give little torque and the object turns: README, "closed loop").
+# paper_bspline_3 1.02 mm, paper_polynomial_3 0.77 mm, paper_diagonal_2 0.85 mm,
+# real_ellipse_diagonal_2 0.69 mm, small_bspline_3 1.01 mm; paper_bspline_2 7.61 mm (its
+# contacts give little torque; with the task's velocity alone as the robots' feed-forward
+# the object turned away, 21.6 mm: docs/closed_loop.md).
 BOUNDS_10S = {
     "paper_bspline_3": 0.005,
     "paper_polynomial_3": 0.005,
     "paper_diagonal_2": 0.012,
     "real_ellipse_diagonal_2": 0.005,
     "small_bspline_3": 0.005,
-    "paper_bspline_2": 0.04,
+    "paper_bspline_2": 0.015,
 }
 
 
