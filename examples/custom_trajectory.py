@@ -4,7 +4,8 @@ python examples/custom_trajectory.py [--short]
 
 Full run measured on this project's 2-core machine (10 s): Theta* [6.261, 5.294, 3.227],
 RMS position error 0.08 cm, max 0.62 cm, every robot in contact >= 99.1 % of the task,
-4.9x real time (beside a campaign; 6.6x on a quiet machine with the earlier law). Only the task is given: everything else is the defaults.
+4.9x real time (beside a campaign; 6.6x on a quiet machine with the earlier law). Only
+the task is given: everything else is the defaults.
 """
 
 import argparse
