@@ -382,3 +382,23 @@ def test_shared_frames_kernel_matches_numpy(rng):
         along = np.sum((p - targets) * (geo.t @ np.array([[c, -s], [s, c]]).T), axis=1)
         slide = lk.shared_slide(along, 0.03)
         _close(ref[4], slide * (geo.t @ np.array([[c, -s], [s, c]]).T))
+
+
+@pytest.mark.parametrize("scale", [0.1, 10.0])  # the caps idle, then binding
+def test_twist_feedforward_kernel_matches_numpy(rng, scale):
+    from drake_push.systems.robot_controller import twist_feedforward, twist_feedforward_reference
+
+    for n in (2, 3, 4):
+        angle = rng.uniform(0, 2 * np.pi, n)
+        n_W = np.stack([np.cos(angle), np.sin(angle)], 1)
+        t_W = np.stack([-n_W[:, 1], n_W[:, 0]], 1)
+        task = rng.normal(0, 0.05, 3)
+        twist = task + scale * rng.normal(0, 0.01, 3)
+        args = (task, twist, rng.normal(0, 0.3, (n, 2)), n_W, t_W, rng.normal(0.5, 0.5, n))
+        np.testing.assert_allclose(
+            twist_feedforward(*args), twist_feedforward_reference(*args), rtol=0, atol=1e-12
+        )
+    none = (task, twist, args[2], n_W, t_W, np.zeros(n))  # no force: the normal part only
+    np.testing.assert_allclose(
+        twist_feedforward(*none), twist_feedforward_reference(*none), rtol=0, atol=1e-12
+    )

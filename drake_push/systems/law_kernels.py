@@ -284,3 +284,33 @@ def shared_frames_reference(p, pose, p_BR, n_B, t_B, shared_max):
         shared,
         np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0]),
     )
+
+
+@kernel
+def twist_feedforward_kernel(task_velocity, twist, r_W, n_W, t_W, f_n, max_speed, max_rate):
+    """:func:`~drake_push.systems.robot_controller.twist_feedforward`'s contact velocities
+    (n, 2) [m/s] in one pass (the same operations in the same order)."""
+    n = r_W.shape[0]
+    d0 = twist[0] - task_velocity[0]
+    d1 = twist[1] - task_velocity[1]
+    d2 = twist[2] - task_velocity[2]
+    speed = np.hypot(d0, d1)
+    if speed > max_speed:
+        d0 *= max_speed / speed
+        d1 *= max_speed / speed
+    d2 = min(max(d2, -max_rate), max_rate)
+    top = 0.0
+    for i in range(n):
+        top = max(top, max(f_n[i], 0.0))
+    out = np.empty((n, 2))
+    for i in range(n):
+        share = max(f_n[i], 0.0) / top if top > 0.0 else 0.0
+        dx = d0 + d2 * -r_W[i, 1]
+        dy = d1 + d2 * r_W[i, 0]
+        along_n = dx * n_W[i, 0] + dy * n_W[i, 1]
+        along_t = dx * t_W[i, 0] + dy * t_W[i, 1]
+        vx = task_velocity[0] + task_velocity[2] * -r_W[i, 1]
+        vy = task_velocity[1] + task_velocity[2] * r_W[i, 0]
+        out[i, 0] = vx + along_n * n_W[i, 0] + share * along_t * t_W[i, 0]
+        out[i, 1] = vy + along_n * n_W[i, 1] + share * along_t * t_W[i, 1]
+    return out

@@ -25,6 +25,7 @@ from drake_push.systems.law_kernels import (
     separate_and_saturate_kernel,
     shared_frames_kernel,
     twist_contact_kernel,
+    twist_feedforward_kernel,
 )
 
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
@@ -161,7 +162,26 @@ def twist_feedforward(
     the preload would only slide off its place. ``dV``'s linear part is capped at
     ``max_speed`` [m/s] (its direction kept) and its rate at ``max_rate`` [rad/s]: a
     larger correction is one the grasp could not make (docs/closed_loop.md has the
-    measurements)."""
+    measurements). Compiled: :func:`~drake_push.systems.law_kernels.twist_feedforward_kernel`
+    (:func:`twist_feedforward_reference` is the numpy the tests hold it to)."""
+    return twist_feedforward_kernel(
+        *_floats(task_velocity, twist, r_W, n_W, t_W, normal_forces),
+        float(max_speed),
+        float(max_rate),
+    )
+
+
+def twist_feedforward_reference(
+    task_velocity,
+    twist,
+    r_W,
+    n_W,
+    t_W,
+    normal_forces,
+    max_speed: float = TWIST_CORRECTION_SPEED,
+    max_rate: float = TWIST_CORRECTION_RATE,
+) -> np.ndarray:
+    """:func:`twist_feedforward` in numpy (the kernel's reference)."""
     v_t = contact_velocities(task_velocity, r_W)
     d = np.asarray(twist, float) - np.asarray(task_velocity, float)
     speed = np.hypot(d[0], d[1])
