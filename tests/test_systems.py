@@ -444,10 +444,48 @@ def test_with_noisy_poses_one_tick_off_the_ray_keeps_a_robot_at_its_contact(elli
     blip = [0.0] * 10 + [0.015] + [0.0] * 5
     assert run(0.0, blip)[10] > 1e-3  # backed out on the noisy tick
     assert np.all(run(0.2, blip) <= 1e-12)
-    held = run(0.2, [0.0] * 10 + [0.015] * 40)
+    # at its contact, it leaves the gate only once the low-pass passes RAY_GATE_EXIT (2 cm)
+    assert np.all(run(0.2, [0.0] * 10 + [0.015] * 60) <= 1e-12)
+    held = run(0.2, [0.0] * 10 + [0.025] * 60)
     a = (1 / 128) / 0.2
-    k = int(np.ceil(np.log(3.0) / -np.log(1 - a)))  # 15 (1 - (1 - a)^k) > 10 mm
+    k = int(np.ceil(np.log(5.0) / -np.log(1 - a)))  # 25 (1 - (1 - a)^k) > 20 mm
     assert np.all(held[: 10 + k - 1] <= 1e-12) and np.all(held[10 + k + 1 :] > 1e-3)
+
+
+def test_with_noisy_poses_a_robot_reaches_its_contact_inside_the_entry_gate(ellipse):
+    """The gate's hysteresis (gate_contacts): a robot that starts its push 15 mm off its
+    ray (between RAY_GATE and RAY_GATE_EXIT) is not at its contact, and the position term
+    keeps its outward part (the funnel's standoff); once it has been within 1 cm, 15 mm
+    keeps it at its contact."""
+    from drake_push.systems.robot_controller import gate_contacts
+
+    np.testing.assert_array_equal(
+        gate_contacts([False, False, True, True], [0.009, 0.015, 0.015, 0.021]),
+        [True, False, True, False],
+    )
+    from drake_push.systems.robot_controller import PHASE_PUSH as PUSH
+
+    contacts = ellipse.contact(THETA, 0.05)
+    _, rc = _robot_controller(ellipse, gate_filter=0.2)
+    ctx = rc.CreateDefaultContext()
+    rc.get_estimated_pose_input_port().FixValue(ctx, np.zeros(3))
+    rc.get_desired_velocity_input_port().FixValue(ctx, np.zeros(3))
+    rc.get_robot_velocities_input_port().FixValue(ctx, np.zeros(6))
+    rc.get_contact_forces_input_port().FixValue(ctx, np.zeros(6))
+    rc.get_phase_input_port().FixValue(ctx, [PUSH])
+
+    def outward(offset):
+        p = contacts.p_BR - 0.002 * contacts.n
+        p[0] += offset * contacts.t[0]
+        rc.get_robot_positions_input_port().FixValue(ctx, p.ravel())
+        _discrete_step(rc, ctx)
+        return rc.get_velocity_commands_output_port().Eval(ctx).reshape(3, 2)[0] @ contacts.n[0]
+
+    assert outward(0.015) > 1e-3  # not yet at its contact: backed out along its ray
+    for _ in range(200):  # the low-pass settles at 5 mm: at its contact
+        outward(0.005)
+    assert outward(0.005) <= 1e-12
+    assert all(outward(0.015) <= 1e-12 for _ in range(60))
 
 
 def test_phase_supervisor_starts_the_task_once_all_robots_are_in_place(ellipse):

@@ -33,6 +33,10 @@ SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this
 RAY_GATE = 0.01  # a pushing robot within this of its normal ray is at its contact [m]
 # with noisy poses the gate reads its distance from the ray low-passed over this [s]
 GATE_FILTER = 0.2
+# ... and a robot at its contact leaves it only past this distance (a hysteresis: the mismatched
+# plant slides robots 10-15 mm along the object, and the noise took them in and out of the
+# 1 cm gate; paper_polynomial_3_poor_sensing, docs/sensing.md) [m]
+RAY_GATE_EXIT = 0.02
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
@@ -105,6 +109,15 @@ def gate_distances(filtered, off_ray, dt: float, tau: float) -> np.ndarray:
     ``filtered`` (none yet) starts at ``off_ray``."""
     filtered = np.where(np.isfinite(filtered), filtered, off_ray)
     return filtered + min(1.0, dt / tau) * (np.asarray(off_ray) - filtered)
+
+
+def gate_contacts(at_contact, filtered) -> np.ndarray:
+    """The ray gate with noisy poses, a hysteresis on the low-passed distance ``filtered``
+    from each robot's ray [m] (:func:`gate_distances`): a robot that was at its contact
+    (``at_contact``) stays there while ``filtered < RAY_GATE_EXIT``, one that was not gets
+    there once ``filtered < RAY_GATE``."""
+    filtered = np.asarray(filtered)
+    return np.where(at_contact, filtered < RAY_GATE_EXIT, filtered < RAY_GATE)
 
 
 def desired_headings(contact_velocities, n_W, twist: bool = False) -> np.ndarray:
@@ -582,6 +595,8 @@ class RobotController(LeafSystem):
         self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
         # gate_filter > 0: each robot's low-passed distance from its ray (NaN: restart) [m]
         self._gate_state = self.DeclareDiscreteState(np.full(n, np.nan))
+        # ... and whether each robot was at its contact on the last tick (gate_contacts) [0/1]
+        self._at_contact_state = self.DeclareDiscreteState(np.zeros(n))
         # places "rolling": [the plan's angles they roll from (n), the rolled angles (n),
         # the directions the robots headed along relative to the object, as of the last
         # tick that had one (n, NaN: none)] [rad] (roll_update, place_directions)
@@ -994,6 +1009,7 @@ class RobotController(LeafSystem):
                 discrete_state.set_value(self._roll_state, self._unrolled())
                 discrete_state.set_value(self._places_state, angles)
                 discrete_state.set_value(self._gate_state, np.full(self._n, np.nan))
+                discrete_state.set_value(self._at_contact_state, np.zeros(self._n))
                 return
             discrete_state.set_value(self._move_state, np.full(3 * self._n + 1, np.nan))
             discrete_state.set_value(self._in_use_state, angles)
@@ -1020,11 +1036,14 @@ class RobotController(LeafSystem):
         g = self._geometry(positions, pose, phase >= PHASE_PUSH, velocity, rolled)
         if self._gate_filter > 0:  # noisy poses: the gate on the low-passed distance
             filtered = context.get_discrete_state(self._gate_state).get_value()
-            if phase < PHASE_PUSH:
-                filtered = np.full(self._n, np.nan)  # each push starts afresh
+            at_contact = context.get_discrete_state(self._at_contact_state).get_value() > 0.5
+            if phase < PHASE_PUSH:  # each push starts afresh
+                filtered, at_contact = np.full(self._n, np.nan), np.zeros(self._n, bool)
             filtered = gate_distances(filtered, g.off_ray, self._period, self._gate_filter)
+            near = gate_contacts(at_contact, filtered)
             discrete_state.set_value(self._gate_state, filtered)
-            g = g._replace(near=filtered < RAY_GATE)
+            discrete_state.set_value(self._at_contact_state, near.astype(float))
+            g = g._replace(near=near)
         forces = self._forces.Eval(context)
         keep = None
         if self._keep_rate > 0:
