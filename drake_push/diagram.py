@@ -61,14 +61,19 @@ from drake_push.model.shape_factory import make_shape
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface, switch_times
 from drake_push.planning.replan import Replanner
-from drake_push.scenario import Scenario, approach_tolerance, max_wheel_speed
+from drake_push.scenario import (
+    Scenario,
+    allocator_weight,
+    approach_tolerance,
+    max_wheel_speed,
+)
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.sim.wheels import WheelDrive
 from drake_push.systems.allocator import ContactForceAllocator
 from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import FeedbackLinearization, WheelOdometry
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
-from drake_push.systems.gains import derive_gains
+from drake_push.systems.gains import allocation_weight, derive_gains
 from drake_push.systems.robot_controller import GATE_FILTER, RobotController
 from drake_push.systems.robot_loss import ActuatorFailure
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
@@ -317,6 +322,9 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             if follow or _rolls(a)
             else None,
             theta=a.theta,
+            weight=allocation_weight(gains.damping, a.shape.max_radius)
+            if allocator_weight(scenario) == "motion"
+            else None,
         ),
     )
     a.connect(

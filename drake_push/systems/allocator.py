@@ -245,7 +245,11 @@ class ContactForceAllocator(LeafSystem):
     ``wrench_residual`` is ``F_od - G F_c`` (B) of the last solve. A failed solve keeps
     the previous ``Lambda`` and increments ``allocator_failures``. With
     ``min_normal_force`` > 0 every ``lambda`` is bounded below so that each robot keeps
-    at least that normal force (a contact preload; the paper's bound is 0).
+    at least that normal force (a contact preload; the paper's bound is 0). With
+    ``weight`` ``W`` (3 x 3) the residual is measured as ``W (F_od - G F_c)``: the QP is
+    solved for ``W F_od`` and ``W G`` (``controller.allocator_weight``,
+    :func:`~drake_push.systems.gains.allocation_weight`); ``wrench_residual`` stays
+    unweighted.
 
     Contacts that change (``contacts_model = (shape, robot_radius, mu)`` given): the
     contacts come from the ``contact_angles`` input (NaN: a lost robot) and the optional
@@ -267,12 +271,16 @@ class ContactForceAllocator(LeafSystem):
         min_normal_force: float = 0.0,
         contacts_model=None,
         theta=None,
+        weight=None,
     ):
         super().__init__()
         self._G, self._Fhat = np.asarray(G), np.asarray(Fhat)
+        self._W = None if weight is None else np.asarray(weight, dtype=float)
+        if self._W is not None and self._W.shape != (3, 3):
+            raise ValueError(f"weight must be 3 x 3, got {self._W.shape}")
         # both cone edges of a robot at lambda_min give a normal force 2 lambda_min cos(alpha)
         lower = min_normal_force / (2.0 * float(self._Fhat[1, 0]))
-        self.qp = AllocationQP(self._G @ self._Fhat, rho, solver, lower_bound=lower)
+        self.qp = AllocationQP(self._weighted(self._G @ self._Fhat), rho, solver, lower_bound=lower)
         self._qp_args = (rho, solver, lower)
         self._contacts_model = contacts_model
         self._contacts_key = None if theta is None else np.asarray(theta, dtype=float).tobytes()
@@ -296,6 +304,10 @@ class ContactForceAllocator(LeafSystem):
         self._failures_output = self.DeclareStateOutputPort(
             "allocator_failures", self._failures_state
         )
+
+    def _weighted(self, M: np.ndarray) -> np.ndarray:
+        """``W M`` (``M`` itself without a weight)."""
+        return M if self._W is None else self._W @ M
 
     def get_desired_body_wrench_input_port(self):
         return self._input
@@ -338,11 +350,11 @@ class ContactForceAllocator(LeafSystem):
             self._G = np.zeros((3, 2 * n))
             self._G[:, self._columns] = G
         if same_robots:
-            self.qp.update_matrix(G @ Fhat)  # new places
+            self.qp.update_matrix(self._weighted(G @ Fhat))  # new places
         else:
             rho, solver, lower = self._qp_args
             Fhat = friction_cone_matrix(mu, len(working))
-            self.qp = AllocationQP(G @ Fhat, rho, solver, lower_bound=lower)
+            self.qp = AllocationQP(self._weighted(G @ Fhat), rho, solver, lower_bound=lower)
         self._contacts_key = key
 
     def get_wrench_residual_output_port(self):
@@ -356,7 +368,7 @@ class ContactForceAllocator(LeafSystem):
             self._use_contacts(context)
         F_od = self._input.Eval(context)
         finite = bool(np.all(np.isfinite(F_od)))
-        lam, ok, _ = self.qp.solve(F_od) if finite else (None, False, "nan")
+        lam, ok, _ = self.qp.solve(self._weighted(F_od)) if finite else (None, False, "nan")
         if ok and len(lam) < self._Fhat.shape[1]:  # lost robots: Lambda = 0
             full = np.zeros(self._Fhat.shape[1])
             full[self._columns] = lam

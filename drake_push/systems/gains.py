@@ -55,6 +55,26 @@ def team_damping(p_BC: np.ndarray, kv: float) -> np.ndarray:
     return D / kv
 
 
+def allocation_weight(D: np.ndarray, reach: float) -> np.ndarray:
+    """The allocation QP's residual weight ``W = diag(1, 1, w_theta)`` for residuals
+    measured in the object's motion (``controller.allocator_weight: motion``):
+
+        w_theta = reach D_xx / D_theta,    D_theta = 1 / (D^-1)_theta,theta.
+
+    A torque residual ``tau`` that the robots do not apply leaves the object turning
+    off the commanded twist by ``tau / D_theta``, ``D_theta`` the team's rotational
+    damping with the object free to translate (the Schur complement of ``D``'s
+    translational block, :func:`team_damping`), and a force residual ``f`` leaves it
+    translating off by about ``f / D_xx`` (``D_xx = n / K_VR``). Counting the turn at the
+    object's far end, ``reach`` [m] (the largest distance of the outline from the
+    centroid, as the planner's orientation weight ``q_position a^2``), a torque residual
+    weighs ``w_theta`` times a force residual. The paper's QP (``wrench``, ``W = I``)
+    weighs N m like N: for a 2-robot grasp of the 0.25 x 0.1 m ellipse ``w_theta`` is
+    about 14, for the paper's 0.5 x 0.2 m one 4-7."""
+    D = np.asarray(D, dtype=float)
+    return np.diag([1.0, 1.0, reach * D[0, 0] * np.linalg.inv(D)[2, 2]])
+
+
 @dataclass(frozen=True)
 class ControllerGains:
     """The gains one closed loop uses (all derived from the scenario)."""
