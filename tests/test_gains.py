@@ -194,3 +194,36 @@ def test_contact_keeper_restores_the_preload_on_an_object_outrunning_its_plan(el
     # the robots the object runs into keep their (larger) force, untouched by the keeper
     np.testing.assert_allclose(pressing[50.0][:2], pressing[0.0][:2], atol=1e-12)
     assert np.all(pressing[0.0][:2] > 0.3)
+
+
+def test_allocation_weight_is_the_turn_a_torque_residual_leaves_at_the_far_end(rng):
+    """w_theta = reach D_xx / D_theta with D_theta the Schur complement of D's
+    translational block (the team's rotational damping with the object free to
+    translate): against an independent computation, and on its meaning, the damper
+    model V = D^-1 w (the turn rate a pure torque leaves is tau / D_theta)."""
+    from drake_push.systems.gains import allocation_weight
+
+    p = rng.uniform(-0.3, 0.3, (3, 2))
+    D = team_damping(p, 0.02)
+    Dff, Dft, Dtt = D[:2, :2], D[:2, 2], D[2, 2]
+    schur = Dtt - Dft @ np.linalg.solve(Dff, Dft)
+    W = allocation_weight(D, 0.5)
+    np.testing.assert_allclose(W, np.diag([1.0, 1.0, 0.5 * D[0, 0] / schur]), rtol=1e-12)
+    np.testing.assert_allclose(D[0, 0], 3 / 0.02)  # n / K_VR for any contacts
+    tau = 0.3
+    np.testing.assert_allclose(np.linalg.solve(D, [0.0, 0.0, tau])[2], tau / schur, rtol=1e-12)
+    # a symmetric grasp (contacts at +-p): D is block diagonal, D_theta = sum |p|^2 / K_VR
+    q = np.array([[0.2, 0.1], [-0.2, -0.1]])
+    Ds = team_damping(q, 0.02)
+    np.testing.assert_allclose(
+        allocation_weight(Ds, 0.25)[2, 2], 0.25 * 2 / np.sum(q**2), rtol=1e-12
+    )
+
+
+def test_allocator_weight_resolves_per_drive():
+    from drake_push.scenario import allocator_weight
+
+    s = load_scenario("paper_bspline_3")
+    assert allocator_weight(s) == "motion"
+    assert allocator_weight(load_scenario("paper_bspline_3_differential")) == "wrench"
+    assert allocator_weight(replace(s, controller={"allocator_weight": "wrench"})) == "wrench"

@@ -47,6 +47,7 @@ def test_wrong_type_is_named():
         ("optimizer", {"gap_constraint": "none"}, "optimizer.gap_constraint"),
         ("controller", {"differential_law": "magic"}, "controller.differential_law"),
         ("controller", {"robot_feedforward": "model"}, "controller.robot_feedforward"),
+        ("controller", {"allocator_weight": "torque"}, "controller.allocator_weight"),
         (
             "controller",
             {"differential_approach_tolerance": 0.0},

@@ -526,3 +526,44 @@ def test_a_run_ends_its_settle_time_after_the_task_and_gives_up_on_a_long_approa
     assert run_end(12.5, 20.0, 40.0, 30.0, 1.0) == 53.5
     with pytest.raises(SimulationError, match="within 30"):
         run_end(np.inf, 30.5, 40.0, 30.0, 1.0)
+
+
+def test_weighted_allocator_is_the_weighted_least_squares_optimum(allocation, rng):
+    """With a residual weight W the allocator's Lambda minimises |W (F_od - G Fhat
+    Lambda)|^2 + rho |Lambda|^2 over Lambda >= 0 (against scipy's nnls on the weighted
+    stacked system); its wrench_residual is the unweighted F_od - G F_c; without a
+    weight it is the paper's QP."""
+    G, Fhat = allocation
+    rho, m = 1e-6, Fhat.shape[1]
+    W = np.diag([1.0, 1.0, 12.0])
+    weighted = ContactForceAllocator(G, Fhat, period=1 / 128, rho=rho, solver="nnls", weight=W)
+    plain = ContactForceAllocator(G, Fhat, period=1 / 128, rho=rho, solver="nnls")
+    stacked = np.vstack([W @ G @ Fhat, np.sqrt(rho) * np.eye(m)])
+    moved = 0.0
+    for _ in range(20):
+        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
+        lams = []
+        for system in (weighted, plain):
+            ctx = system.CreateDefaultContext()
+            system.get_desired_body_wrench_input_port().FixValue(ctx, F_od)
+            _discrete_step(system, ctx)
+            lam = system.get_cone_coefficients_output_port().Eval(ctx)
+            np.testing.assert_allclose(
+                system.get_wrench_residual_output_port().Eval(ctx),
+                F_od - G @ Fhat @ lam,
+                atol=1e-12,
+            )
+            lams.append(lam)
+        ref, _ = nnls(stacked, np.concatenate([W @ F_od, np.zeros(m)]))
+        np.testing.assert_allclose(W @ G @ Fhat @ lams[0], W @ G @ Fhat @ ref, atol=1e-8)
+        plain_ref, _ = nnls(
+            np.vstack([G @ Fhat, np.sqrt(rho) * np.eye(m)]), np.concatenate([F_od, np.zeros(m)])
+        )
+        np.testing.assert_allclose(G @ Fhat @ lams[1], G @ Fhat @ plain_ref, atol=1e-8)
+        # the weight trades force residual for torque residual: never a worse torque
+        r_w, r_p = F_od - G @ Fhat @ lams[0], F_od - G @ Fhat @ lams[1]
+        assert abs(r_w[2]) <= abs(r_p[2]) + 1e-9
+        moved = max(moved, abs(abs(r_p[2]) - abs(r_w[2])))
+    assert moved > 1e-3  # the weight acts on these wrenches
+    with pytest.raises(ValueError, match="weight must be 3 x 3"):
+        ContactForceAllocator(G, Fhat, period=1 / 128, rho=rho, weight=np.eye(2))
