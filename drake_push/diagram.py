@@ -63,7 +63,6 @@ from drake_push.planning.problem import nominal_limit_surface, switch_times
 from drake_push.planning.replan import Replanner
 from drake_push.scenario import (
     Scenario,
-    allocator_weight,
     approach_tolerance,
     max_wheel_speed,
 )
@@ -323,7 +322,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             else None,
             theta=a.theta,
             weight=allocation_weight(gains.damping, a.shape.max_radius)
-            if allocator_weight(scenario) == "motion"
+            if c.allocator_weight == "motion"
             else None,
         ),
     )

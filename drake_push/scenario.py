@@ -176,10 +176,11 @@ class ControllerConfig:
     allocator_solver: str = "nnls"
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
     # what the allocation QP's residual is measured in (systems/gains.py,
-    # allocation_weight): motion (the object's twist error the residual leaves, D^-1 r,
-    # its turn taken at the object's far end) | wrench (the paper's eq. 13: the wrench
-    # error itself); null = the drive's default (motion holonomic, wrench differential)
-    allocator_weight: str | None = None
+    # allocation_weight): wrench (the paper's eq. 13: the wrench error itself) | motion
+    # (the object's turn a torque residual leaves, at its far end, against the
+    # translation a force residual leaves; rescues torque-poor 2-robot grasps, costs
+    # contact under noisy poses: docs/closed_loop.md)
+    allocator_weight: str = "wrench"
     preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
     min_preload: float = 0.1  # ... and at least this, 5x the 0.02 N "in contact" threshold [N]
     kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
@@ -717,8 +718,7 @@ def validate(s: Scenario) -> None:
     _positive("controller.allocator_regularisation", c.allocator_regularisation, "")
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
     _choice("controller.robot_feedforward", c.robot_feedforward, ROBOT_FEEDFORWARDS)
-    if c.allocator_weight is not None:
-        _choice("controller.allocator_weight", c.allocator_weight, ALLOCATOR_WEIGHTS)
+    _choice("controller.allocator_weight", c.allocator_weight, ALLOCATOR_WEIGHTS)
     _choice("controller.differential_law", c.differential_law, DIFFERENTIAL_LAWS)
     _choice("controller.differential_places", c.differential_places, DIFFERENTIAL_PLACES)
     _positive("controller.differential_approach_tolerance", c.differential_approach_tolerance, "m")
@@ -772,15 +772,6 @@ def approach_tolerance(s: Scenario) -> float:
     if s.robots.drive == "differential":
         return c.differential_approach_tolerance
     return c.approach_tolerance
-
-
-def allocator_weight(s: Scenario) -> str:
-    """``controller.allocator_weight``, or the drive's default when null: ``motion`` for
-    holonomic robots, ``wrench`` (the paper's QP) for differential ones (their campaigns
-    were measured with it; docs/closed_loop.md)."""
-    if s.controller.allocator_weight is not None:
-        return s.controller.allocator_weight
-    return "wrench" if s.robots.drive == "differential" else "motion"
 
 
 def contact_preload(s: Scenario) -> float:

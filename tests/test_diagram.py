@@ -158,3 +158,25 @@ def test_simulate_cli_writes_metrics_and_plots(tmp_path, capsys):
         assert (out / name).is_file()
     assert main(["simulate", str(path), "--contacts", "4.75,4.65,3.0", "--quiet"]) == 2
     assert "overlap" in capsys.readouterr().err
+
+
+def test_the_motion_weighted_allocator_holds_a_torque_poor_grasps_orientation():
+    """small_bspline_2 (half-size object, both normals within 3.5 mm of the centre), the
+    first 10 s of the task: with the allocator's residual measured in the object's
+    motion (controller.allocator_weight: motion) the object turns at most 0.073 rad
+    off its plan and the tip robot stays in contact (2.8 % out), as measured on this
+    project's machine; with the paper's QP it turns 0.27 rad away and the tip robot is
+    out of contact 70 % of the time (docs/closed_loop.md)."""
+    turned, out = {}, {}
+    for weight in ("motion", "wrench"):
+        scenario = replace(load_scenario("small_bspline_2"), controller={"allocator_weight": weight})
+        sim = PushingSimulation(scenario, resolve_contacts(scenario, "optimal"))
+        start = _start(sim)
+        sim.advance_to(start + 10.0)
+        result = sim.result()
+        task = result.logs["time"] >= start
+        error = result.logs["true_pose"][task, 2] - result.logs["desired_pose"][task, 2]
+        turned[weight] = np.max(np.abs(error))
+        out[weight] = max(result.metrics["out_of_contact_fraction"])
+    assert turned["motion"] < 0.12 and out["motion"] < 0.05
+    assert turned["wrench"] > 2 * turned["motion"]

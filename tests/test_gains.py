@@ -218,12 +218,3 @@ def test_allocation_weight_is_the_turn_a_torque_residual_leaves_at_the_far_end(r
     np.testing.assert_allclose(
         allocation_weight(Ds, 0.25)[2, 2], 0.25 * 2 / np.sum(q**2), rtol=1e-12
     )
-
-
-def test_allocator_weight_resolves_per_drive():
-    from drake_push.scenario import allocator_weight
-
-    s = load_scenario("paper_bspline_3")
-    assert allocator_weight(s) == "motion"
-    assert allocator_weight(load_scenario("paper_bspline_3_differential")) == "wrench"
-    assert allocator_weight(replace(s, controller={"allocator_weight": "wrench"})) == "wrench"
