@@ -169,7 +169,9 @@ def test_the_motion_weighted_allocator_holds_a_torque_poor_grasps_orientation():
     out of contact 70 % of the time (docs/closed_loop.md)."""
     turned, out = {}, {}
     for weight in ("motion", "wrench"):
-        scenario = replace(load_scenario("small_bspline_2"), controller={"allocator_weight": weight})
+        scenario = replace(
+            load_scenario("small_bspline_2"), controller={"allocator_weight": weight}
+        )
         sim = PushingSimulation(scenario, resolve_contacts(scenario, "optimal"))
         start = _start(sim)
         sim.advance_to(start + 10.0)
