@@ -61,11 +61,7 @@ from drake_push.model.shape_factory import make_shape
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface, switch_times
 from drake_push.planning.replan import Replanner
-from drake_push.scenario import (
-    Scenario,
-    approach_tolerance,
-    max_wheel_speed,
-)
+from drake_push.scenario import Scenario, approach_tolerance, max_wheel_speed
 from drake_push.sim.plant import PlantHandles, add_pushing_plant
 from drake_push.sim.wheels import WheelDrive
 from drake_push.systems.allocator import ContactForceAllocator

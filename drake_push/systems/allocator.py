@@ -248,8 +248,8 @@ class ContactForceAllocator(LeafSystem):
     at least that normal force (a contact preload; the paper's bound is 0). With
     ``weight`` ``W`` (3 x 3) the residual is measured as ``W (F_od - G F_c)``: the QP is
     solved for ``W F_od`` and ``W G`` (``controller.allocator_weight``,
-    :func:`~drake_push.systems.gains.allocation_weight`); ``wrench_residual`` stays
-    unweighted.
+    :func:`~drake_push.systems.gains.allocation_weight`, from the plan's contacts; kept
+    when the contacts change); ``wrench_residual`` stays unweighted.
 
     Contacts that change (``contacts_model = (shape, robot_radius, mu)`` given): the
     contacts come from the ``contact_angles`` input (NaN: a lost robot) and the optional

@@ -370,7 +370,10 @@ class RobotController(LeafSystem):
     estimate's noise at a place far from the centre (0.02 rad is 1 cm at 0.5 m) would
     otherwise take a robot at its contact for one off it, and the position term would
     back it out, tick after tick; a robot that has really slid off its place still leaves
-    the gate within a fraction of a second.
+    the gate within a fraction of a second. With the filter the gate has a hysteresis
+    (:func:`gate_contacts`): a robot at its contact leaves it only once that distance
+    passes ``RAY_GATE_EXIT`` (2 cm), since a mismatched plant slides robots 10-15 mm along
+    the object and the noise then took them in and out of the 1 cm gate.
 
     Contact that holds (the *contact keeper*, ``keep_rate`` > 0): each robot knows the
     force its own actuator applies, ``f^act_i = k_d (u_i - v_i)`` from its command and
