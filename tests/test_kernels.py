@@ -386,7 +386,17 @@ def test_shared_frames_kernel_matches_numpy(rng):
 
 @pytest.mark.parametrize("scale", [0.1, 10.0])  # the caps idle, then binding
 def test_twist_feedforward_kernel_matches_numpy(rng, scale):
-    from drake_push.systems.robot_controller import twist_feedforward, twist_feedforward_reference
+    from drake_push.systems import law_kernels as lk
+    from drake_push.systems.robot_controller import (
+        TWIST_CORRECTION_RATE,
+        TWIST_CORRECTION_SPEED,
+        twist_feedforward,
+    )
+
+    caps = (TWIST_CORRECTION_SPEED, TWIST_CORRECTION_RATE)
+
+    def twist_feedforward_reference(*args):
+        return lk.twist_feedforward_reference(*args, *caps)
 
     for n in (2, 3, 4):
         angle = rng.uniform(0, 2 * np.pi, n)

@@ -314,3 +314,22 @@ def twist_feedforward_kernel(task_velocity, twist, r_W, n_W, t_W, f_n, max_speed
         out[i, 0] = vx + along_n * n_W[i, 0] + share * along_t * t_W[i, 0]
         out[i, 1] = vy + along_n * n_W[i, 1] + share * along_t * t_W[i, 1]
     return out
+
+
+def twist_feedforward_reference(task_velocity, twist, r_W, n_W, t_W, f_n, max_speed, max_rate):
+    """:func:`twist_feedforward_kernel` in numpy (its reference)."""
+    task_velocity = np.asarray(task_velocity, float)
+    J_r = np.stack([-r_W[:, 1], r_W[:, 0]], axis=1)  # omega x r_i per unit rate
+    v_t = task_velocity[:2] + task_velocity[2] * J_r
+    d = np.asarray(twist, float) - task_velocity
+    speed = np.hypot(d[0], d[1])
+    if speed > max_speed:
+        d[:2] *= max_speed / speed
+    d[2] = min(max(d[2], -max_rate), max_rate)
+    dv = d[:2] + d[2] * J_r
+    f = np.maximum(np.asarray(f_n, dtype=float), 0.0)
+    top = f.max() if f.size else 0.0
+    share = f / top if top > 0.0 else np.zeros_like(f)
+    along_n = np.sum(dv * n_W, axis=1)
+    along_t = np.sum(dv * t_W, axis=1)
+    return v_t + along_n[:, None] * n_W + (share * along_t)[:, None] * t_W

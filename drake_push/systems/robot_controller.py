@@ -176,38 +176,13 @@ def twist_feedforward(
     ``max_speed`` [m/s] (its direction kept) and its rate at ``max_rate`` [rad/s]: a
     larger correction is one the grasp could not make (docs/closed_loop.md has the
     measurements). Compiled: :func:`~drake_push.systems.law_kernels.twist_feedforward_kernel`
-    (:func:`twist_feedforward_reference` is the numpy the tests hold it to)."""
+    (:func:`~drake_push.systems.law_kernels.twist_feedforward_reference` is the numpy
+    the tests hold it to)."""
     return twist_feedforward_kernel(
         *_floats(task_velocity, twist, r_W, n_W, t_W, normal_forces),
         float(max_speed),
         float(max_rate),
     )
-
-
-def twist_feedforward_reference(
-    task_velocity,
-    twist,
-    r_W,
-    n_W,
-    t_W,
-    normal_forces,
-    max_speed: float = TWIST_CORRECTION_SPEED,
-    max_rate: float = TWIST_CORRECTION_RATE,
-) -> np.ndarray:
-    """:func:`twist_feedforward` in numpy (the kernel's reference)."""
-    v_t = contact_velocities(task_velocity, r_W)
-    d = np.asarray(twist, float) - np.asarray(task_velocity, float)
-    speed = np.hypot(d[0], d[1])
-    if speed > max_speed:
-        d[:2] *= max_speed / speed
-    d[2] = min(max(d[2], -max_rate), max_rate)
-    dv = contact_velocities(d, r_W)
-    f = np.maximum(np.asarray(normal_forces, dtype=float), 0.0)
-    top = f.max() if f.size else 0.0
-    share = f / top if top > 0.0 else np.zeros_like(f)
-    along_n = np.sum(dv * n_W, axis=1)
-    along_t = np.sum(dv * t_W, axis=1)
-    return v_t + along_n[:, None] * n_W + (share * along_t)[:, None] * t_W
 
 
 def motion_angles(velocity, R_o, p_BR, t_B, z_B) -> np.ndarray:
