@@ -5,7 +5,9 @@ import pytest
 
 from drake_push import jit
 from drake_push.model.limit_surface import LimitSurface
+from drake_push.systems import law_kernels as lk
 from drake_push.systems.estimator import filter_step, filter_step_reference
+from drake_push.systems.robot_controller import KEEP_MAX_SPEED, actuator_forces, keep_update
 from drake_push.systems.wrench_controller import body_wrench, desired_body_wrench
 
 
@@ -412,3 +414,90 @@ def test_twist_feedforward_kernel_matches_numpy(rng, scale):
     np.testing.assert_allclose(
         twist_feedforward(*none), twist_feedforward_reference(*none), rtol=0, atol=1e-12
     )
+
+
+def test_commanded_twist_and_plan_frames_match_numpy(rng):
+    for _ in range(50):
+        velocity, desired, pose = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        desired[2] = pose[2] + rng.uniform(-9, 9)  # errors past +-pi wrap
+        gains = rng.uniform(0, 2, size=3)
+        args = (velocity, desired, pose, gains)
+        ref = lk.commanded_twist_reference(*args)
+        for got in _both(lk.commanded_twist_kernel, lk.commanded_twist_reference, *args)[:2]:
+            _close(got, ref)
+        n = int(rng.integers(1, 5))
+        frames = (rng.normal(size=(n, 2)), pose, *rng.normal(size=(3, n, 2)))
+        ref = lk.plan_frames_reference(*frames)
+        for got in _both(lk.plan_frames_kernel, lk.plan_frames_reference, *frames)[:2]:
+            for a, b in zip(got, ref, strict=True):
+                _close(a, b)
+    # the wrap: an error of exactly -pi is taken as +pi, as wrap_angle does
+    got = lk.commanded_twist_kernel(np.zeros(3), np.array([0, 0, -np.pi]), np.zeros(3), np.ones(3))
+    assert got[2] == np.pi
+
+
+@pytest.mark.parametrize("feedforward", ["task", "twist"])
+def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward):
+    """Law "centre" (holonomic robots) through its kernels against the class's own numpy
+    path (``RobotController.numpy_reference``), on random robots near and off their
+    places, with and without the keeper, before and during the push; robots packed close
+    enough to be pushed apart and commands fast enough to saturate."""
+    from drake_push.model.shapes import Ellipse
+    from drake_push.systems.robot_controller import PHASE_APPROACH, PHASE_PUSH, RobotController
+
+    shape = Ellipse(0.5, 0.2)
+    for trial in range(40):
+        n = int(rng.integers(1, 5))
+        theta = np.sort(rng.uniform(0, 2 * np.pi, n))
+        contacts = shape.contact(theta, 0.05)
+        kw = dict(
+            period=1 / 128,
+            kp=0.5,
+            kv=0.02,
+            max_speed=float(rng.choice([0.05, 10.0])),
+            standoff=0.1,
+            separation=0.01,
+            keep_rate=float(rng.choice([0.0, 2.0])),
+            keep_force=0.1,
+            feedforward=feedforward,
+        )
+        pose = rng.normal(size=3) * [0.2, 0.2, 1.0]
+        target = (
+            pose[:2]
+            + contacts.p_BR
+            @ np.array([[np.cos(pose[2]), -np.sin(pose[2])], [np.sin(pose[2]), np.cos(pose[2])]]).T
+        )
+        spread = rng.choice([0.003, 0.05])  # within the ray gate, or off it
+        positions = (target + rng.normal(size=(n, 2)) * spread).ravel()
+        task = rng.normal(size=3) * [0.05, 0.05, 0.1]
+        twist = task + rng.normal(size=3) * 0.02
+        forces = np.abs(rng.normal(size=2 * n))
+        keep = np.abs(rng.normal(size=n)) * 0.01
+        phase = PHASE_PUSH if trial % 4 else PHASE_APPROACH
+        outputs = []
+        for reference in (False, True):
+            c = RobotController(contacts, **kw)
+            c.numpy_reference = reference
+            g = c._geometry(positions, pose, phase >= PHASE_PUSH)
+            ff = task if feedforward == "twist" else None
+            outputs.append((g, c._commands_and_pressing(g, twist, forces, phase, keep, None, ff)))
+        (g, (u, pressing)), (g_ref, (u_ref, pressing_ref)) = outputs
+        for a, b in zip(g, g_ref, strict=True):
+            _close(a, b)
+        _close(u, u_ref)
+        _close(pressing, pressing_ref)
+        commands, velocities = rng.normal(size=2 * n) * 0.05, rng.normal(size=2 * n) * 0.05
+        active = rng.random(n) < 0.7
+        want = keep_update(
+            keep,
+            -np.sum(actuator_forces(commands, velocities, 50.0) * g.n_W, axis=1),
+            0.1,
+            rate=2.0,
+            damping=50.0,
+            dt=1 / 128,
+            active=active,
+        )
+        constants = np.array([2.0, 50.0, 1 / 128, KEEP_MAX_SPEED])
+        args = (keep, commands, velocities, g.n_W, active, 0.1, constants)
+        for got in (lk.keep_kernel(*args), lk.keep_kernel.py_func(*args)):
+            _close(got, want)

@@ -333,3 +333,129 @@ def twist_feedforward_reference(task_velocity, twist, r_W, n_W, t_W, f_n, max_sp
     along_n = np.sum(dv * n_W, axis=1)
     along_t = np.sum(dv * t_W, axis=1)
     return v_t + along_n[:, None] * n_W + (share * along_t)[:, None] * t_W
+
+
+@kernel
+def commanded_twist_kernel(velocity, desired_pose, pose, gains):
+    """:func:`~drake_push.systems.robot_controller.commanded_twist`, ``v_d + K (x_d -
+    x_o)`` with the angle's error wrapped to (-pi, pi] (3,) [m/s, m/s, rad/s]."""
+    out = np.empty(3)
+    for k in range(3):
+        e = desired_pose[k] - pose[k]
+        if k == 2:  # wrap_angle: np.mod's (Python's) remainder, -pi taken as pi
+            e = (e + np.pi) % (2 * np.pi) - np.pi
+            if e == -np.pi:
+                e = np.pi
+        out[k] = velocity[k] + gains[k] * e
+    return out
+
+
+def commanded_twist_reference(velocity, desired_pose, pose, gains):
+    """:func:`commanded_twist_kernel` in numpy."""
+    error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
+    wrapped = np.mod(error[2] + np.pi, 2 * np.pi) - np.pi
+    error[2] = np.pi if wrapped == -np.pi else wrapped
+    return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
+
+
+@kernel
+def plan_frames_kernel(p, pose, p_BR, n_B, t_B):
+    """The robots at ``p`` (n, 2) [m] against the places ``p_BR`` (n, 2, B) of an object
+    at ``pose``: ``(r_W, target, n_W, t_W, off_ray)``, each place relative to the
+    object's origin, the places, their outward normals and tangents (n, 2 each, W) and
+    each robot's distance from its place's normal ray (n,) [m]
+    (``RobotController._geometry`` at the plan's places)."""
+    n = p.shape[0]
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    r_W, target = np.empty((n, 2)), np.empty((n, 2))
+    n_W, t_W, off_ray = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+    for i in range(n):
+        r_W[i, 0] = c * p_BR[i, 0] - s * p_BR[i, 1]
+        r_W[i, 1] = s * p_BR[i, 0] + c * p_BR[i, 1]
+        n_W[i, 0] = c * n_B[i, 0] - s * n_B[i, 1]
+        n_W[i, 1] = s * n_B[i, 0] + c * n_B[i, 1]
+        t_W[i, 0] = c * t_B[i, 0] - s * t_B[i, 1]
+        t_W[i, 1] = s * t_B[i, 0] + c * t_B[i, 1]
+        target[i, 0] = pose[0] + r_W[i, 0]
+        target[i, 1] = pose[1] + r_W[i, 1]
+        ox, oy = p[i, 0] - target[i, 0], p[i, 1] - target[i, 1]
+        off_ray[i] = abs(ox * n_W[i, 1] - oy * n_W[i, 0])
+    return r_W, target, n_W, t_W, off_ray
+
+
+def plan_frames_reference(p, pose, p_BR, n_B, t_B):
+    """:func:`plan_frames_kernel` in numpy."""
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    R_o = np.array([[c, -s], [s, c]])
+    r_W = p_BR @ R_o.T
+    target = pose[:2] + r_W
+    n_W, t_W = n_B @ R_o.T, t_B @ R_o.T
+    offset = p - target
+    off_ray = np.abs(offset[:, 0] * n_W[:, 1] - offset[:, 1] * n_W[:, 0])
+    return r_W, target, n_W, t_W, off_ray
+
+
+@kernel
+def centre_commands_kernel(
+    p, target, r_W, n_W, t_W, off_ray, near, push, velocity, task_velocity, f, keep, c
+):
+    """Law "centre" (holonomic robots; ``RobotController._commands_and_pressing``): the
+    saturated commands and their pressing part (n, 2) each [m/s]. ``near`` the robots at
+    their contacts (n,), ``push`` whether the task runs, ``velocity`` the object's twist
+    the contact velocities come from (the commanded one with the twist feed-forward,
+    else the task's), ``task_velocity`` the task's, ``f`` the allocated ``[f_t, f_n]``
+    (n, 2) [N], ``keep`` the keeper's speeds (n,) [m/s]; ``c`` the constants ``(K_PR,
+    K_VR, standoff, FUNNEL, twist feed-forward 0/1, TWIST_CORRECTION_SPEED,
+    TWIST_CORRECTION_RATE, separation distance, SEPARATION_GAIN, max_speed)``."""
+    kp, kv, standoff, funnel, twist_ff = c[0], c[1], c[2], c[3], c[4] > 0.5
+    n = p.shape[0]
+    u, pressing = np.empty((n, 2)), np.zeros((n, 2))
+    for i in range(n):
+        s = min(max(2.0 * (off_ray[i] - funnel), 0.0), standoff)
+        u[i, 0] = kp * (target[i, 0] + s * n_W[i, 0] - p[i, 0])
+        u[i, 1] = kp * (target[i, 1] + s * n_W[i, 1] - p[i, 1])
+    if push:
+        if twist_ff:
+            v_c = twist_feedforward_kernel(
+                task_velocity, velocity, r_W, n_W, t_W, f[:, 1], c[5], c[6]
+            )
+        else:
+            v_c = np.empty((n, 2))
+            for i in range(n):
+                v_c[i, 0] = velocity[0] + velocity[2] * -r_W[i, 1]
+                v_c[i, 1] = velocity[1] + velocity[2] * r_W[i, 0]
+        for i in range(n):
+            normal = u[i, 0] * n_W[i, 0] + u[i, 1] * n_W[i, 1]
+            outward = max(normal, 0.0) * (1.0 if near[i] else 0.0) + keep[i]
+            fx = t_W[i, 0] * f[i, 0] - n_W[i, 0] * f[i, 1]  # R_o R_BC f
+            fy = t_W[i, 1] * f[i, 0] - n_W[i, 1] * f[i, 1]
+            u[i, 0] = u[i, 0] - outward * n_W[i, 0] + v_c[i, 0] + kv * fx
+            u[i, 1] = u[i, 1] - outward * n_W[i, 1] + v_c[i, 1] + kv * fy
+            pressing[i, 0] = kv * fx - keep[i] * n_W[i, 0]
+            pressing[i, 1] = kv * fy - keep[i] * n_W[i, 1]
+    u, scale = separate_and_saturate_kernel(p, u, c[7], c[8], c[9])
+    for i in range(n):
+        pressing[i, 0] *= scale[i]
+        pressing[i, 1] *= scale[i]
+    return u, pressing
+
+
+@kernel
+def keep_kernel(keep, commands, velocities, n_W, active, target, c):
+    """One tick of the contact keeper (``robot_controller.keep_update`` on the actuators'
+    forces ``robot_controller.actuator_forces`` along the inward normals ``-n_W``),
+    (n,) [m/s]: ``commands`` and ``velocities`` are the robots' last commands and
+    velocities (2n,) [m/s], ``target`` the force to keep [N]; ``c`` the constants
+    ``(rate [1/s], k_d [N s/m], dt [s], KEEP_MAX_SPEED [m/s])``."""
+    rate, damping, dt, top = c[0], c[1], c[2], c[3]
+    n = n_W.shape[0]
+    out = np.zeros(n)
+    for i in range(n):
+        if not active[i]:
+            continue
+        fx = damping * (commands[2 * i] - velocities[2 * i])
+        fy = damping * (commands[2 * i + 1] - velocities[2 * i + 1])
+        press = -(fx * n_W[i, 0] + fy * n_W[i, 1])
+        w = keep[i] + dt * rate * (target - press) / damping
+        out[i] = min(max(w, 0.0), top)
+    return out

@@ -19,8 +19,12 @@ from drake_push.systems.differential_drive import (
     track_unicycle,
 )
 from drake_push.systems.law_kernels import (
+    centre_commands_kernel,
+    commanded_twist_kernel,
     heading_servo_kernel,
+    keep_kernel,
     place_motion_kernel,
+    plan_frames_kernel,
     roll_kernel,
     separate_and_saturate_kernel,
     shared_frames_kernel,
@@ -269,10 +273,10 @@ def commanded_twist(velocity, desired_pose, pose, gains) -> np.ndarray:
     law's bandwidths ``gains`` = ``(omega_p, omega_p, omega_theta)`` [1/s]. With every
     robot's heading along V at its centre, the no-slip robots agree on one motion of the
     object (a jammed robot fixes the velocity of the object's point under it across its
-    heading; robots headed for different motions would fight through their tyres)."""
-    error = np.asarray(desired_pose, dtype=float) - np.asarray(pose, dtype=float)
-    error[2] = wrap_angle(error[2])
-    return np.asarray(velocity, dtype=float) + np.asarray(gains, dtype=float) * error
+    heading; robots headed for different motions would fight through their tyres).
+    Compiled: :func:`~drake_push.systems.law_kernels.commanded_twist_kernel`
+    (:func:`~drake_push.systems.law_kernels.commanded_twist_reference` is the numpy)."""
+    return commanded_twist_kernel(*_floats(velocity, desired_pose, pose, gains))
 
 
 def heading_servo(h, v_c, omega_o: float, d: float) -> np.ndarray:
@@ -474,6 +478,9 @@ class RobotController(LeafSystem):
     worse (docs/differential_drive.md).
     """
 
+    # True: the per-tick steps compiled in law_kernels run as their numpy references (tests)
+    numpy_reference = False
+
     def __init__(
         self,
         contacts: ContactGeometry,
@@ -653,6 +660,10 @@ class RobotController(LeafSystem):
             )
             near = off_ray < RAY_GATE
             return _Geometry(p, R_o, r_W, target, n_W, off_ray, near, t_W, shared)
+        if not (pushing and self._law == "twist") and not self.numpy_reference:
+            # at the plan's places (or the rolled ones), compiled
+            r_W, target, n_W, t_W, off_ray = plan_frames_kernel(*_floats(p, pose, p_BR, n_B, t_B))
+            return _Geometry(p, R_o, r_W, target, n_W, off_ray, off_ray < RAY_GATE, t_W, 0.0)
         r_W = p_BR @ R_o.T
         target = pose[:2] + r_W
         n_W = n_B @ R_o.T
@@ -705,6 +716,8 @@ class RobotController(LeafSystem):
         ``task_velocity`` (law "centre"), ``velocity`` is the commanded twist and the
         contact velocities are :func:`twist_feedforward`'s."""
         p, R_o, r_W, target, n_W, off_ray, near = g[:7]
+        if self._law == "centre" and not self.numpy_reference:
+            return self._centre_commands(g, velocity, forces, phase, keep, task_velocity)
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
@@ -742,6 +755,36 @@ class RobotController(LeafSystem):
                 u = pushed
         u, scale = self._separate_and_saturate(p, u, with_scale=True)
         return u, pressing * scale[:, None]  # the pressing part is saturated with u
+
+    def _centre_commands(self, g: _Geometry, velocity, forces, phase, keep, task_velocity):
+        """Law "centre"'s commands and pressing parts, compiled
+        (:func:`~drake_push.systems.law_kernels.centre_commands_kernel`; the numpy path of
+        :meth:`_commands_and_pressing` is its reference)."""
+        n = self._n
+        twist_ff = task_velocity is not None
+        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
+        constants = np.array(
+            [
+                self._kp,
+                self._kv,
+                self._standoff,
+                FUNNEL,
+                1.0 if twist_ff else 0.0,
+                TWIST_CORRECTION_SPEED,
+                TWIST_CORRECTION_RATE,
+                distance,
+                SEPARATION_GAIN,
+                self._vmax,
+            ]
+        )
+        return centre_commands_kernel(
+            *_floats(g.p, g.target, g.r_W, g.n_W, g.t_W, g.off_ray),
+            np.asarray(g.near, dtype=bool),
+            bool(phase >= PHASE_PUSH),
+            *_floats(velocity, task_velocity if twist_ff else velocity),
+            *_floats(np.reshape(forces, (n, 2)), np.zeros(n) if keep is None else keep),
+            constants,
+        )
 
     def _heading_law(self, g: _Geometry, u, pressing, v_B, f, keep, h, normal, omega_o=0.0):
         """Law "heading" for differential robots in contact (class docstring): the motion
@@ -1028,16 +1071,27 @@ class RobotController(LeafSystem):
             n_W = g.n_W
             damping = 1.0 / self._kv
             u_now = context.get_discrete_state(self._u_state).get_value()
-            f_act = actuator_forces(u_now, self._robot_velocities.Eval(context), damping)
-            keep = keep_update(
-                context.get_discrete_state(self._keep_state).get_value(),
-                -(f_act[:, 0] * n_W[:, 0] + f_act[:, 1] * n_W[:, 1]),
-                self._keep_force,
-                rate=self._keep_rate,
-                damping=damping,
-                dt=self._period,
-                active=g.near & (phase >= PHASE_PUSH),
-            )
+            velocities = self._robot_velocities.Eval(context)
+            active = g.near & (phase >= PHASE_PUSH)
+            if self.numpy_reference:
+                f_act = actuator_forces(u_now, velocities, damping)
+                keep = keep_update(
+                    context.get_discrete_state(self._keep_state).get_value(),
+                    -(f_act[:, 0] * n_W[:, 0] + f_act[:, 1] * n_W[:, 1]),
+                    self._keep_force,
+                    rate=self._keep_rate,
+                    damping=damping,
+                    dt=self._period,
+                    active=active,
+                )
+            else:  # the same, compiled (law_kernels.keep_kernel)
+                keep = keep_kernel(
+                    *_floats(context.get_discrete_state(self._keep_state).get_value()),
+                    *_floats(u_now, velocities, n_W),
+                    np.asarray(active, dtype=bool),
+                    float(self._keep_force),
+                    np.array([self._keep_rate, damping, self._period, KEEP_MAX_SPEED]),
+                )
         headings = self._robot_headings.Eval(context) if self._law != "centre" else None
         u, pressing = self._commands_and_pressing(
             g,
