@@ -501,3 +501,46 @@ def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward):
         args = (keep, commands, velocities, g.n_W, active, 0.1, constants)
         for got in (lk.keep_kernel(*args), lk.keep_kernel.py_func(*args)):
             _close(got, want)
+
+
+@pytest.mark.parametrize("places", ["shared", "rolling"])
+def test_the_compiled_twist_law_gives_the_numpy_commands(rng, places):
+    """Law "twist" (differential robots) through its kernel against the class's own numpy
+    path (``RobotController.numpy_reference``): random robots at and off their (rolled)
+    places with random headings, with and without the keeper, before and during the push,
+    with a shared slide (robots all along the object the same way) and without."""
+    from drake_push.systems.robot_controller import PHASE_APPROACH, PHASE_PUSH
+
+    from .conftest import differential_controller
+
+    for trial in range(40):
+        n = int(rng.integers(2, 5))
+        theta = np.sort(rng.uniform(0, 2 * np.pi, n))
+        pose = rng.normal(size=3) * [0.2, 0.2, 1.0]
+        rolled = theta + rng.normal(size=n) * 0.05 if places == "rolling" else None
+        phase = PHASE_PUSH if trial % 4 else PHASE_APPROACH
+        velocity = rng.normal(size=3) * [0.05, 0.05, 0.1]
+        forces = np.abs(rng.normal(size=2 * n))
+        keep = np.abs(rng.normal(size=n)) * 0.01 if trial % 3 else None
+        headings = rng.uniform(-np.pi, np.pi, n)
+        spread = rng.choice([0.002, 0.05])
+        slide = rng.choice([0.0, 0.004])
+        outputs = []
+        for reference in (False, True):
+            c, contacts = differential_controller("twist", theta, places=places)
+            c._separation = 0.01
+            c.numpy_reference = reference
+            at = contacts.p_BR if rolled is None else c._object_shape.contact(rolled, 0.05).p_BR
+            t_B = contacts.t if rolled is None else c._object_shape.contact(rolled, 0.05).t
+            R = np.array([[np.cos(pose[2]), -np.sin(pose[2])], [np.sin(pose[2]), np.cos(pose[2])]])
+            if outputs:
+                positions = outputs[0][0]
+            else:
+                positions = (pose[:2] + (at + slide * t_B) @ R.T).ravel()
+                positions = positions + rng.normal(size=2 * n) * spread
+            g = c._geometry(positions, pose, phase >= PHASE_PUSH, velocity, rolled)
+            got = c._commands_and_pressing(g, velocity, forces, phase, keep, headings)
+            outputs.append((positions, got))
+        (_, (u, pressing)), (_, (u_ref, pressing_ref)) = outputs
+        _close(u, u_ref)
+        _close(pressing, pressing_ref)

@@ -459,3 +459,69 @@ def keep_kernel(keep, commands, velocities, n_W, active, target, c):
         w = keep[i] + dt * rate * (target - press) / damping
         out[i] = min(max(w, 0.0), top)
     return out
+
+
+@kernel
+def twist_commands_kernel(
+    p, target, r_W, n_W, t_W, off_ray, near, shared, push, velocity, f, keep, headings, c
+):
+    """Law "twist" (differential robots; ``RobotController._commands_and_pressing``): the
+    saturated commands and their pressing part (n, 2) each [m/s], in the contact frames
+    ``t_W``, ``n_W`` (the rolled places', or the plan's rotated into W). ``near`` the
+    robots at their contacts (n,), ``shared`` the team's shared slide (n, 2) [m], ``push``
+    whether the task runs, ``velocity`` the commanded twist, ``f`` the allocated ``[f_t,
+    f_n]`` (n, 2) [N], ``keep`` the keeper's speeds (n,) [m/s], ``headings`` (n,) [rad];
+    ``c`` the constants ``(K_PR, K_VR, standoff, FUNNEL, separation distance,
+    SEPARATION_GAIN, max_speed)`` followed by :func:`twist_contact_kernel`'s eight."""
+    kp, kv, standoff, funnel = c[0], c[1], c[2], c[3]
+    n = p.shape[0]
+    u, pressing = np.empty((n, 2)), np.zeros((n, 2))
+    for i in range(n):
+        s = min(max(2.0 * (off_ray[i] - funnel), 0.0), standoff)
+        u[i, 0] = kp * (target[i, 0] + s * n_W[i, 0] - p[i, 0])
+        u[i, 1] = kp * (target[i, 1] + s * n_W[i, 1] - p[i, 1])
+    if push:
+        normal = np.empty(n)
+        h = np.empty((n, 2))
+        v_c = np.empty((n, 2))
+        for i in range(n):
+            normal[i] = u[i, 0] * n_W[i, 0] + u[i, 1] * n_W[i, 1]
+            at = 1.0 if near[i] else 0.0
+            outward = max(normal[i], 0.0) * at + keep[i]
+            # in contact no tangential position term: only the normal part is kept
+            u[i, 0] = u[i, 0] - (u[i, 0] - normal[i] * n_W[i, 0]) * at
+            u[i, 1] = u[i, 1] - (u[i, 1] - normal[i] * n_W[i, 1]) * at
+            h[i, 0], h[i, 1] = np.cos(headings[i]), np.sin(headings[i])
+            # the object's velocity at the linearised point B = p + d h
+            bx = p[i, 0] - target[i, 0] + r_W[i, 0] + c[7] * h[i, 0]
+            by = p[i, 1] - target[i, 1] + r_W[i, 1] + c[7] * h[i, 1]
+            v_c[i, 0] = velocity[0] + velocity[2] * -by
+            v_c[i, 1] = velocity[1] + velocity[2] * bx
+            fx = t_W[i, 0] * f[i, 0] - n_W[i, 0] * f[i, 1]  # R_o R_BC f
+            fy = t_W[i, 1] * f[i, 0] - n_W[i, 1] * f[i, 1]
+            u[i, 0] = u[i, 0] - outward * n_W[i, 0] + v_c[i, 0] + kv * fx
+            u[i, 1] = u[i, 1] - outward * n_W[i, 1] + v_c[i, 1] + kv * fy
+            pressing[i, 0] = kv * fx - keep[i] * n_W[i, 0]
+            pressing[i, 1] = kv * fy - keep[i] * n_W[i, 1]
+        u, pressing = twist_contact_kernel(
+            u,
+            pressing,
+            v_c,
+            h,
+            target,
+            p,
+            shared,
+            t_W,
+            n_W,
+            near,
+            f,
+            keep,
+            normal,
+            velocity[2],
+            c[7:15],
+        )
+    u, scale = separate_and_saturate_kernel(p, u, c[4], c[5], c[6])
+    for i in range(n):
+        pressing[i, 0] *= scale[i]
+        pressing[i, 1] *= scale[i]
+    return u, pressing

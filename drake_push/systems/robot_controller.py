@@ -28,6 +28,7 @@ from drake_push.systems.law_kernels import (
     roll_kernel,
     separate_and_saturate_kernel,
     shared_frames_kernel,
+    twist_commands_kernel,
     twist_contact_kernel,
     twist_feedforward_kernel,
 )
@@ -718,6 +719,8 @@ class RobotController(LeafSystem):
         p, R_o, r_W, target, n_W, off_ray, near = g[:7]
         if self._law == "centre" and not self.numpy_reference:
             return self._centre_commands(g, velocity, forces, phase, keep, task_velocity)
+        if self._law == "twist" and self._places != "follow" and not self.numpy_reference:
+            return self._twist_commands(g, velocity, forces, phase, keep, headings)
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
@@ -783,6 +786,43 @@ class RobotController(LeafSystem):
             bool(phase >= PHASE_PUSH),
             *_floats(velocity, task_velocity if twist_ff else velocity),
             *_floats(np.reshape(forces, (n, 2)), np.zeros(n) if keep is None else keep),
+            constants,
+        )
+
+    def _twist_commands(self, g: _Geometry, velocity, forces, phase, keep, headings):
+        """Law "twist"'s commands and pressing parts (places "shared" and "rolling"),
+        compiled (:func:`~drake_push.systems.law_kernels.twist_commands_kernel`; the numpy
+        path of :meth:`_commands_and_pressing` and :meth:`_heading_law` is its
+        reference)."""
+        n = self._n
+        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
+        shared = g.shared if np.shape(g.shared) == (n, 2) else np.zeros((n, 2))
+        constants = np.array(
+            [
+                self._kp,
+                self._kv,
+                self._standoff,
+                FUNNEL,
+                distance,
+                SEPARATION_GAIN,
+                self._vmax,
+                self._d,
+                self._kv,
+                self._kp,
+                TWIST_PLACE_GAIN,
+                np.tan(TWIST_PLACE_TILT),
+                TWIST_HEADING_GAIN,
+                TWIST_FADE_SPEED,
+                CONTACT_SLACK,
+            ]
+        )
+        return twist_commands_kernel(
+            *_floats(g.p, g.target, g.r_W, g.n_W, g.t_W, g.off_ray),
+            np.asarray(g.near, dtype=bool),
+            *_floats(shared),
+            bool(phase >= PHASE_PUSH),
+            *_floats(velocity, np.reshape(forces, (n, 2))),
+            *_floats(np.zeros(n) if keep is None else keep, headings),
             constants,
         )
 
