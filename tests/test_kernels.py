@@ -544,3 +544,14 @@ def test_the_compiled_twist_law_gives_the_numpy_commands(rng, places):
         (_, (u, pressing)), (_, (u_ref, pressing_ref)) = outputs
         _close(u, u_ref)
         _close(pressing, pressing_ref)
+
+
+def test_wheel_odometry_kernel_matches_numpy(rng):
+    from drake_push.systems.differential_drive import WheelOdometry, odometry_kernel
+
+    odometry = WheelOdometry(3, axle_length=0.053)
+    for _ in range(20):
+        states = rng.normal(size=18)
+        want = odometry.odometry(states)
+        for got in (odometry_kernel(states, 0.053), odometry_kernel.py_func(states, 0.053)):
+            _close(got, want)

@@ -293,8 +293,26 @@ class WheelOdometry(LeafSystem):
     def get_wheel_motion_output_port(self):
         return self._output
 
-    def _calc(self, context, output):
-        x = np.reshape(self._states.Eval(context), (-1, 6))
+    def odometry(self, states) -> np.ndarray:
+        """``wheel_motion`` (2n) of ``robot_states`` (6n), in numpy (the reference of
+        :func:`odometry_kernel`, which the output port runs)."""
+        x = np.reshape(states, (-1, 6))
         phi = x[:, 2]
         v = np.cos(phi) * x[:, 3] + np.sin(phi) * x[:, 4]
-        output.SetFromVector(wheel_motion(v, x[:, 5], axle_length=self._a).ravel())
+        return wheel_motion(v, x[:, 5], axle_length=self._a).ravel()
+
+    def _calc(self, context, output):
+        output.SetFromVector(odometry_kernel(self._states.Eval(context), float(self._a)))
+
+
+@kernel
+def odometry_kernel(states, axle_length):
+    """:meth:`WheelOdometry.odometry` in one compiled pass: ``[v, a omega / 2]`` per robot
+    (2n) [m/s] of ``[x, y, phi, v_x, v_y, omega]`` per robot (6n)."""
+    n = states.shape[0] // 6
+    out = np.empty(2 * n)
+    for i in range(n):
+        phi = states[6 * i + 2]
+        out[2 * i] = np.cos(phi) * states[6 * i + 3] + np.sin(phi) * states[6 * i + 4]
+        out[2 * i + 1] = 0.5 * axle_length * states[6 * i + 5]
+    return out
