@@ -12,7 +12,11 @@ error ``|s - s_d|`` and its drift over the last 4 s, the peak after the start, t
 force's worst relative error and minimum, the RMS slip and heading error, and the median
 relative errors of the measured forward speed and turn rate against the commanded ones.
 ``pass`` marks SPEC 11.2's marks (steady < 2 mm, drift < 0.1 mm/s, peak < 5 mm, f_n within
-30 % of f_d and never zero). ``--servos`` lists ``k_d:k_t`` pairs: ``plant.robot_damping``
+30 % of f_d and never zero). ``holdable`` says whether any law that sets only the wheels'
+speeds can meet them (:func:`~drake_push.sim.contact_bench.case_demands`): the heading's
+largest angle from the normal within ``atan(0.3 / mu)`` (the force mark: SPEC 11.2's 30 %
+against the friction's indeterminacy, :func:`~drake_push.sim.contact_bench.force_band`) and
+the outer wheel's largest rim speed within its top speed (both columns before it). ``--servos`` lists ``k_d:k_t`` pairs: ``plant.robot_damping``
 (the wheel motors' velocity-servo gain k_d; the law's K_VR = 1 / k_d follows) and
 ``plant.wheel_turn_damping`` (the same for turning; 0 = k_d). ``--places`` lists law
 twist's ``controller.differential_places`` to run (the other laws ignore it); for
@@ -26,7 +30,13 @@ import argparse
 import time
 
 from drake_push.scenario import load_scenario, replace
-from drake_push.sim.contact_bench import figures, run_bench, spec_cases, sweep_cases
+from drake_push.sim.contact_bench import (
+    case_demands,
+    figures,
+    run_bench,
+    spec_cases,
+    sweep_cases,
+)
 
 
 def main() -> None:
@@ -48,9 +58,10 @@ def main() -> None:
     print(
         "| case | law | k_d:k_t [N s/m] | steady [mm] | drift [mm/s] | peak [mm] | f_n error | "
         "min f_n [N] | slip [mm/s] | heading [deg] | v error | omega error | pass | "
-        "own steady [mm] | own peak [mm] | rolled [mm] | wall [s] |"
+        "own steady [mm] | own peak [mm] | rolled [mm] | heading's max angle [deg] | "
+        "rim speed / top | holdable | wall [s] |"
     )
-    print("|" + "---|" * 17)
+    print("|" + "---|" * 20)
     for case in cases:
         for servo in args.servos.split(","):
             damping, turn = (float(x) for x in servo.split(":"))
@@ -64,6 +75,7 @@ def main() -> None:
                 start = time.perf_counter()
                 run = replace(scenario, controller={"differential_places": places})
                 log = run_bench(run, case, law=law)
+                need = case_demands(run, case)
                 f, own = figures(log), figures(log, against="own")
                 wall = time.perf_counter() - start
                 name = f"{law} ({places})" if law == "twist" else law
@@ -73,7 +85,10 @@ def main() -> None:
                     f"{f.min_force:.2f} | {f.slip * 1e3:.2f} | {f.heading * 57.2958:.1f} | "
                     f"{f.v_error:.2f} | {f.omega_error:.2f} | {'yes' if f.passes() else 'no'} | "
                     f"{own.steady * 1e3:.2f} | {own.peak * 1e3:.2f} | "
-                    f"{abs(log.reference).max() * 1e3:.2f} | {wall:.1f} |",
+                    f"{abs(log.reference).max() * 1e3:.2f} | "
+                    f"{need.max_heading_angle * 57.2958:.1f} | "
+                    f"{need.max_rim_speed / need.top_speed:.2f} | "
+                    f"{'yes' if need.holdable else 'no'} | {wall:.1f} |",
                     flush=True,
                 )
 

@@ -237,3 +237,78 @@ def test_held_rolling_places_meet_the_marks_through_the_near_spins(epuck, name):
     assert f.peak < 2.5e-3, f
     unheld = figures(run_bench(epuck, case, law="twist"))
     assert not unheld.passes() and unheld.peak > 4e-3, unheld
+
+
+def _statics_band(angle, mu):
+    """The normal forces a no-slip robot can carry per N of motor force along its heading,
+    by linear programming on its balance (an independent check of force_band): the motors'
+    ``F h``, the tyres' lateral force ``F_lat h_perp`` (any) and the contact's ``f_n z +
+    f_t t`` with ``|f_t| <= mu f_n``; ``np.inf`` where the maximum is unbounded."""
+    from scipy.optimize import linprog
+
+    z, t = np.array([0.0, 1.0]), np.array([1.0, 0.0])
+    h = np.cos(angle) * z + np.sin(angle) * t
+    h_perp = np.array([-h[1], h[0]])
+    A_eq = np.column_stack([z, t, -h_perp])  # f_n z + f_t t - F_lat h_perp = F h
+    A_ub = np.array([[-mu, 1.0, 0.0], [-mu, -1.0, 0.0]])  # |f_t| <= mu f_n
+    bounds = [(0, None), (None, None), (None, None)]
+    out = []
+    for sign in (1.0, -1.0):
+        res = linprog(
+            [sign, 0, 0], A_ub=A_ub, b_ub=[0, 0], A_eq=A_eq, b_eq=h, bounds=bounds, method="highs"
+        )
+        out.append(np.inf if res.status == 3 else sign * res.fun)
+    return tuple(out)
+
+
+def test_the_force_band_is_the_robots_statics():
+    from drake_push.sim.contact_bench import force_band, force_mark_attainable
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        angle = rng.uniform(-np.radians(89), np.radians(89))
+        mu = rng.uniform(0.05, 0.6)
+        lo, hi = force_band(angle, mu)
+        want_lo, want_hi = _statics_band(angle, mu)
+        assert lo == pytest.approx(want_lo, rel=1e-7)
+        if np.isinf(want_hi):
+            assert np.isinf(hi) and mu * np.tan(abs(angle)) >= 1.0 - 1e-9
+        else:
+            assert hi == pytest.approx(want_hi, rel=1e-7)
+        # the mark is attainable iff the band fits within +-30 % of one force
+        assert force_mark_attainable(angle, mu) == (hi / lo <= 1.3 / 0.7 + 1e-12)
+    # mu = 0.2: the last angle at which the 30 % mark can be made certain is atan(1.5)
+    assert force_mark_attainable(np.arctan(1.5) - 1e-6, 0.2)
+    assert not force_mark_attainable(np.arctan(1.5) + 1e-6, 0.2)
+    assert force_band(np.radians(80), 0.2)[1] == np.inf  # jams: mu tan 80 deg > 1
+    assert force_band(np.radians(100), 0.2) == (0.0, np.inf)  # the motors cannot press
+
+
+def test_case_demands_of_the_spec_cases(epuck):
+    """SPEC 11.2's cases against what a no-slip robot can hold: the rim speed of the
+    fast spin's outer wheel by its closed form, the rest by the angles."""
+    from drake_push.scenario import contact_preload
+    from drake_push.sim.contact_bench import case_demands
+
+    cases = {c.name: c for c in spec_cases()}
+    holdable = {name: case_demands(epuck, c).holdable for name, c in cases.items()}
+    assert holdable == {
+        "translate 0 deg": True,
+        "translate 30 deg": True,
+        "translate 60 deg": False,  # 0.2 tan 60 deg = 0.35 > 0.3
+        "translate 80 deg": False,
+        "translate 100 deg": False,  # backwards, 80 deg from the normal
+        "spin +0.24 lever 0.1": True,
+        "spin -0.24 lever 0.1": True,
+        "spin +0.24 lever 0.3": False,  # the outer wheel past its top speed
+        "spin -0.24 lever 0.3": False,  # the contact's motion reverses through 90 deg
+    }
+    fast = case_demands(epuck, cases["spin +0.24 lever 0.3"])
+    r, robots = epuck.robots.radius, epuck.robots
+    v = np.hypot(0.05 + 0.24 * 0.3, 0.24 * r)  # V(p) in the held spin
+    rim = v + 3 * contact_preload(epuck) / epuck.plant.robot_damping + 0.24 * robots.axle_length / 2
+    assert fast.max_rim_speed == pytest.approx(rim, rel=1e-3)
+    assert fast.force_attainable and not fast.speed_attainable
+    assert np.degrees(case_demands(epuck, cases["translate 100 deg"]).max_heading_angle) == (
+        pytest.approx(80.0)
+    )

@@ -56,7 +56,13 @@ from drake_push.diagram import add_differential_drive
 from drake_push.errors import ConfigError
 from drake_push.model.dynamics import rotation, wrap_angle
 from drake_push.model.shape_factory import make_shape
-from drake_push.scenario import Scenario, contact_preload, object_inertia, replace
+from drake_push.scenario import (
+    Scenario,
+    contact_preload,
+    max_wheel_speed,
+    object_inertia,
+    replace,
+)
 from drake_push.sim.plant import add_object_collision, add_robot, geometry_friction, plant_config
 from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import unicycle
@@ -140,6 +146,102 @@ def sweep_cases(duration: float = 20.0) -> list[BenchCase]:
         )
         for a, s in ((0, 60), (30, 90))
     ]
+
+
+FORCE_TOLERANCE = 0.3  # SPEC 11.2's force mark: f_n within 30 % of f_d [-]
+
+
+def force_band(angle, mu: float) -> tuple[float, float]:
+    """The normal forces ``(lo, hi)`` [N per N of motor force] a no-slip robot makes when
+    its motors push with force ``F`` along a heading ``angle`` [rad] from the inward
+    normal ``z`` and the contact's friction (``mu``) may be anywhere in its cone.
+
+    The robot's balance along its heading ``h = cos(g) z + sin(g) t`` is ``F = f_n cos g
+    + f_t sin g``; across it the tyres take whatever is left (they do not slip). Which
+    ``f_t`` in ``[-mu f_n, mu f_n]`` the contact carries is set by the tyres' and the
+    contact's compliance, not by ``F``, so ``f_n`` lies anywhere in ``[F / (cos g + mu sin
+    |g|), F / (cos g - mu sin |g|)]``; the upper end is unbounded where ``mu tan |g| >= 1``
+    (the contact can jam) and the band is empty past 90 deg (the motors cannot press)."""
+    g = abs(float(angle))
+    c, s = np.cos(g), np.sin(g)
+    if c <= 0.0:
+        return 0.0, np.inf
+    return 1.0 / (c + mu * s), (1.0 / (c - mu * s) if c - mu * s > 0.0 else np.inf)
+
+
+def force_mark_attainable(angle, mu: float, tolerance: float = FORCE_TOLERANCE) -> bool:
+    """Whether some motor force puts :func:`force_band` within ``+-tolerance`` of one
+    ``f_d``: ``hi / lo = (1 + mu tan g) / (1 - mu tan g) <= (1 + tol) / (1 - tol)``, i.e.
+    ``mu tan |g| <= tolerance`` (and ``|g| < 90`` deg)."""
+    g = abs(float(angle))
+    return g < np.pi / 2 and mu * np.tan(g) <= tolerance
+
+
+@dataclass(frozen=True)
+class CaseDemands:
+    """What a case asks of a no-slip robot that keeps its place (SPEC 11.1: heading
+    along the object's velocity at its centre, ``V(p)``), after the speed ramp."""
+
+    max_angle: float  # max |gamma*|, V(p)'s angle from the inward normal [rad]
+    # max over time of the heading's angle from the inward normal, min(|gamma*|, pi -
+    # |gamma*|): past 90 deg the object comes at the robot, which drives backwards [rad]
+    max_heading_angle: float
+    max_rim_speed: float  # the outer wheel's rim speed |V(p)| + f_d / k_d + |w| a / 2 [m/s]
+    top_speed: float  # the wheels' top rim speed [m/s]
+    mu: float  # robot-object friction [-]
+
+    @property
+    def force_attainable(self) -> bool:
+        return force_mark_attainable(self.max_heading_angle, self.mu)
+
+    @property
+    def speed_attainable(self) -> bool:
+        return self.max_rim_speed <= self.top_speed
+
+    @property
+    def holdable(self) -> bool:
+        """Whether any law that sets only the motors' speeds can meet SPEC 11.2's marks."""
+        return self.force_attainable and self.speed_attainable
+
+
+def case_demands(scenario: Scenario, case: BenchCase, desired_force: float | None = None):
+    """:class:`CaseDemands` of ``case`` for one robot of ``scenario`` (its radius, axle,
+    wheels' top speed, motor servo ``k_d`` and friction), from the prescribed motion in
+    the object's frame: ``V(p)`` at the robot's centre ``p = q - r z`` and the heading's
+    turn rate ``w = Omega + d/dt angle(V(p))`` (the same for a robot that drives
+    backwards, its heading along ``-V(p)``), sampled at 1 kHz from the end of the speed
+    ramp. A case is holdable only if :func:`force_mark_attainable` at the heading's
+    largest angle from the normal and the outer wheel never needs more than its top
+    speed."""
+    robots = scenario.robots
+    f_d = 3.0 * contact_preload(scenario) if desired_force is None else desired_force
+    contacts = make_shape(scenario.object).contact(np.array([CONTACT_ANGLE]), robots.radius)
+    q, t_B, z_B = contacts.p_BC[0], contacts.t[0], contacts.z[0]
+    p = contacts.p_BR[0]
+    centre = q - case.lever * t_B
+    times = np.arange(START + RAMP, case.duration, 1e-3)
+    omega = case.spin(times)
+    a = case.direction_angle(times)
+    v = (
+        case.speed
+        * case.speed_scale(times)[:, None]
+        * (np.cos(a)[:, None] * z_B + np.sin(a)[:, None] * t_B)
+    )
+    r = p - centre
+    v = v + omega[:, None] * np.array([-r[1], r[0]])  # Omega J (p - centre)
+    along_t, along_z = v @ t_B, v @ z_B
+    gamma = np.arctan2(along_t, along_z)
+    turn = omega + np.gradient(np.unwrap(np.arctan2(v[:, 1], v[:, 0])), times)
+    axle = robots.axle_length
+    rim = np.hypot(along_t, along_z) + f_d / scenario.plant.robot_damping
+    rim = rim + np.abs(turn) * axle / 2
+    return CaseDemands(
+        max_angle=float(np.max(np.abs(gamma))),
+        max_heading_angle=float(np.max(np.minimum(np.abs(gamma), np.pi - np.abs(gamma)))),
+        max_rim_speed=float(np.max(rim)),
+        top_speed=float(max_wheel_speed(scenario) * robots.wheel_radius),
+        mu=float(scenario.friction.robot_object),
+    )
 
 
 def _object_motion(case: BenchCase, contact_B, t_B, z_B, dt: float = 1.0 / 512):
