@@ -16,7 +16,8 @@ relative errors of the measured forward speed and turn rate against the commande
 speeds can meet them (:func:`~drake_push.sim.contact_bench.case_demands`): the heading's
 largest angle from the normal within ``atan(0.3 / mu)`` (the force mark: SPEC 11.2's 30 %
 against the friction's indeterminacy, :func:`~drake_push.sim.contact_bench.force_band`) and
-the outer wheel's largest rim speed within its top speed (both columns before it). ``--servos`` lists ``k_d:k_t`` pairs: ``plant.robot_damping``
+the outer wheel's largest rim speed within its top speed (both columns before it).
+``--servos`` lists ``k_d:k_t`` pairs: ``plant.robot_damping``
 (the wheel motors' velocity-servo gain k_d; the law's K_VR = 1 / k_d follows) and
 ``plant.wheel_turn_damping`` (the same for turning; 0 = k_d). ``--places`` lists law
 twist's ``controller.differential_places`` to run (the other laws ignore it); for
