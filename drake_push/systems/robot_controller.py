@@ -717,10 +717,11 @@ class RobotController(LeafSystem):
         ``task_velocity`` (law "centre"), ``velocity`` is the commanded twist and the
         contact velocities are :func:`twist_feedforward`'s."""
         p, R_o, r_W, target, n_W, off_ray, near = g[:7]
-        if self._law == "centre" and not self.numpy_reference:
-            return self._centre_commands(g, velocity, forces, phase, keep, task_velocity)
-        if self._law == "twist" and self._places != "follow" and not self.numpy_reference:
-            return self._twist_commands(g, velocity, forces, phase, keep, headings)
+        if not self.numpy_reference:  # the compiled laws: holonomic "centre", no-slip "twist"
+            if self._law == "centre" and not self._headings:
+                return self._centre_commands(g, velocity, forces, phase, keep, task_velocity)
+            if self._law == "twist" and self._headings and self._places != "follow":
+                return self._twist_commands(g, velocity, forces, phase, keep, headings)
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
