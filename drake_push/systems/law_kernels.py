@@ -396,6 +396,46 @@ def plan_frames_reference(p, pose, p_BR, n_B, t_B):
 
 
 @kernel
+def funnel_kernel(p, target, n_W, off_ray, kp, funnel, standoff):
+    """The position term of every law (n, 2) [m/s]: ``K_PR (p*_i + s_i n_i - p_i)``, the
+    target moved out along the normal by ``s_i = clip(2 (off_ray_i - FUNNEL), 0,
+    standoff)``, so a robot off its ray heads out along it first (the approach funnel)."""
+    n = p.shape[0]
+    u = np.empty((n, 2))
+    for i in range(n):
+        s = min(max(2.0 * (off_ray[i] - funnel), 0.0), standoff)
+        u[i, 0] = kp * (target[i, 0] + s * n_W[i, 0] - p[i, 0])
+        u[i, 1] = kp * (target[i, 1] + s * n_W[i, 1] - p[i, 1])
+    return u
+
+
+@kernel
+def press_kernel(u, pressing, i, outward, v_c, f, t_W, n_W, keep, kv):
+    """Robot ``i``'s push terms, in place: ``u_i += -outward n_i + v_ci + K_VR R_o R_ci
+    f_i`` and ``pressing_i = K_VR R_o R_ci f_i - w_i n_i`` (``f_i = [f_t, f_n]`` in the
+    contact frame ``[t_i, -n_i]``, ``outward`` the normal speed it does not push with,
+    ``keep`` the keeper's ``w_i``)."""
+    fx = t_W[i, 0] * f[i, 0] - n_W[i, 0] * f[i, 1]  # R_o R_BC f
+    fy = t_W[i, 1] * f[i, 0] - n_W[i, 1] * f[i, 1]
+    u[i, 0] = u[i, 0] - outward * n_W[i, 0] + v_c[i, 0] + kv * fx
+    u[i, 1] = u[i, 1] - outward * n_W[i, 1] + v_c[i, 1] + kv * fy
+    pressing[i, 0] = kv * fx - keep * n_W[i, 0]
+    pressing[i, 1] = kv * fy - keep * n_W[i, 1]
+
+
+@kernel
+def saturate_with_pressing_kernel(p, u, pressing, distance, gain, vmax):
+    """:func:`separate_and_saturate_kernel` of the commands ``u``, and their pressing
+    parts scaled by the same factor (each robot's): ``(u', pressing')``."""
+    u, scale = separate_and_saturate_kernel(p, u, distance, gain, vmax)
+    out = pressing.copy()
+    for i in range(u.shape[0]):
+        out[i, 0] *= scale[i]
+        out[i, 1] *= scale[i]
+    return u, out
+
+
+@kernel
 def centre_commands_kernel(
     p, target, r_W, n_W, t_W, off_ray, near, push, velocity, task_velocity, f, keep, c
 ):
@@ -409,11 +449,7 @@ def centre_commands_kernel(
     TWIST_CORRECTION_RATE, separation distance, SEPARATION_GAIN, max_speed)``."""
     kp, kv, standoff, funnel, twist_ff = c[0], c[1], c[2], c[3], c[4] > 0.5
     n = p.shape[0]
-    u, pressing = np.empty((n, 2)), np.zeros((n, 2))
-    for i in range(n):
-        s = min(max(2.0 * (off_ray[i] - funnel), 0.0), standoff)
-        u[i, 0] = kp * (target[i, 0] + s * n_W[i, 0] - p[i, 0])
-        u[i, 1] = kp * (target[i, 1] + s * n_W[i, 1] - p[i, 1])
+    u, pressing = funnel_kernel(p, target, n_W, off_ray, kp, funnel, standoff), np.zeros((n, 2))
     if push:
         if twist_ff:
             v_c = twist_feedforward_kernel(
@@ -427,17 +463,8 @@ def centre_commands_kernel(
         for i in range(n):
             normal = u[i, 0] * n_W[i, 0] + u[i, 1] * n_W[i, 1]
             outward = max(normal, 0.0) * (1.0 if near[i] else 0.0) + keep[i]
-            fx = t_W[i, 0] * f[i, 0] - n_W[i, 0] * f[i, 1]  # R_o R_BC f
-            fy = t_W[i, 1] * f[i, 0] - n_W[i, 1] * f[i, 1]
-            u[i, 0] = u[i, 0] - outward * n_W[i, 0] + v_c[i, 0] + kv * fx
-            u[i, 1] = u[i, 1] - outward * n_W[i, 1] + v_c[i, 1] + kv * fy
-            pressing[i, 0] = kv * fx - keep[i] * n_W[i, 0]
-            pressing[i, 1] = kv * fy - keep[i] * n_W[i, 1]
-    u, scale = separate_and_saturate_kernel(p, u, c[7], c[8], c[9])
-    for i in range(n):
-        pressing[i, 0] *= scale[i]
-        pressing[i, 1] *= scale[i]
-    return u, pressing
+            press_kernel(u, pressing, i, outward, v_c, f, t_W, n_W, keep[i], kv)
+    return saturate_with_pressing_kernel(p, u, pressing, c[7], c[8], c[9])
 
 
 @kernel
@@ -475,11 +502,7 @@ def twist_commands_kernel(
     SEPARATION_GAIN, max_speed)`` followed by :func:`twist_contact_kernel`'s eight."""
     kp, kv, standoff, funnel = c[0], c[1], c[2], c[3]
     n = p.shape[0]
-    u, pressing = np.empty((n, 2)), np.zeros((n, 2))
-    for i in range(n):
-        s = min(max(2.0 * (off_ray[i] - funnel), 0.0), standoff)
-        u[i, 0] = kp * (target[i, 0] + s * n_W[i, 0] - p[i, 0])
-        u[i, 1] = kp * (target[i, 1] + s * n_W[i, 1] - p[i, 1])
+    u, pressing = funnel_kernel(p, target, n_W, off_ray, kp, funnel, standoff), np.zeros((n, 2))
     if push:
         normal = np.empty(n)
         h = np.empty((n, 2))
@@ -497,12 +520,7 @@ def twist_commands_kernel(
             by = p[i, 1] - target[i, 1] + r_W[i, 1] + c[7] * h[i, 1]
             v_c[i, 0] = velocity[0] + velocity[2] * -by
             v_c[i, 1] = velocity[1] + velocity[2] * bx
-            fx = t_W[i, 0] * f[i, 0] - n_W[i, 0] * f[i, 1]  # R_o R_BC f
-            fy = t_W[i, 1] * f[i, 0] - n_W[i, 1] * f[i, 1]
-            u[i, 0] = u[i, 0] - outward * n_W[i, 0] + v_c[i, 0] + kv * fx
-            u[i, 1] = u[i, 1] - outward * n_W[i, 1] + v_c[i, 1] + kv * fy
-            pressing[i, 0] = kv * fx - keep[i] * n_W[i, 0]
-            pressing[i, 1] = kv * fy - keep[i] * n_W[i, 1]
+            press_kernel(u, pressing, i, outward, v_c, f, t_W, n_W, keep[i], kv)
         u, pressing = twist_contact_kernel(
             u,
             pressing,
@@ -520,8 +538,4 @@ def twist_commands_kernel(
             velocity[2],
             c[7:15],
         )
-    u, scale = separate_and_saturate_kernel(p, u, c[4], c[5], c[6])
-    for i in range(n):
-        pressing[i, 0] *= scale[i]
-        pressing[i, 1] *= scale[i]
-    return u, pressing
+    return saturate_with_pressing_kernel(p, u, pressing, c[4], c[5], c[6])
