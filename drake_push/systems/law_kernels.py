@@ -1,10 +1,15 @@
 """The robot law's per-tick kernels, compiled (:mod:`drake_push.jit`), each beside the
 numpy reference the tests hold it to (1e-12, ``tests/test_kernels.py``).
 
-For differential robots (law "twist", places "rolling"): the heading servo, the places'
-motion and roll, the shared-slide frames (:func:`shared_slide`'s rule) and the
-in-contact step; for every robot the
-separation and saturation of the commands.
+For every robot: the plan's contact frames, the commanded twist, the approach funnel's
+position term, the push terms, the contact keeper and the separation and saturation of
+the commands. For holonomic robots (law "centre"): the commands with the twist
+feed-forward. For differential robots (law "twist", places "shared" and "rolling"): the
+commands, the heading servo, the places' motion and roll, the shared-slide frames
+(:func:`shared_slide`'s rule) and the in-contact step. The laws' commands
+(:func:`centre_commands_kernel`, :func:`twist_commands_kernel`, and the steps they share)
+and the keeper are held to the class's own numpy path instead
+(``RobotController.numpy_reference``, ``robot_controller.keep_update``).
 :class:`~drake_push.systems.robot_controller.RobotController` documents what each step
 computes; its functions :func:`~drake_push.systems.robot_controller.heading_servo`,
 :func:`~drake_push.systems.robot_controller.place_directions` and
