@@ -760,13 +760,34 @@ class RobotController(LeafSystem):
         u, scale = self._separate_and_saturate(p, u, with_scale=True)
         return u, pressing * scale[:, None]  # the pressing part is saturated with u
 
+    def _separation_constants(self) -> tuple[float, float, float]:
+        """``(distance, SEPARATION_GAIN, max_speed)`` of the robots' separation and
+        saturation: pairs closer than ``distance = 2 r + separation`` are pushed apart (0:
+        none)."""
+        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
+        return float(distance), SEPARATION_GAIN, float(self._vmax)
+
+    def _twist_contact_constants(self) -> tuple[float, ...]:
+        """Law "twist"'s in-contact constants, in the order
+        :func:`~drake_push.systems.law_kernels.twist_contact_kernel` takes them (read
+        each tick, so a patched module constant takes effect)."""
+        return (
+            self._d,
+            self._kv,
+            self._kp,
+            TWIST_PLACE_GAIN,
+            np.tan(TWIST_PLACE_TILT),
+            TWIST_HEADING_GAIN,
+            TWIST_FADE_SPEED,
+            CONTACT_SLACK,
+        )
+
     def _centre_commands(self, g: _Geometry, velocity, forces, phase, keep, task_velocity):
         """Law "centre"'s commands and pressing parts, compiled
         (:func:`~drake_push.systems.law_kernels.centre_commands_kernel`; the numpy path of
         :meth:`_commands_and_pressing` is its reference)."""
         n = self._n
         twist_ff = task_velocity is not None
-        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
         constants = np.array(
             [
                 self._kp,
@@ -776,9 +797,7 @@ class RobotController(LeafSystem):
                 1.0 if twist_ff else 0.0,
                 TWIST_CORRECTION_SPEED,
                 TWIST_CORRECTION_RATE,
-                distance,
-                SEPARATION_GAIN,
-                self._vmax,
+                *self._separation_constants(),
             ]
         )
         return centre_commands_kernel(
@@ -796,7 +815,6 @@ class RobotController(LeafSystem):
         path of :meth:`_commands_and_pressing` and :meth:`_heading_law` is its
         reference)."""
         n = self._n
-        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
         shared = g.shared if np.shape(g.shared) == (n, 2) else np.zeros((n, 2))
         constants = np.array(
             [
@@ -804,17 +822,8 @@ class RobotController(LeafSystem):
                 self._kv,
                 self._standoff,
                 FUNNEL,
-                distance,
-                SEPARATION_GAIN,
-                self._vmax,
-                self._d,
-                self._kv,
-                self._kp,
-                TWIST_PLACE_GAIN,
-                np.tan(TWIST_PLACE_TILT),
-                TWIST_HEADING_GAIN,
-                TWIST_FADE_SPEED,
-                CONTACT_SLACK,
+                *self._separation_constants(),
+                *self._twist_contact_constants(),
             ]
         )
         return twist_commands_kernel(
@@ -848,19 +857,7 @@ class RobotController(LeafSystem):
         if self._law == "twist":
             n = self._n
             shared = g.shared if np.shape(g.shared) == (n, 2) else np.zeros((n, 2))
-            constants = np.array(
-                [
-                    self._d,
-                    self._kv,
-                    self._kp,
-                    TWIST_PLACE_GAIN,
-                    np.tan(TWIST_PLACE_TILT),
-                    TWIST_HEADING_GAIN,
-                    TWIST_FADE_SPEED,
-                    CONTACT_SLACK,
-                ],
-                dtype=float,
-            )
+            constants = np.array(self._twist_contact_constants(), dtype=float)
             return twist_contact_kernel(
                 *_floats(u, pressing, v_B, h, g.target, g.p, shared, g.t_W, g.n_W),
                 np.asarray(g.near, dtype=bool),
@@ -897,10 +894,8 @@ class RobotController(LeafSystem):
         """Robots never touch: any pair closer than ``2 r + separation`` is pushed apart;
         then each command is saturated at ``max_speed``
         (:func:`~drake_push.systems.law_kernels.separate_and_saturate_kernel`)."""
-        distance = 2 * self._radius + self._separation if self._separation > 0 else 0.0
-        u, scale = separate_and_saturate_kernel(
-            *_floats(p, u), float(distance), SEPARATION_GAIN, float(self._vmax)
-        )
+        distance, gain, vmax = self._separation_constants()
+        u, scale = separate_and_saturate_kernel(*_floats(p, u), distance, gain, vmax)
         return (u, scale) if with_scale else u
 
     def rolled_angles(self, context) -> np.ndarray:
