@@ -250,7 +250,11 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
     if c.loss_time > 0 and a.detects_loss:  # robot loss: detect, re-plan, re-position
         opt = scenario.optimizer
         replanner = Replanner(
-            scenario, a.task, knots=opt.replan_knots, tolerance=opt.replan_tolerance
+            scenario,
+            a.task,
+            knots=opt.replan_knots,
+            tolerance=opt.replan_tolerance,
+            theta=a.theta if a.schedule is None else None,
         )
         loss = LossHandling(replanner, c.loss_time, task_duration=a.task.duration)
     supervisor = a.add(

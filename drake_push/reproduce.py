@@ -74,7 +74,7 @@ def _experiments() -> list[Run]:
         runs.append(Run(f"{name}_optimal", scenario, "optimal", figure))
         runs.append(Run(f"{name}_baseline", scenario, "baseline", figure))
         # the paper's robots: e-puck differential drive at the same Theta* (issue 10)
-        # (its own plan: differential robots plan with the paper's orientation weight)
+        # (its own plan: it holds the orientation or turns it, planning/no_slip.py)
         differential = replace(
             scenario, name=f"{name}_differential", robots={"drive": "differential"}
         )
@@ -443,7 +443,9 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "`forces.png`, `residual.png`, `animation.gif` and `animation.mp4`. The "
         "`*_differential` runs use the paper's e-puck differential-drive robots "
         "(`robots.drive: differential`, feedback linearisation), each with its own plan "
-        "(differential robots plan with the paper's orientation weight) and the same "
+        "(a no-slip team holds the object's orientation unless that would move a contact "
+        "past the holdable angle while the path turns; then it turns the object with its "
+        "path: `drake_push/planning/no_slip.py`) and the same "
         "controller.",
         "",
     ]

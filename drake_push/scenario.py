@@ -126,8 +126,10 @@ class OptimizerConfig:
 
     knots: int = 100  # number of time steps N [-]
     q_position: float = 1.0e4  # tracking weight on x and y [1/m^2]
-    # weight on theta [1/rad^2]; 0 = q_position a^2 (scale-free) for holonomic robots,
-    # the paper's q_position x 1e-4 m^2 for differential ones (planning/problem.py)
+    # weight on theta [1/rad^2]; 0 = q_position a^2 (scale-free, holds the orientation) for
+    # holonomic robots; for differential ones that, or the paper's q_position x 1e-4 m^2
+    # (turns the object with its path) where holding would move a contact past the
+    # holdable angle on a turn (planning/no_slip.py)
     q_orientation: float = 0.0
     r_effort: float = 1.0  # weight on the cone coefficients Lambda [1/N^2]
     v_ref: float = 0.0  # limit-surface linearisation speed; 0 = the task's mean speed [m/s]

@@ -124,6 +124,7 @@ def empty_record(campaign: CampaignConfig, index: int) -> dict:
         "drawn": {},
         "theta": None,
         "plan_rms_position_error_m": None,
+        "plan_orientation": None,  # a no-slip team's plan: "holding" or "turning" (no_slip.py)
         "trackable": None,
         "metrics": None,
         "success": False,
@@ -167,6 +168,7 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         record["plan_rms_position_error_m"] = plan_rms
         record["trackable"] = plan_rms <= campaign.success.trackable_plan_rms
         record["plan_status"] = plan.status
+        record["plan_orientation"] = plan.orientation or None
         sim = PushingSimulation(scenario, schedule_of(plan), seed=index)
         try:
             sim.run(settle_time=campaign.settle_time)

@@ -52,7 +52,14 @@ from drake_push.planning.clearance import (
     safe_angular_gap,
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
-from drake_push.planning.problem import PushingProblem, segment_starts, slide_weight
+from drake_push.planning.no_slip import chooses_orientation, holding_check
+from drake_push.planning.problem import (
+    PushingProblem,
+    holding_orientation_weight,
+    orientation_weight,
+    segment_starts,
+    slide_weight,
+)
 from drake_push.planning.repositioning import RepositioningPath
 from drake_push.scenario import OptimizerConfig, Scenario, replace
 
@@ -112,6 +119,12 @@ class ContactPlacementResult:
     reposition_clearance_m: float | None = None
     # optimizer.slide_weight > 0: the slide term J_slide, part of ``cost`` [-]
     cost_slide: float = 0.0
+    # no-slip teams with the default orientation weight (planning/no_slip.py): "holding"
+    # or "turning", the weight it stands for [1/rad^2], and the holding plan's share of
+    # each robot's moving knots past the holdable angle while the path turns [-]
+    orientation: str = ""
+    orientation_weight: float | None = None
+    steep_turning_share: list[float] = field(default_factory=list)
 
     @property
     def segments(self) -> int:
@@ -147,6 +160,9 @@ class ContactPlacementResult:
             "switch_times": None if self.switch_times is None else self.switch_times.tolist(),
             "cost_travel": self.cost_travel,
             "cost_slide": self.cost_slide,
+            "orientation": self.orientation,
+            "orientation_weight": self.orientation_weight,
+            "steep_turning_share": self.steep_turning_share,
             "pause_time_s": self.pause_time_s,
             "reposition_clearance_m": self.reposition_clearance_m,
             "baseline": {
@@ -619,7 +635,10 @@ def optimize_contacts(
     initial_theta=None,
 ) -> ContactPlacementResult:
     """Theta* for a scenario: the best of ``starts`` local solves (the first from the
-    scenario's initial Theta, the others random), plus the baseline's cost.
+    scenario's initial Theta, the others random), plus the baseline's cost. A no-slip
+    team with the default orientation weight gets the plan that holds the orientation
+    or the one that turns it (:mod:`drake_push.planning.no_slip`; the result's
+    ``orientation``).
 
     Args:
         scenario: validated scenario.
@@ -635,6 +654,14 @@ def optimize_contacts(
     Raises:
         SolverError: when no start succeeds (the message carries the solver status).
     """
+    if chooses_orientation(scenario):
+        return _no_slip_plan(
+            scenario,
+            starts=starts,
+            workers=workers,
+            with_baseline=with_baseline,
+            initial_theta=initial_theta,
+        )
     if scenario.optimizer.segments == 0:
         return _fewest_trackable_segments(
             scenario, starts=starts, workers=workers, with_baseline=with_baseline
@@ -704,6 +731,28 @@ def optimize_contacts(
         evaluated = optimizer.evaluate(base)
         best.baseline_cost, best.baseline_converged = evaluated.cost, evaluated.success
     return best
+
+
+def _no_slip_plan(scenario: Scenario, **kwargs) -> ContactPlacementResult:
+    """:func:`optimize_contacts` for a no-slip team with the default orientation weight
+    (:mod:`drake_push.planning.no_slip`): the plan that holds the orientation if it passes
+    :func:`~drake_push.planning.no_slip.holding_check`, else the one that turns the
+    object with its path (held after all where its contacts pass the check: the loop's
+    reference decides by the contacts, :func:`~drake_push.planning.no_slip.planned_scenario`)."""
+    holding_weight = holding_orientation_weight(scenario)
+    holding = replace(scenario, optimizer={"q_orientation": holding_weight})
+    plan = optimize_contacts(holding, **kwargs)
+    holds, share, _ = holding_check(scenario, plan.theta)
+    if not holds:
+        turning_weight = orientation_weight(scenario)  # the paper's ratio (no-slip default)
+        plan = optimize_contacts(replace(scenario, optimizer={"q_orientation": turning_weight}), **kwargs)
+        holds = holding_check(scenario, plan.theta)[0]
+        if holds:
+            plan = ContactOptimizer(holding).evaluate(plan.theta)
+    plan.orientation = "holding" if holds else "turning"
+    plan.orientation_weight = holding_weight if holds else orientation_weight(scenario)
+    plan.steep_turning_share = share
+    return plan
 
 
 def resample_schedule(theta, segments: int) -> np.ndarray:

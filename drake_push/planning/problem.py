@@ -83,15 +83,26 @@ def orientation_weight(scenario: Scenario) -> float:
     - differential robots: the paper's ratio, ``q_position x 1e-4 m^2`` (1 for the
       default ``q_position``). The plans then let the object turn with its path, which
       keeps the contact points moving along their normals, the only way a robot that
-      pushes along its heading can follow them (docs/differential_drive.md).
+      pushes along its heading can follow them (docs/differential_drive.md). This is
+      the *turning* weight: :func:`~drake_push.planning.contact_optimizer.optimize_contacts` plans a no-slip team
+      with :func:`holding_orientation_weight` where that plan suits it
+      (:mod:`drake_push.planning.no_slip`), and the loop's reference follows
+      (:func:`~drake_push.planning.no_slip.planned_scenario`).
     """
     opt = scenario.optimizer
     if opt.q_orientation > 0:
         return opt.q_orientation
     if scenario.robots.drive == "differential":
         return opt.q_position * PAPER_ORIENTATION_RATIO
+    return holding_orientation_weight(scenario)
+
+
+def holding_orientation_weight(scenario: Scenario) -> float:
+    """``q_position a^2`` [1/rad^2]: the weight with which plans hold the object's
+    orientation (the holonomic default; a no-slip team's when its robots keep pressing,
+    :mod:`drake_push.planning.no_slip`)."""
     a = make_shape(scenario.object).max_radius
-    return opt.q_position * a**2
+    return scenario.optimizer.q_position * a**2
 
 
 SLIDE_WEIGHT_NO_SLIP = 1000.0  # the slide term's weight for differential robots [s^2/m^2]

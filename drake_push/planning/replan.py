@@ -37,6 +37,7 @@ from drake_push.planning.contact_optimizer import (
     ContactOptimizer,
     ContactPlacementResult,
 )
+from drake_push.planning.no_slip import planned_scenario
 from drake_push.planning.problem import PushingProblem
 from drake_push.scenario import Scenario, replace
 from drake_push.tasks import Task
@@ -169,10 +170,15 @@ class Replanner:
         reference: the closed loop's reference task (its orientation reference too).
         knots: ``N'``, knots of the re-plan over the rest of the task.
         tolerance: the solver's optimality and feasibility tolerance.
+        theta: the first plan's contacts (n,) [rad]: a no-slip team's re-plans then weigh
+            the orientation as its plan did (:func:`~drake_push.planning.no_slip.planned_scenario`).
     """
 
-    def __init__(self, scenario: Scenario, reference: Task, *, knots: int, tolerance: float):
+    def __init__(
+        self, scenario: Scenario, reference: Task, *, knots: int, tolerance: float, theta=None
+    ):
         self.scenario = scenario
+        self.theta = theta
         self.reference = reference
         self.knots, self.tolerance = knots, tolerance
         self._base = None
@@ -182,7 +188,10 @@ class Replanner:
     def base(self) -> PushingProblem:
         """The first plan's problem (built on first use: most runs never re-plan)."""
         if self._base is None:
-            self._base = PushingProblem.from_scenario(self.scenario, self.reference)
+            scenario = self.scenario
+            if self.theta is not None:
+                scenario = planned_scenario(scenario, self.theta)
+            self._base = PushingProblem.from_scenario(scenario, self.reference)
         return self._base
 
     def problem(self, tau: float, pose, n_working: int) -> PushingProblem:
