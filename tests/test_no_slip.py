@@ -10,8 +10,8 @@ from drake_push.planning.no_slip import (
     STEEP_TOLERANCE,
     TURN_RATE,
     chooses_orientation,
-    holding_check,
     holdable_angle,
+    holding_check,
     path_turning,
     place_speeds,
     planned_scenario,
@@ -58,7 +58,9 @@ def test_place_speeds_are_the_material_points_speeds():
     X = np.zeros((p.num_knots + 1, 3))
     X[:, 2] = 0.7 + omega * p.dt * np.arange(p.num_knots + 1)
     radius = np.linalg.norm(p.shape.contact(theta, p.robot_radius).p_BR, axis=1)
-    np.testing.assert_allclose(place_speeds(p, theta, X), np.broadcast_to(omega * radius, (p.num_knots, 3)), rtol=1e-12)
+    np.testing.assert_allclose(
+        place_speeds(p, theta, X), np.broadcast_to(omega * radius, (p.num_knots, 3)), rtol=1e-12
+    )
 
 
 def _arc(problem, radius, speed):
@@ -115,7 +117,9 @@ def test_the_steep_turning_share_counts_robots_past_the_angle_on_a_turning_path(
     phi = 0.04 * t_mid / 0.4  # the chord's direction
     gamma = np.angle(np.exp(1j * (phi[:, None] - theta[None] - np.pi)))
     expected = np.mean(np.abs(gamma) > holdable_angle(p.mu), axis=0)
-    np.testing.assert_allclose(steep_turning_share(p, theta, X, p.mu, turning), expected, atol=1e-12)
+    np.testing.assert_allclose(
+        steep_turning_share(p, theta, X, p.mu, turning), expected, atol=1e-12
+    )
     assert 0 < expected.max() and expected.min() < 1  # the cases differ
     assert np.all(steep_turning_share(p, theta, X, p.mu, ~turning) == 0.0)  # a straight path
 
@@ -138,9 +142,7 @@ def no_slip_plans():
     """paper_diagonal_2 and paper_bspline_3 with differential robots, on 25 knots."""
     plans = {}
     for name in ("paper_diagonal_2", "paper_bspline_3"):
-        s = replace(
-            load_scenario(name), robots={"drive": "differential"}, optimizer={"knots": 25}
-        )
+        s = replace(load_scenario(name), robots={"drive": "differential"}, optimizer={"knots": 25})
         plans[name] = (s, optimize_contacts(s, with_baseline=False))
     return plans
 

@@ -745,7 +745,9 @@ def _no_slip_plan(scenario: Scenario, **kwargs) -> ContactPlacementResult:
     holds, share, _ = holding_check(scenario, plan.theta)
     if not holds:
         turning_weight = orientation_weight(scenario)  # the paper's ratio (no-slip default)
-        plan = optimize_contacts(replace(scenario, optimizer={"q_orientation": turning_weight}), **kwargs)
+        plan = optimize_contacts(
+            replace(scenario, optimizer={"q_orientation": turning_weight}), **kwargs
+        )
         holds = holding_check(scenario, plan.theta)[0]
         if holds:
             plan = ContactOptimizer(holding).evaluate(plan.theta)

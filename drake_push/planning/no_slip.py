@@ -37,7 +37,7 @@ FORCE_MARK = 0.3  # SPEC 11.2: f_n within 30 % of f_d (sim/contact_bench.FORCE_T
 STEEP_TOLERANCE = 0.05  # a robot may be steep on a turning path this share of its moving knots
 MOVING_SPEED = 0.01  # a place moving slower than this sets no heading [m/s] (law "twist")
 TURN_RATE = 0.01  # a path whose direction turns slower than this is straight [rad/s]
-HOLDING_PLAN_RMS = 0.01  # a holding plan must be trackable (SPEC 9's 1 cm) [m]
+HOLDING_PLAN_RMS = 0.01  # a holding plan must be trackable (SPEC 9, TRACKABLE_PLAN_RMS) [m]
 
 
 def holdable_angle(mu: float) -> float:

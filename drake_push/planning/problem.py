@@ -84,8 +84,8 @@ def orientation_weight(scenario: Scenario) -> float:
       default ``q_position``). The plans then let the object turn with its path, which
       keeps the contact points moving along their normals, the only way a robot that
       pushes along its heading can follow them (docs/differential_drive.md). This is
-      the *turning* weight: :func:`~drake_push.planning.contact_optimizer.optimize_contacts` plans a no-slip team
-      with :func:`holding_orientation_weight` where that plan suits it
+      the *turning* weight: ``optimize_contacts`` plans a no-slip team with
+      :func:`holding_orientation_weight` where that plan suits it
       (:mod:`drake_push.planning.no_slip`), and the loop's reference follows
       (:func:`~drake_push.planning.no_slip.planned_scenario`).
     """
@@ -99,7 +99,7 @@ def orientation_weight(scenario: Scenario) -> float:
 
 def holding_orientation_weight(scenario: Scenario) -> float:
     """``q_position a^2`` [1/rad^2]: the weight with which plans hold the object's
-    orientation (the holonomic default; a no-slip team's when its robots keep pressing,
+    orientation (the holonomic default; a no-slip team's where that plan suits it,
     :mod:`drake_push.planning.no_slip`)."""
     a = make_shape(scenario.object).max_radius
     return scenario.optimizer.q_position * a**2
