@@ -186,3 +186,17 @@ def test_holonomic_plans_do_not_choose():
     s = replace(load_scenario("paper_diagonal_2"), optimizer={"knots": 25})
     plan = optimize_contacts(s, with_baseline=False)
     assert plan.orientation == "" and plan.orientation_weight is None
+
+
+def test_a_robot_loss_re_plans_with_the_plans_orientation_weight(no_slip_plans):
+    """The re-plan after a robot loss weighs the orientation as the first plan did."""
+    from drake_push.planning.replan import Replanner
+
+    for name, weight in (
+        ("paper_diagonal_2", holding_orientation_weight),
+        ("paper_bspline_3", orientation_weight),
+    ):
+        s, plan = no_slip_plans[name]
+        task = reference_task(s, plan.theta)
+        replanner = Replanner(s, task, knots=10, tolerance=1e-4, theta=plan.theta)
+        assert replanner.base.q[2] == weight(s)
