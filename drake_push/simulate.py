@@ -50,10 +50,11 @@ def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
     if scenario.controller.orientation_reference == "task":
         return task
     from drake_push.planning.contact_optimizer import evaluate_plan
-    from drake_push.planning.no_slip import planned_scenario
+    from drake_push.planning.no_slip import plan_choice
 
     # fixed contacts, or a schedule's segments; a no-slip team's plan holds or turns
-    plan = evaluate_plan(planned_scenario(scenario, theta), theta)
+    planned, plan = plan_choice(scenario, theta)
+    plan = plan or evaluate_plan(planned, theta)
     times = np.linspace(0.0, task.duration, len(plan.poses))
     return task.with_orientation(times, plan.poses[:, 2])
 

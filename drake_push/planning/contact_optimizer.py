@@ -52,7 +52,6 @@ from drake_push.planning.clearance import (
     safe_angular_gap,
 )
 from drake_push.planning.force_solver import ForceSolution, solve_forces
-from drake_push.planning.no_slip import chooses_orientation, holding_check
 from drake_push.planning.problem import (
     PushingProblem,
     holding_orientation_weight,
@@ -654,6 +653,8 @@ def optimize_contacts(
     Raises:
         SolverError: when no start succeeds (the message carries the solver status).
     """
+    from drake_push.planning.no_slip import chooses_orientation
+
     if chooses_orientation(scenario):
         return _no_slip_plan(
             scenario,
@@ -739,18 +740,21 @@ def _no_slip_plan(scenario: Scenario, **kwargs) -> ContactPlacementResult:
     :func:`~drake_push.planning.no_slip.holding_check`, else the one that turns the
     object with its path (held after all where its contacts pass the check: the loop's
     reference decides by the contacts, :func:`~drake_push.planning.no_slip.planned_scenario`)."""
+    from drake_push.planning.no_slip import holding_check
+
     holding_weight = holding_orientation_weight(scenario)
-    holding = replace(scenario, optimizer={"q_orientation": holding_weight})
-    plan = optimize_contacts(holding, **kwargs)
+    plan = optimize_contacts(
+        replace(scenario, optimizer={"q_orientation": holding_weight}), **kwargs
+    )
     holds, share, _ = holding_check(scenario, plan.theta)
     if not holds:
         turning_weight = orientation_weight(scenario)  # the paper's ratio (no-slip default)
         plan = optimize_contacts(
             replace(scenario, optimizer={"q_orientation": turning_weight}), **kwargs
         )
-        holds = holding_check(scenario, plan.theta)[0]
-        if holds:
-            plan = ContactOptimizer(holding).evaluate(plan.theta)
+        holds, _, held = holding_check(scenario, plan.theta)
+        if holds:  # what the loop's reference will do at these contacts
+            plan = held
     plan.orientation = "holding" if holds else "turning"
     plan.orientation_weight = holding_weight if holds else orientation_weight(scenario)
     plan.steep_turning_share = share

@@ -24,9 +24,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_push.planning.contact_optimizer import (
+    TRACKABLE_PLAN_RMS,
+    ContactPlacementResult,
+    evaluate_plan,
+)
 from drake_push.planning.problem import (
     PushingProblem,
-    contact_motion_angles,
+    contact_motion,
     holding_orientation_weight,
     orientation_weight,
 )
@@ -37,7 +42,6 @@ FORCE_MARK = 0.3  # SPEC 11.2: f_n within 30 % of f_d (sim/contact_bench.FORCE_T
 STEEP_TOLERANCE = 0.05  # a robot may be steep on a turning path this share of its moving knots
 MOVING_SPEED = 0.01  # a place moving slower than this sets no heading [m/s] (law "twist")
 TURN_RATE = 0.01  # a path whose direction turns slower than this is straight [rad/s]
-HOLDING_PLAN_RMS = 0.01  # a holding plan must be trackable (SPEC 9, TRACKABLE_PLAN_RMS) [m]
 
 
 def holdable_angle(mu: float) -> float:
@@ -49,15 +53,9 @@ def holdable_angle(mu: float) -> float:
 
 def place_speeds(problem: PushingProblem, theta, poses) -> np.ndarray:
     """``|V(p_i)|`` (N, n) [m/s]: the speed of the object's material point at each
-    robot's centre on each step of ``poses`` ((N+1) x 3, W) at the plan's ``theta``."""
-    poses = np.asarray(poses, dtype=float)
-    U = np.diff(poses, axis=0) / problem.dt  # W; a speed is frame-free
-    geo = problem.shape.contact(np.asarray(theta, dtype=float), problem.robot_radius)
-    p = geo.p_BR if geo.p_BR.ndim == 3 else geo.p_BR[None]
-    c, s = np.cos(poses[:-1, 2])[:, None], np.sin(poses[:-1, 2])[:, None]
-    p_W = np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1)
-    v = U[:, None, :2] + U[:, None, 2:] * np.stack([-p_W[..., 1], p_W[..., 0]], axis=-1)
-    return np.linalg.norm(v, axis=-1)
+    robot's centre on each step of ``poses`` ((N+1) x 3, W) at the plan's ``theta``
+    (:func:`~drake_push.planning.problem.contact_motion`)."""
+    return contact_motion(problem.shape, theta, problem.robot_radius, poses, problem.dt)[1]
 
 
 def path_turning(velocities, dt: float) -> np.ndarray:
@@ -88,8 +86,8 @@ def steep_turning_share(problem: PushingProblem, theta, poses, mu: float, turnin
     :data:`MOVING_SPEED`) where the object moves it past :func:`holdable_angle` on a
     step where the path turns (``turning``, (N,) bools: :func:`task_turning`), on the
     plan's ``poses`` at ``theta``."""
-    gamma = contact_motion_angles(problem.shape, theta, problem.robot_radius, poses, problem.dt)
-    moving = place_speeds(problem, theta, poses) >= MOVING_SPEED
+    gamma, speed = contact_motion(problem.shape, theta, problem.robot_radius, poses, problem.dt)
+    moving = speed >= MOVING_SPEED
     steep = (np.abs(gamma) > holdable_angle(mu)) & moving & np.asarray(turning)[:, None]
     count = moving.sum(axis=0)
     return np.where(count > 0, steep.sum(axis=0) / np.maximum(count, 1), 0.0)
@@ -102,30 +100,39 @@ def chooses_orientation(scenario: Scenario) -> bool:
     return scenario.robots.drive == "differential" and opt.q_orientation == 0 and opt.segments == 1
 
 
-def holding_check(scenario: Scenario, theta) -> tuple[bool, list[float], float]:
+def holding_check(scenario: Scenario, theta) -> tuple[bool, list[float], ContactPlacementResult]:
     """Whether the plan that holds the orientation at these contacts ``theta`` (n,)
     [rad] suits a no-slip team (module docstring): ``(holds, steep_turning_share per
-    robot, the plan's predicted RMS position error [m])``."""
-    from drake_push.planning.contact_optimizer import evaluate_plan
-
+    robot, that plan)``; it must also be trackable (``TRACKABLE_PLAN_RMS``, SPEC 9)."""
     holding = replace(scenario, optimizer={"q_orientation": holding_orientation_weight(scenario)})
     plan = evaluate_plan(holding, theta)
     problem = PushingProblem.from_scenario(holding)
     turning = task_turning(scenario, problem)
     share = steep_turning_share(problem, theta, plan.poses, scenario.friction.robot_object, turning)
-    rms = plan.rms_position_error()
-    holds = bool(np.all(share <= STEEP_TOLERANCE)) and rms <= HOLDING_PLAN_RMS
-    return holds, share.tolist(), rms
+    holds = (
+        bool(np.all(share <= STEEP_TOLERANCE)) and plan.rms_position_error() <= TRACKABLE_PLAN_RMS
+    )
+    return holds, share.tolist(), plan
+
+
+def plan_choice(scenario: Scenario, theta) -> tuple[Scenario, ContactPlacementResult | None]:
+    """``scenario`` with the orientation weight its plan at ``theta`` uses, and that plan
+    where it is the holding one (None otherwise: the caller evaluates the scenario's).
+    For a no-slip team with the default weight (:func:`chooses_orientation`) the holding
+    weight if :func:`holding_check` passes, else the paper's; any other scenario as it
+    is. The optimiser, the loop's reference (``controller.orientation_reference: plan``)
+    and the re-plan after a robot loss all read it, so the loop follows the plan the
+    optimiser chose."""
+    if not chooses_orientation(scenario) or np.ndim(theta) != 1:
+        return scenario, None
+    holds, _, plan = holding_check(scenario, theta)
+    if holds:
+        return replace(
+            scenario, optimizer={"q_orientation": holding_orientation_weight(scenario)}
+        ), plan
+    return replace(scenario, optimizer={"q_orientation": orientation_weight(scenario)}), None
 
 
 def planned_scenario(scenario: Scenario, theta) -> Scenario:
-    """``scenario`` with the orientation weight its plan at ``theta`` uses: for a no-slip
-    team with the default weight (:func:`chooses_orientation`) the holding weight if
-    :func:`holding_check` passes, else the paper's; any other scenario as it is. The
-    optimiser and the loop's reference (``controller.orientation_reference: plan``) both
-    read it, so the loop follows the plan the optimiser chose."""
-    if not chooses_orientation(scenario) or np.ndim(theta) != 1:
-        return scenario
-    holds = holding_check(scenario, theta)[0]
-    weight = holding_orientation_weight(scenario) if holds else orientation_weight(scenario)
-    return replace(scenario, optimizer={"q_orientation": weight})
+    """:func:`plan_choice`'s scenario."""
+    return plan_choice(scenario, theta)[0]

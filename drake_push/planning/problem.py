@@ -148,12 +148,13 @@ def slide_rows(contacts) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     return a, da, b, db
 
 
-def contact_motion_angles(shape: Shape, theta, robot_radius: float, poses, dt: float):
-    """``gamma`` (N, n) [rad]: the angle, from each robot's inward normal ``z_i``, of the
-    velocity of the object's material point at the robot's centre, on each step of the
-    poses ``x_o(0..N)`` ((N+1) x 3, W) taken dt [s] apart; positive towards ``t_i``.
-    ``theta`` is (n,) or, with one row per step, (N, n). This is the heading a no-slip
-    robot must hold to keep its place (SPEC 11.1); past about 60 degrees it slides."""
+def contact_motion(shape: Shape, theta, robot_radius: float, poses, dt: float):
+    """``(gamma, speed)``, each (N, n): the angle [rad], from each robot's inward normal
+    ``z_i``, and the speed [m/s] of the object's material point at the robot's centre,
+    on each step of the poses ``x_o(0..N)`` ((N+1) x 3, W) taken dt [s] apart; ``gamma``
+    is positive towards ``t_i``. ``theta`` is (n,) or, with one row per step, (N, n).
+    ``gamma`` is the heading a no-slip robot must hold to keep its place (SPEC 11.1);
+    past about 60 degrees it slides."""
     poses = np.asarray(poses, dtype=float)
     U = np.empty((len(poses) - 1, 3))
     U[:, :2] = np.einsum("kji,kj->ki", rotation(poses[:-1, 2]), np.diff(poses[:, :2], axis=0))
@@ -164,7 +165,13 @@ def contact_motion_angles(shape: Shape, theta, robot_radius: float, poses, dt: f
     v = U[:, None, :2] + U[:, None, 2:] * np.stack([-p[..., 1], p[..., 0]], axis=-1)
     t = geo.t if geo.t.ndim == 3 else geo.t[None]
     z = geo.z if geo.z.ndim == 3 else geo.z[None]
-    return np.arctan2(np.sum(v * t, axis=-1), np.sum(v * z, axis=-1))
+    gamma = np.arctan2(np.sum(v * t, axis=-1), np.sum(v * z, axis=-1))
+    return gamma, np.linalg.norm(v, axis=-1)
+
+
+def contact_motion_angles(shape: Shape, theta, robot_radius: float, poses, dt: float):
+    """``gamma`` (N, n) [rad] of :func:`contact_motion`."""
+    return contact_motion(shape, theta, robot_radius, poses, dt)[0]
 
 
 def preload_lambda(scenario: Scenario) -> float:
