@@ -27,6 +27,21 @@ def test_random_polygons_are_convex_counter_clockwise_and_without_slivers(corner
         assert gaps.min() >= 0.5 * even - 1e-12 and gaps.max() <= 1.6 * even + 1e-12
 
 
+def test_random_shapes_differential_draws_random_shapes_trials_for_e_puck_robots():
+    """The same task, outline, friction and team size as random_shapes' trial i; only
+    the robots (the base scenario's e-puck drive) differ."""
+    holo, diff = load_campaign("random_shapes"), load_campaign("random_shapes_differential")
+    assert (diff.seed, diff.trials) == (holo.seed, holo.trials)
+    base_h, base_d = load_scenario(holo.base_scenario), load_scenario(diff.base_scenario)
+    assert base_d.robots.drive == "differential" and base_h.robots.drive == "holonomic"
+    for i in range(12):
+        s_h, drawn_h = make_trial(holo, base_h, i)
+        s_d, drawn_d = make_trial(diff, base_d, i)
+        assert drawn_d == drawn_h
+        assert (s_d.object, s_d.task, s_d.friction) == (s_h.object, s_h.task, s_h.friction)
+        assert s_d.robots.count == s_h.robots.count and s_d.robots.drive == "differential"
+
+
 def test_random_shapes_draws_all_three_outlines_with_their_lamina_inertia():
     c = load_campaign("random_shapes")
     assert c.trials >= 100
