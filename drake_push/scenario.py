@@ -140,6 +140,10 @@ class OptimizerConfig:
     # polygons: every robot centre at least this far from a corner, along the side [m]
     corner_margin: float = 0.03
     starts: int = 1  # number of initial Theta tried (the first is initial_theta) [-]
+    # a fixed-contacts plan that is untrackable (predicted RMS > 1 cm, SPEC 9) or whose
+    # starts all fail is planned again from this many starts (the first the same), and the
+    # one with the lower predicted RMS kept; 0 (or <= starts) = never [-]
+    retry_starts: int = 8
     seed: int = 0  # random seed of the multi-start initial Theta [-]
     max_iterations: int = 3000  # solver iteration limit [-]
     tolerance: float = 1e-6  # solver optimality / feasibility tolerance [-]
@@ -652,6 +656,10 @@ def validate(s: Scenario) -> None:
     _non_negative("optimizer.corner_margin", opt.corner_margin, "m")
     if not (isinstance(opt.starts, int) and opt.starts >= 1):
         raise ConfigError("optimizer.starts", f"must be an integer >= 1, got {opt.starts}")
+    if not (isinstance(opt.retry_starts, int) and opt.retry_starts >= 0):
+        raise ConfigError(
+            "optimizer.retry_starts", f"must be an integer >= 0, got {opt.retry_starts}"
+        )
     if not (isinstance(opt.max_iterations, int) and opt.max_iterations >= 1):
         raise ConfigError(
             "optimizer.max_iterations", f"must be an integer >= 1, got {opt.max_iterations}"

@@ -125,6 +125,7 @@ def empty_record(campaign: CampaignConfig, index: int) -> dict:
         "theta": None,
         "plan_rms_position_error_m": None,
         "plan_orientation": None,  # a no-slip team's plan: "holding" or "turning" (no_slip.py)
+        "plan_starts": None,  # the starts of the plan kept (more: optimizer.retry_starts')
         "trackable": None,
         "metrics": None,
         "success": False,
@@ -169,6 +170,7 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         record["trackable"] = plan_rms <= campaign.success.trackable_plan_rms
         record["plan_status"] = plan.status
         record["plan_orientation"] = plan.orientation or None
+        record["plan_starts"] = plan.starts
         sim = PushingSimulation(scenario, schedule_of(plan), seed=index)
         try:
             sim.run(settle_time=campaign.settle_time)

@@ -639,6 +639,14 @@ def optimize_contacts(
     or the one that turns it (:mod:`drake_push.planning.no_slip`; the result's
     ``orientation``).
 
+    With fixed contacts (``optimizer.segments`` 1), a plan that is not trackable (its
+    predicted RMS error above :data:`TRACKABLE_PLAN_RMS`), or no plan at all because every
+    start failed, is planned again from ``optimizer.retry_starts`` starts (the first the
+    same as before, the others random from ``optimizer.seed``); the plan with the lower
+    predicted RMS is kept, so a retry never makes the plan worse (:func:`_retried`). A
+    trackable first plan is returned as it is. The result's ``starts`` says how many
+    starts its plan had.
+
     Args:
         scenario: validated scenario.
         starts: number of initial configurations (default ``optimizer.starts``).
@@ -653,6 +661,46 @@ def optimize_contacts(
     Raises:
         SolverError: when no start succeeds (the message carries the solver status).
     """
+    kwargs = dict(
+        starts=starts, workers=workers, with_baseline=with_baseline, initial_theta=initial_theta
+    )
+    retry = scenario.optimizer.retry_starts
+    if scenario.optimizer.segments != 1 or retry <= (starts or scenario.optimizer.starts):
+        return _optimize_contacts(scenario, **kwargs)
+    return _retried(scenario, retry, **kwargs)
+
+
+def _retried(scenario: Scenario, retry: int, **kwargs) -> ContactPlacementResult:
+    """:func:`optimize_contacts`'s retry: the plan of ``kwargs``' starts if it is
+    trackable, else the one of ``retry`` starts where its predicted RMS is lower (or the
+    first failed). Raises the first attempt's :class:`SolverError` when both fail."""
+    try:
+        plan = _optimize_contacts(scenario, **kwargs)
+    except SolverError as error:
+        plan, failure = None, error
+    if plan is not None and plan.rms_position_error() <= TRACKABLE_PLAN_RMS:
+        return plan
+    try:
+        again = _optimize_contacts(scenario, **{**kwargs, "starts": retry})
+    except SolverError:
+        if plan is None:
+            raise failure from None
+        return plan
+    if plan is None or again.rms_position_error() < plan.rms_position_error():
+        return again
+    return plan
+
+
+def _optimize_contacts(
+    scenario: Scenario,
+    *,
+    starts: int | None = None,
+    workers: int | None = None,
+    with_baseline: bool = True,
+    initial_theta=None,
+) -> ContactPlacementResult:
+    """:func:`optimize_contacts` without the retry (every plan it makes on the way, e.g.
+    a no-slip team's two and the paper program's start of the slide term, is this)."""
     from drake_push.planning.no_slip import chooses_orientation
 
     if chooses_orientation(scenario):
@@ -678,7 +726,7 @@ def optimize_contacts(
             "tolerance": max(opt.tolerance, WARM_START_TOLERANCE),
             "knots": max(WARM_START_MIN_KNOTS, opt.knots // 4),
         }
-        initial_theta = optimize_contacts(
+        initial_theta = _optimize_contacts(
             replace(scenario, optimizer=warm),
             starts=starts,
             workers=workers,
@@ -689,7 +737,7 @@ def optimize_contacts(
         # from the baseline it made SNOPT end in worse optima (random_tasks_differential
         # trial 29: a contact moving straight away from its robot, 2.2 mm predicted,
         # where the program without the term has every contact within 26 deg, 0.65 mm)
-        initial_theta = optimize_contacts(
+        initial_theta = _optimize_contacts(
             replace(scenario, optimizer={"slide_weight": 0.0}),
             starts=starts,
             workers=workers,
@@ -743,13 +791,13 @@ def _no_slip_plan(scenario: Scenario, **kwargs) -> ContactPlacementResult:
     from drake_push.planning.no_slip import holding_check
 
     holding_weight = holding_orientation_weight(scenario)
-    plan = optimize_contacts(
+    plan = _optimize_contacts(
         replace(scenario, optimizer={"q_orientation": holding_weight}), **kwargs
     )
     holds, share, _ = holding_check(scenario, plan.theta)
     if not holds:
         turning_weight = orientation_weight(scenario)  # the paper's ratio (no-slip default)
-        plan = optimize_contacts(
+        plan = _optimize_contacts(
             replace(scenario, optimizer={"q_orientation": turning_weight}), **kwargs
         )
         holds, _, held = holding_check(scenario, plan.theta)
@@ -777,7 +825,7 @@ def _fewest_trackable_segments(scenario: Scenario, **kwargs) -> ContactPlacement
     best, previous = None, None
     for K in range(1, scenario.optimizer.max_segments + 1):
         warm = None if previous is None else schedule_of(previous)
-        result = optimize_contacts(
+        result = _optimize_contacts(
             replace(scenario, optimizer={"segments": K}), initial_theta=warm, **kwargs
         )
         previous = result
