@@ -57,9 +57,7 @@ def test_an_untrackable_plan_is_replaced_only_by_a_better_one(monkeypatch, scena
     assert optimize_contacts(scenario).rms == 0.05 and calls == [1, 8]
 
 
-def test_a_failed_plan_is_retried_and_the_first_failure_raised_if_both_fail(
-    monkeypatch, scenario
-):
+def test_a_failed_plan_is_retried_and_the_first_failure_raised_if_both_fail(monkeypatch, scenario):
     first = SolverError("snopt", "kInfeasibleConstraints (SNOPT info 13)", "no start of 1")
     _fake(monkeypatch, {1: first, 8: 0.03})
     assert optimize_contacts(scenario).rms == 0.03  # untrackable, but a plan
