@@ -359,6 +359,11 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             object_shape=a.shape if a.differential else None,
             places=c.differential_places,
             roll_hold=c.rolling_hold,
+            lean=(
+                (c.differential_lean, scenario.plant.wheel_lateral_stiffness)
+                if a.differential and c.differential_law == "twist"
+                else (0.0, 0.0)
+            ),
             gate_filter=GATE_FILTER if filtered else 0.0,
         ),
     )

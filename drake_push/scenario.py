@@ -210,6 +210,10 @@ class ControllerConfig:
     # along the object [m]; 0 = not held, the default (held at 2 mm the bench's near spins
     # pass, but the mismatch campaign loses trials; docs/differential_drive.md)
     rolling_hold: float = 0.0
+    # law twist: the lean's rate [1/s]; each differential robot at its contact senses its
+    # normal force from its drive (motors and tyres) and turns into the object while it
+    # presses less than the preload, a keeper for no-slip robots (systems/lean.py); 0 = off
+    differential_lean: float = 10.0
     robot_separation: float = 0.003  # robots closer than 2 r + this are pushed apart [m]
     estimator_acceleration_noise: float = 0.05  # Kalman process noise, x and y [m/s^2/sqrt(Hz)]
     estimator_angular_acceleration_noise: float = 0.3  # same for theta [rad/s^2/sqrt(Hz)]
@@ -719,6 +723,7 @@ def validate(s: Scenario) -> None:
         "contact_keeping",
         "robot_separation",
         "rolling_hold",
+        "differential_lean",
         "loss_time",
     ):
         _non_negative(f"controller.{name}", getattr(c, name), "")

@@ -507,7 +507,8 @@ def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward):
 def test_the_compiled_twist_law_gives_the_numpy_commands(rng, places):
     """Law "twist" (differential robots) through its kernel against the class's own numpy
     path (``RobotController.numpy_reference``): random robots at and off their (rolled)
-    places with random headings, with and without the keeper, before and during the push,
+    places with random headings, with and without the keeper and the lean, before and
+    during the push,
     with a shared slide (robots all along the object the same way) and without."""
     from drake_push.systems.robot_controller import PHASE_APPROACH, PHASE_PUSH
 
@@ -523,6 +524,7 @@ def test_the_compiled_twist_law_gives_the_numpy_commands(rng, places):
         forces = np.abs(rng.normal(size=2 * n))
         keep = np.abs(rng.normal(size=n)) * 0.01 if trial % 3 else None
         headings = rng.uniform(-np.pi, np.pi, n)
+        lean = rng.normal(size=(n, 2)) * 0.003 if trial % 2 else None  # systems/lean.py
         spread = rng.choice([0.002, 0.05])
         slide = rng.choice([0.0, 0.004])
         outputs = []
@@ -539,7 +541,9 @@ def test_the_compiled_twist_law_gives_the_numpy_commands(rng, places):
                 positions = (pose[:2] + (at + slide * t_B) @ R.T).ravel()
                 positions = positions + rng.normal(size=2 * n) * spread
             g = c._geometry(positions, pose, phase >= PHASE_PUSH, velocity, rolled)
-            got = c._commands_and_pressing(g, velocity, forces, phase, keep, headings)
+            got = c._commands_and_pressing(
+                g, velocity, forces, phase, keep, headings, None, lean
+            )
             outputs.append((positions, got))
         (_, (u, pressing)), (_, (u_ref, pressing_ref)) = outputs
         _close(u, u_ref)

@@ -278,6 +278,8 @@ class BenchLog:
     # the law's own place, from s_d (places "rolling": rolled with the heading; else 0)
     reference: np.ndarray
     normal_force: np.ndarray  # f_n [N]
+    tangential_force: np.ndarray  # f_t along the tangent t [N]
+    sensed_force: np.ndarray  # the f_n the law's lean read from the drive (0: off) [N]
     desired_force: float  # f_d [N]
     slip: np.ndarray  # the centre's tangential speed relative to the object [m/s]
     heading_error: np.ndarray  # heading - angle of V(p)
@@ -423,6 +425,11 @@ def run_bench(
             object_shape=shape,  # as in the loop (diagram.py)
             places=c.differential_places,
             roll_hold=c.rolling_hold,
+            lean=(
+                (c.differential_lean, scenario.plant.wheel_lateral_stiffness)
+                if law == "twist"
+                else (0.0, 0.0)
+            ),
         )
     )
     state = plant.get_state_output_port(robot.instance)  # [x, y, phi, vx, vy, omega]
@@ -495,7 +502,8 @@ def run_bench(
         )
         rolled = shape.contact(law_system.rolled_angles(law_context), robots.radius).p_BR[0]
         reference = float(t_B @ (rolled - place_B))
-        rows.append((t, x, v, pose, twist, f_W, v_cmd[0], omega_cmd[0], reference))
+        sensed = law_system.sensed_forces(law_context)[0]
+        rows.append((t, x, v, pose, twist, f_W, v_cmd[0], omega_cmd[0], reference, sensed))
     return _log(rows, place_B, t_B, z_B, f_d)
 
 
@@ -522,6 +530,8 @@ def _log(rows, place_B, t_B, z_B, f_d) -> BenchLog:
         place_error=place,
         reference=np.array([r[8] for r in rows]),
         normal_force=normal,
+        tangential_force=np.sum(f_W * t_W, axis=1),
+        sensed_force=np.array([r[9] for r in rows]),
         desired_force=f_d,
         slip=slip,
         heading_error=heading,

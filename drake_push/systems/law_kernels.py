@@ -495,15 +495,16 @@ def keep_kernel(keep, commands, velocities, n_W, active, target, c):
 
 @kernel
 def twist_commands_kernel(
-    p, target, r_W, n_W, t_W, off_ray, near, shared, push, velocity, f, keep, headings, c
+    p, target, r_W, n_W, t_W, off_ray, near, shared, push, velocity, f, keep, headings, lean, c
 ):
     """Law "twist" (differential robots; ``RobotController._commands_and_pressing``): the
     saturated commands and their pressing part (n, 2) each [m/s], in the contact frames
     ``t_W``, ``n_W`` (the rolled places', or the plan's rotated into W). ``near`` the
     robots at their contacts (n,), ``shared`` the team's shared slide (n, 2) [m], ``push``
     whether the task runs, ``velocity`` the commanded twist, ``f`` the allocated ``[f_t,
-    f_n]`` (n, 2) [N], ``keep`` the keeper's speeds (n,) [m/s], ``headings`` (n,) [rad];
-    ``c`` the constants ``(K_PR, K_VR, standoff, FUNNEL, separation distance,
+    f_n]`` (n, 2) [N], ``keep`` the keeper's speeds (n,) [m/s], ``headings`` (n,) [rad],
+    ``lean`` the lean's velocities added to the places' (n, 2) [m/s] (module ``lean``; 0
+    where off); ``c`` the constants ``(K_PR, K_VR, standoff, FUNNEL, separation distance,
     SEPARATION_GAIN, max_speed)`` followed by :func:`twist_contact_kernel`'s eight."""
     kp, kv, standoff, funnel = c[0], c[1], c[2], c[3]
     n = p.shape[0]
@@ -524,7 +525,8 @@ def twist_commands_kernel(
             bx = p[i, 0] - target[i, 0] + r_W[i, 0] + c[7] * h[i, 0]
             by = p[i, 1] - target[i, 1] + r_W[i, 1] + c[7] * h[i, 1]
             v_c[i, 0] = velocity[0] + velocity[2] * -by
-            v_c[i, 1] = velocity[1] + velocity[2] * bx
+            v_c[i, 1] = velocity[1] + velocity[2] * bx + lean[i, 1]
+            v_c[i, 0] += lean[i, 0]
             press_kernel(u, pressing, i, outward, v_c, f, t_W, n_W, keep[i], kv)
         u, pressing = twist_contact_kernel(
             u,

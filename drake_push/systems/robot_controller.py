@@ -32,6 +32,12 @@ from drake_push.systems.law_kernels import (
     twist_contact_kernel,
     twist_feedforward_kernel,
 )
+from drake_push.systems.lean import (
+    deflection_update,
+    drive_forces,
+    lean_speeds,
+    lean_velocities,
+)
 
 PHASE_APPROACH, PHASE_PUSH, PHASE_REPOSITION = 0.0, 1.0, 2.0  # (systems/supervisor.py)
 SEPARATION_GAIN = 10.0  # robots closer than 2 r + separation move apart at this rate [1/s]
@@ -44,6 +50,7 @@ GATE_FILTER = 0.2
 RAY_GATE_EXIT = 0.02
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
+LEAN_MAX_SPEED = 0.005  # the lean turns a robot in at most this fast [m/s]
 HEADING_TOLERANCE = 0.1  # differential robots start the task turned to within this [rad]
 HEADING_BIAS = 0.01  # differential robots' heading leans inwards by this speed [m/s]
 STILL_CONTACT_SPEED = 1e-3  # law "twist": a contact slower than this faces its robot [m/s]
@@ -509,6 +516,7 @@ class RobotController(LeafSystem):
         places: str = "shared",
         roll_hold: float = 0.0,
         gate_filter: float = 0.0,
+        lean: tuple[float, float] = (0.0, 0.0),
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
@@ -525,7 +533,9 @@ class RobotController(LeafSystem):
         ``places`` (law "twist"): "shared" or "follow", each place following its robot
         along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`), or
         "rolling", held within ``roll_hold`` [m] of its robot if that is > 0;
-        ``gate_filter`` [s]: the ray gate's low-pass (0: none). See the class docstring."""
+        ``gate_filter`` [s]: the ray gate's low-pass (0: none); ``lean`` = ``(rate [1/s],
+        k_lat [N/m])`` (law "twist"): the lean's rate (0: off) and the tyres' lateral
+        stiffness it assumes (:mod:`~drake_push.systems.lean`). See the class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
         if places not in DIFFERENTIAL_PLACES:
@@ -535,6 +545,9 @@ class RobotController(LeafSystem):
         self._object_shape, self._places = object_shape, places
         self._roll_hold = float(roll_hold)
         self._gate_filter = gate_filter
+        self._lean_rate, self._lean_stiffness = (float(x) for x in lean)
+        if self._lean_rate > 0 and not (law == "twist" and headings and self._lean_stiffness > 0):
+            raise ValueError("lean needs law 'twist', differential robots and k_lat > 0")
         self._theta = np.asarray(contacts.theta, dtype=float)  # the places' angles in use
         self._contacts_key = np.asarray(contacts.theta, dtype=float).tobytes()
         self._path_memo = (None, None)
@@ -578,6 +591,10 @@ class RobotController(LeafSystem):
         self._move_state = self.DeclareDiscreteState(np.full(3 * n + 1, np.nan))
         self._in_use_state = self.DeclareDiscreteState(np.asarray(contacts.theta, dtype=float))
         self._keep_state = self.DeclareDiscreteState(n)  # the keeper's speeds w
+        # the lean: the tyres' sideways deflections from the no-slip lines, integrated [m]
+        self._deflection_state = self.DeclareDiscreteState(n)
+        self._lean_state = self.DeclareDiscreteState(n)  # ... and its integral part [m/s]
+        self._force_state = self.DeclareDiscreteState(n)  # ... and the normal forces sensed [N]
         self._heading_state = self.DeclareDiscreteState(np.full(n, np.nan))  # [rad]
         # gate_filter > 0: each robot's low-passed distance from its ray (NaN: restart) [m]
         self._gate_state = self.DeclareDiscreteState(np.full(n, np.nan))
@@ -709,7 +726,15 @@ class RobotController(LeafSystem):
         return self._commands_and_pressing(g, velocity, forces, phase, keep, headings)[0]
 
     def _commands_and_pressing(
-        self, g: _Geometry, velocity, forces, phase, keep, headings=None, task_velocity=None
+        self,
+        g: _Geometry,
+        velocity,
+        forces,
+        phase,
+        keep,
+        headings=None,
+        task_velocity=None,
+        lean=None,
     ):
         """The saturated commands (n, 2) and the part of them that presses rather than
         moves, ``K_VR R_o R_ci f_ci - w_i n_i`` (n, 2): a robot in sticking contact that
@@ -721,7 +746,7 @@ class RobotController(LeafSystem):
             if self._law == "centre" and not self._headings:
                 return self._centre_commands(g, velocity, forces, phase, keep, task_velocity)
             if self._law == "twist" and self._headings and self._places != "follow":
-                return self._twist_commands(g, velocity, forces, phase, keep, headings)
+                return self._twist_commands(g, velocity, forces, phase, keep, headings, lean)
         pressing = np.zeros_like(p)
         s = np.clip(2.0 * (off_ray - FUNNEL), 0.0, self._standoff)
         u = self._kp * (target + s[:, None] * n_W - p)
@@ -745,6 +770,8 @@ class RobotController(LeafSystem):
             else:  # the object's velocity at the linearised point B = p + d h
                 h = np.stack([np.cos(headings), np.sin(headings)], axis=1)
                 v_c = contact_velocities(velocity, p - target + r_W + self._d * h)
+                if lean is not None:
+                    v_c = v_c + lean
             if self._places == "rolling" and self._law == "twist":  # in the rolled frames
                 f_W = g.t_W * f[:, :1] - n_W * f[:, 1:]
             else:
@@ -809,7 +836,7 @@ class RobotController(LeafSystem):
             constants,
         )
 
-    def _twist_commands(self, g: _Geometry, velocity, forces, phase, keep, headings):
+    def _twist_commands(self, g: _Geometry, velocity, forces, phase, keep, headings, lean=None):
         """Law "twist"'s commands and pressing parts (places "shared" and "rolling"),
         compiled (:func:`~drake_push.systems.law_kernels.twist_commands_kernel`; the numpy
         path of :meth:`_commands_and_pressing` and :meth:`_heading_law` is its
@@ -833,6 +860,7 @@ class RobotController(LeafSystem):
             bool(phase >= PHASE_PUSH),
             *_floats(velocity, np.reshape(forces, (n, 2))),
             *_floats(np.zeros(n) if keep is None else keep, headings),
+            *_floats(np.zeros((n, 2)) if lean is None else lean),
             constants,
         )
 
@@ -1051,6 +1079,57 @@ class RobotController(LeafSystem):
         discrete_state.set_value(self._heading_state, heading)
         return heading, u
 
+    def sensed_forces(self, context) -> np.ndarray:
+        """The normal forces (n,) [N] the lean read from each robot's drive on the last
+        tick (:func:`~drake_push.systems.lean.drive_forces` along the inward normals; 0 with
+        the lean off)."""
+        return context.get_discrete_state(self._force_state).get_value().copy()
+
+    def _lean(self, context, discrete_state, g: _Geometry, forces, phase, headings, working):
+        """The lean's velocities (n, 2) [m/s] for this tick (:mod:`~drake_push.systems.
+        lean`), and the tyres' deflections integrated over the last tick into the state:
+        each pushing robot at its contact turns into the object while its drive presses
+        less than the preload (``keep_force``)."""
+        velocities = np.reshape(self._robot_velocities.Eval(context), (self._n, 2))
+        deflection = deflection_update(
+            context.get_discrete_state(self._deflection_state).get_value(),
+            velocities,
+            headings,
+            self._period,
+        )
+        discrete_state.set_value(self._deflection_state, deflection)
+        u_now = context.get_discrete_state(self._u_state).get_value()
+        inward = -g.n_W
+        drive = drive_forces(
+            deflection,
+            u_now,
+            velocities,
+            headings,
+            damping=1.0 / self._kv,
+            stiffness=self._lean_stiffness,
+        )
+        f_hat = np.sum(drive * inward, axis=1)
+        discrete_state.set_value(self._force_state, f_hat)
+        active = g.near & (phase >= PHASE_PUSH)
+        if working is not None:
+            active = active & working
+        offset = g.p - g.target
+        gap = offset[:, 0] * g.n_W[:, 0] + offset[:, 1] * g.n_W[:, 1]
+        w, integral = lean_speeds(
+            context.get_discrete_state(self._lean_state).get_value(),
+            np.full(self._n, self._keep_force),
+            f_hat,
+            gap,
+            active,
+            np.hypot(velocities[:, 0], velocities[:, 1]) / TWIST_FADE_SPEED,
+            rate=self._lean_rate,
+            stiffness=self._lean_stiffness,
+            max_speed=LEAN_MAX_SPEED,
+            dt=self._period,
+        )
+        discrete_state.set_value(self._lean_state, integral)
+        return lean_velocities(w, headings, inward)
+
     def _update(self, context, discrete_state):
         phase = self._phase.Eval(context)[0]
         if self._shape is not None:
@@ -1062,6 +1141,8 @@ class RobotController(LeafSystem):
                 discrete_state.set_value(self._u_state, u.ravel())
                 discrete_state.set_value(self._expected_state, expected.ravel())
                 discrete_state.set_value(self._keep_state, np.zeros(self._n))
+                discrete_state.set_value(self._deflection_state, np.zeros(self._n))
+                discrete_state.set_value(self._lean_state, np.zeros(self._n))
                 discrete_state.set_value(self._in_use_state, angles)
                 discrete_state.set_value(self._roll_state, self._unrolled())
                 discrete_state.set_value(self._places_state, angles)
@@ -1103,7 +1184,7 @@ class RobotController(LeafSystem):
             g = g._replace(near=near)
         forces = self._forces.Eval(context)
         keep = None
-        if self._keep_rate > 0:
+        if self._keep_rate > 0 and self._lean_rate <= 0:  # the lean keeps no-slip contacts
             n_W = g.n_W
             damping = 1.0 / self._kv
             u_now = context.get_discrete_state(self._u_state).get_value()
@@ -1129,6 +1210,9 @@ class RobotController(LeafSystem):
                     np.array([self._keep_rate, damping, self._period, KEEP_MAX_SPEED]),
                 )
         headings = self._robot_headings.Eval(context) if self._law != "centre" else None
+        lean = None
+        if self._lean_rate > 0:
+            lean = self._lean(context, discrete_state, g, forces, phase, headings, working)
         u, pressing = self._commands_and_pressing(
             g,
             velocity,
@@ -1137,6 +1221,7 @@ class RobotController(LeafSystem):
             keep,
             headings,
             task_velocity if self._twist_feedforward else None,
+            lean,
         )
         if working is not None:  # lost robots get nothing (their actuators are dead)
             u = u * working[:, None]
