@@ -3,11 +3,14 @@
 A no-slip robot keeps its place only while it heads along ``V(p)``, the object's
 velocity at its centre (SPEC 11.1), and presses only along that heading. The one-robot
 bench (``benchmarks/bench_contact_law.py``, docs/differential_drive.md) shows where that
-holds: its normal force can be kept within SPEC 11.2's 30 % only while ``V(p)`` is
-within the *holdable angle* ``atan(0.3 / mu)`` of the inward normal (56.3 deg at mu =
-0.2); past it the robot still keeps its place while the object translates steadily (the
-jammed ``translate 80 deg`` case), but not while the direction of ``V(p)`` sweeps (the
-bench's sweeps lose the place and the force).
+holds: without force sensing its normal force can be kept within SPEC 11.2's 30 % only
+while ``V(p)`` is within the *holdable angle* ``atan(0.3 / mu)`` of the inward normal
+(56.3 deg at mu = 0.2); past it the robot still keeps its place while the object
+translates steadily (the jammed ``translate 80 deg`` case), but not while the direction
+of ``V(p)`` sweeps (the bench's sweeps lose the place and the force). With the lean
+(``controller.differential_lean``, which senses the force from the drive) the steady
+translations meet the force mark past the angle too, up to 100 deg; the sweeps still
+lose the place, and the rule below, chosen before the lean, is unchanged.
 
 Plans that hold the object's orientation (the holonomic default weight ``q_position
 a^2``) track better (random_tasks_differential: median RMS 0.13 -> 0.06 cm on the tasks

@@ -524,9 +524,8 @@ def twist_commands_kernel(
             # the object's velocity at the linearised point B = p + d h
             bx = p[i, 0] - target[i, 0] + r_W[i, 0] + c[7] * h[i, 0]
             by = p[i, 1] - target[i, 1] + r_W[i, 1] + c[7] * h[i, 1]
-            v_c[i, 0] = velocity[0] + velocity[2] * -by
+            v_c[i, 0] = velocity[0] + velocity[2] * -by + lean[i, 0]
             v_c[i, 1] = velocity[1] + velocity[2] * bx + lean[i, 1]
-            v_c[i, 0] += lean[i, 0]
             press_kernel(u, pressing, i, outward, v_c, f, t_W, n_W, keep[i], kv)
         u, pressing = twist_contact_kernel(
             u,

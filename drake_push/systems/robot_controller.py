@@ -437,6 +437,12 @@ class RobotController(LeafSystem):
         ``TWIST_FOLLOW_ANGLE`` from its normal and further than at the plan's place
         (:func:`motion_angles`): there the robot keeps the plan's place, and leaving its
         ray, is taken back to it;
+
+      and, with ``lean`` (its rate > 0), the lean (:mod:`~drake_push.systems.lean`): each
+      robot at its contact reads its normal force from its drive (the motors' load from
+      its command and odometry, the tyres' deflection integrated from its sideways speed)
+      and, while that is below ``keep_force``, turns into the object (the place's velocity
+      gains ``w (h_perp . z) h_perp``); the contact keeper above is then off;
     - ``centre``: ``u_i`` as above, for the robot's centre, applied to the
       linearised point ``B = p + d h`` (``d = control_point``, ``h`` the heading from the
       ``robot_headings`` input);
