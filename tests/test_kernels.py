@@ -541,9 +541,7 @@ def test_the_compiled_twist_law_gives_the_numpy_commands(rng, places):
                 positions = (pose[:2] + (at + slide * t_B) @ R.T).ravel()
                 positions = positions + rng.normal(size=2 * n) * spread
             g = c._geometry(positions, pose, phase >= PHASE_PUSH, velocity, rolled)
-            got = c._commands_and_pressing(
-                g, velocity, forces, phase, keep, headings, None, lean
-            )
+            got = c._commands_and_pressing(g, velocity, forces, phase, keep, headings, None, lean)
             outputs.append((positions, got))
         (_, (u, pressing)), (_, (u_ref, pressing_ref)) = outputs
         _close(u, u_ref)
