@@ -69,6 +69,7 @@ from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import FeedbackLinearization, WheelOdometry
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.gains import allocation_weight, derive_gains
+from drake_push.systems.lean import lean_settings
 from drake_push.systems.robot_controller import GATE_FILTER, RobotController
 from drake_push.systems.robot_loss import ActuatorFailure
 from drake_push.systems.sensor_faults import PoseSensorFaults, pose_fault_ticks
@@ -359,10 +360,8 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             object_shape=a.shape if a.differential else None,
             places=c.differential_places,
             roll_hold=c.rolling_hold,
-            lean=(
-                (c.differential_lean, scenario.plant.wheel_lateral_stiffness)
-                if a.differential and c.differential_law == "twist"
-                else (0.0, 0.0)
+            lean=lean_settings(
+                c, scenario.plant, law=c.differential_law, differential=a.differential
             ),
             gate_filter=GATE_FILTER if filtered else 0.0,
         ),

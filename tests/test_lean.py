@@ -159,3 +159,17 @@ def test_on_the_bench_the_drive_reads_the_plants_contact_force(epuck, angle):
     moving = log.t > START + 2.0
     assert np.max(np.abs(log.sensed_force - log.normal_force)[moving]) < 0.03
     assert np.min(log.normal_force[moving]) > 0.1
+
+
+def test_the_lean_runs_for_differential_robots_under_law_twist_only(epuck):
+    """The loop and the bench take the lean's settings from one place: the scenario's rate
+    and the plant's tyre stiffness for no-slip robots under law "twist", off otherwise."""
+    from drake_push.systems.lean import lean_settings
+
+    c, p = epuck.controller, epuck.plant
+    assert lean_settings(c, p, law="twist", differential=True) == (
+        c.differential_lean,
+        p.wheel_lateral_stiffness,
+    )
+    assert lean_settings(c, p, law="centre", differential=True) == (0.0, 0.0)
+    assert lean_settings(c, p, law="twist", differential=False) == (0.0, 0.0)

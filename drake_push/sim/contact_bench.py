@@ -67,6 +67,7 @@ from drake_push.sim.plant import add_object_collision, add_robot, geometry_frict
 from drake_push.systems.contact_meter import ContactForceMeter
 from drake_push.systems.differential_drive import unicycle
 from drake_push.systems.gains import velocity_gain
+from drake_push.systems.lean import lean_settings
 from drake_push.systems.robot_controller import (
     RobotController,
     contact_velocities,
@@ -278,7 +279,6 @@ class BenchLog:
     # the law's own place, from s_d (places "rolling": rolled with the heading; else 0)
     reference: np.ndarray
     normal_force: np.ndarray  # f_n [N]
-    tangential_force: np.ndarray  # f_t along the tangent t [N]
     sensed_force: np.ndarray  # the f_n the law's lean read from the drive (0: off) [N]
     desired_force: float  # f_d [N]
     slip: np.ndarray  # the centre's tangential speed relative to the object [m/s]
@@ -425,11 +425,7 @@ def run_bench(
             object_shape=shape,  # as in the loop (diagram.py)
             places=c.differential_places,
             roll_hold=c.rolling_hold,
-            lean=(
-                (c.differential_lean, scenario.plant.wheel_lateral_stiffness)
-                if law == "twist"
-                else (0.0, 0.0)
-            ),
+            lean=lean_settings(c, scenario.plant, law=law, differential=True),
         )
     )
     state = plant.get_state_output_port(robot.instance)  # [x, y, phi, vx, vy, omega]
@@ -530,7 +526,6 @@ def _log(rows, place_B, t_B, z_B, f_d) -> BenchLog:
         place_error=place,
         reference=np.array([r[8] for r in rows]),
         normal_force=normal,
-        tangential_force=np.sum(f_W * t_W, axis=1),
         sensed_force=np.array([r[9] for r in rows]),
         desired_force=f_d,
         slip=slip,

@@ -49,6 +49,16 @@ from __future__ import annotations
 import numpy as np
 
 
+def lean_settings(controller, plant, *, law: str, differential: bool) -> tuple[float, float]:
+    """``RobotController``'s ``lean = (rate [1/s], k_lat [N/m])`` from a scenario's
+    ``controller`` and ``plant`` configs: ``controller.differential_lean`` and the tyres'
+    ``plant.wheel_lateral_stiffness`` for differential robots under law "twist", off
+    ``(0, 0)`` otherwise (the loop and the one-robot bench build it alike)."""
+    if differential and law == "twist":
+        return float(controller.differential_lean), float(plant.wheel_lateral_stiffness)
+    return 0.0, 0.0
+
+
 def _headings(headings) -> tuple[np.ndarray, np.ndarray]:
     phi = np.asarray(headings, dtype=float)
     h = np.stack([np.cos(phi), np.sin(phi)], axis=1)

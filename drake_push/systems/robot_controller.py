@@ -1092,8 +1092,9 @@ class RobotController(LeafSystem):
         return context.get_discrete_state(self._force_state).get_value().copy()
 
     def _lean(self, context, discrete_state, g: _Geometry, forces, phase, headings, working):
-        """The lean's velocities (n, 2) [m/s] for this tick (:mod:`~drake_push.systems.
-        lean`), and the tyres' deflections integrated over the last tick into the state:
+        """The lean's velocities (n, 2) [m/s] for this tick
+        (:mod:`~drake_push.systems.lean`), and the tyres' deflections integrated over the
+        last tick into the state:
         each pushing robot at its contact turns into the object while its drive presses
         less than the preload (``keep_force``)."""
         velocities = np.reshape(self._robot_velocities.Eval(context), (self._n, 2))
