@@ -2,7 +2,8 @@
 
     python benchmarks/bench_contact_law.py [--laws twist,centre,at_b,heading]
         [--servos 50:500,50:0,500:0] [--cases translate,spin] [--duration 20]
-        [--places rolling,shared] [--leans 0,10] [--scenario paper_bspline_3_differential]
+        [--places rolling,shared] [--leans 0,10] [--bounds 0,0.0005]
+        [--scenario paper_bspline_3_differential]
 
 The cases are SPEC 11.2's (:func:`~drake_push.sim.contact_bench.spec_cases`) and two
 sweeps of the translation's direction (:func:`~drake_push.sim.contact_bench.sweep_cases`).
@@ -20,8 +21,10 @@ the outer wheel's largest rim speed within its top speed (both columns before it
 ``--servos`` lists ``k_d:k_t`` pairs: ``plant.robot_damping``
 (the wheel motors' velocity-servo gain k_d; the law's K_VR = 1 / k_d follows) and
 ``plant.wheel_turn_damping`` (the same for turning; 0 = k_d). ``--places`` lists law
-twist's ``controller.differential_places`` to run and ``--leans`` its
-``controller.differential_lean`` rates (0: off; the other laws ignore both); for
+twist's ``controller.differential_places`` to run, ``--leans`` its
+``controller.differential_lean`` rates (0: off) and ``--bounds`` its
+``controller.rolling_bound`` [m] (0: unbounded); the last two default to the scenario's
+(the shipped law), and the other laws ignore all three; for
 "rolling" the place error is also given against the law's own, rolled place (``own
 steady``, ``own peak``) with how far that place rolled from the plan's (``rolled``).
 """
@@ -49,11 +52,14 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--places", default="rolling,shared", help="law twist's places")
     parser.add_argument(
-        "--leans", default="0", help="law twist's controller.differential_lean rates [1/s]"
+        "--leans", default="", help="law twist's controller.differential_lean rates [1/s]"
     )
+    parser.add_argument("--bounds", default="", help="law twist's controller.rolling_bound [m]")
     parser.add_argument("--scenario", default="paper_bspline_3_differential")
     args = parser.parse_args()
     base = load_scenario(args.scenario)
+    leans = args.leans.split(",") if args.leans else [f"{base.controller.differential_lean:g}"]
+    bounds = args.bounds.split(",") if args.bounds else [f"{base.controller.rolling_bound:g}"]
     filters = [f for f in args.cases.split(",") if f]
     cases = [
         c
@@ -72,16 +78,21 @@ def main() -> None:
             damping, turn = (float(x) for x in servo.split(":"))
             scenario = replace(base, plant={"robot_damping": damping, "wheel_turn_damping": turn})
             runs = [
-                (law, places, lean)
+                (law, places, lean, bound)
                 for law in args.laws.split(",")
                 for places in (args.places.split(",") if law == "twist" else ["shared"])
-                for lean in (args.leans.split(",") if law == "twist" else ["0"])
+                for lean in (leans if law == "twist" else ["0"])
+                for bound in (bounds if law == "twist" and places == "rolling" else ["0"])
             ]
-            for law, places, lean in runs:
+            for law, places, lean, bound in runs:
                 start = time.perf_counter()
                 run = replace(
                     scenario,
-                    controller={"differential_places": places, "differential_lean": float(lean)},
+                    controller={
+                        "differential_places": places,
+                        "differential_lean": float(lean),
+                        "rolling_bound": float(bound),
+                    },
                 )
                 log = run_bench(run, case, law=law)
                 need = case_demands(run, case)
@@ -89,7 +100,9 @@ def main() -> None:
                 wall = time.perf_counter() - start
                 name = law
                 if law == "twist":
-                    name = f"twist ({places}{f', lean {lean}' if float(lean) > 0 else ''})"
+                    lean_text = f", lean {lean}" if float(lean) > 0 else ""
+                    bound_text = f", bound {float(bound) * 1e3:g} mm" if float(bound) > 0 else ""
+                    name = f"twist ({places}{lean_text}{bound_text})"
                 print(
                     f"| {case.name} | {name} | {servo} | {f.steady * 1e3:.2f} | "
                     f"{f.drift * 1e3:.3f} | {f.peak * 1e3:.2f} | {f.force_error:.2f} | "

@@ -359,7 +359,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             friction=scenario.friction.robot_object,
             object_shape=a.shape if a.differential else None,
             places=c.differential_places,
-            roll_hold=c.rolling_hold,
+            roll_bound=c.rolling_bound,
             lean=lean_settings(
                 c, scenario.plant, law=c.differential_law, differential=a.differential
             ),

@@ -206,10 +206,11 @@ class ControllerConfig:
     # hold the plan's, following the team's common slide up to 3 cm) | follow (each
     # follows its robot, up to 6 cm); docs/differential_drive.md has all three measured
     differential_places: str = "rolling"
-    # places "rolling": each rolled place held within this of its robot's measured place
-    # along the object [m]; 0 = not held, the default (held at 2 mm the bench's near spins
-    # pass, but the mismatch campaign loses trials; docs/differential_drive.md)
-    rolling_hold: float = 0.0
+    # places "rolling": a rolled place rolls no further from the plan's place than its
+    # robot's measured place is, plus this [m] along the object (a robot that slips rather
+    # than rolls keeps its place; a place never pulled back); 0 = unbounded
+    # (docs/differential_drive.md, "Rolled places bounded by their robots")
+    rolling_bound: float = 0.0005
     # law twist: the lean's rate [1/s]; each differential robot at its contact senses its
     # normal force from its drive (motors and tyres) and turns into the object while it
     # presses less than the preload, a keeper for no-slip robots (systems/lean.py); 0 = off
@@ -722,7 +723,7 @@ def validate(s: Scenario) -> None:
         "approach_standoff",
         "contact_keeping",
         "robot_separation",
-        "rolling_hold",
+        "rolling_bound",
         "differential_lean",
         "loss_time",
     ):

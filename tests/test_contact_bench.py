@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from drake_push.scenario import load_scenario, replace
-from drake_push.sim.contact_bench import BenchCase, figures, run_bench, spec_cases
+from drake_push.sim.contact_bench import BenchCase, figures, run_bench, spec_cases, sweep_cases
 from drake_push.systems.differential_drive import linearise
 from drake_push.systems.robot_controller import PHASE_PUSH
 
@@ -220,23 +220,24 @@ def test_a_sweep_turns_the_translation_and_back():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["spin +0.24 lever 0.1", "spin -0.24 lever 0.1"])
-def test_held_rolling_places_meet_the_marks_through_the_near_spins(epuck, name):
-    """Places "rolling" held within ``controller.rolling_hold`` = 2 mm of their robots:
-    through a spin about a centre 0.1 m from the contact the robot slips rather than roll,
-    its place is held with it (within 2 mm of the plan's), and it meets SPEC 11.2's marks
-    once its place correction has settled (the window 26-30 s of a 30 s case; in the 20 s
-    case the drift is still 0.13 mm/s: docs/differential_drive.md). Not held (the
-    default), the place rolls 8-28 mm away and, at -0.24 rad/s, the robot loses its
-    force."""
+@pytest.mark.parametrize(
+    "name", ["spin +0.24 lever 0.1", "spin -0.24 lever 0.1", "sweep 0->60 deg"]
+)
+def test_rolled_places_bounded_by_their_robots_meet_the_marks_where_the_heading_turns(epuck, name):
+    """The shipped law (places "rolling", bounded by their robots with
+    ``controller.rolling_bound``): through a spin about a centre 0.1 m from the contact,
+    and a sweep of the object's motion from 0 to 60 deg off the normal, the robot slips
+    rather than roll; its place goes no further than it does, and it meets SPEC 11.2's
+    marks in the 20 s case. Unbounded, the place rolls 3-45 mm away, the robot chases it
+    and misses them (at -0.24 rad/s and on the sweep it also loses its force)."""
     assert epuck.controller.differential_places == "rolling"
-    held = replace(epuck, controller={"rolling_hold": 0.002})
-    case = next(c for c in spec_cases(30.0) if c.name == name)
-    f = figures(run_bench(held, case, law="twist"))
+    assert epuck.controller.rolling_bound > 0
+    case = next(c for c in spec_cases() + sweep_cases() if c.name == name)
+    f = figures(run_bench(epuck, case, law="twist"))
     assert f.passes(), f
-    assert f.peak < 2.5e-3, f
-    unheld = figures(run_bench(epuck, case, law="twist"))
-    assert not unheld.passes() and unheld.peak > 4e-3, unheld
+    unbounded = replace(epuck, controller={"rolling_bound": 0.0})
+    u = figures(run_bench(unbounded, case, law="twist"))
+    assert not u.passes() and u.peak > 4e-3, u
 
 
 def _statics_band(angle, mu):

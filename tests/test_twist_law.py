@@ -15,10 +15,10 @@ from drake_push.systems.robot_controller import (
     TWIST_FOLLOW_ANGLE,
     TWIST_HEADING_GAIN,
     TWIST_SLIDE_MAX,
+    bound_by_robots,
     commanded_twist,
     desired_headings,
     heading_servo,
-    hold_to_robots,
     motion_angles,
     place_directions,
     roll_update,
@@ -329,22 +329,28 @@ def test_a_place_rolls_at_most_max_turn_per_tick_and_catches_up_later():
     assert angles[0] > theta[0]
 
 
-def test_a_rolled_place_is_held_within_its_hold_of_its_robot():
-    """``hold_to_robots``: a rolled place within ``hold`` of arc length of its robot's
-    measured place stays; one further is brought back to ``hold`` of arc length, to first
-    order in the curve's speed (1 % here; the arc measured on the ellipse's centre curve
-    by quadrature), on either side."""
-    shape, r, hold = Ellipse(0.5, 0.2), 0.05, 0.002
-    measured = np.array([4.2, 4.2, 4.2, 1.0])
-    rolled = np.array([4.2 + 0.001, 4.3, 4.1, 1.0 - 0.5])
+def test_a_rolled_place_rolls_no_further_than_its_robot():
+    """``bound_by_robots``: a roll that stays between the plan's place and the robot's
+    (plus the bound) is kept, and so is a roll back towards the plan's; one past the robot
+    stops ``bound`` of arc length beyond it (to first order in the curve's speed: 1 %,
+    the arc measured on the ellipse's centre curve by quadrature), on either side; a place
+    already further out than that is not pulled back (nor rolled further)."""
+    shape, r, bound = Ellipse(0.5, 0.2), 0.05, 0.002
+    plan = np.array([4.2, 4.2, 4.2, 4.2, 1.0, 2.0])
+    measured = np.array([4.25, 4.25, 4.15, 4.2, 1.0, 2.1])
+    before = np.array([4.24, 4.24, 4.16, 4.2, 0.9, 2.05])
+    rolled = np.array([4.245, 4.3, 4.1, 4.1, 0.8, 2.01])
     speed = np.hypot(*shape.contact(measured, r).dp_BR.T)
-    held = hold_to_robots(rolled, measured, speed, hold)
-    assert held[0] == rolled[0]
-    for k in (1, 2, 3):
-        a = np.linspace(measured[k], held[k], 201)
+    got = bound_by_robots(rolled, before, measured, plan, speed, bound)
+    np.testing.assert_array_equal(got[[0, 5]], rolled[[0, 5]])  # inside: kept
+    assert got[4] == before[4]  # further out already: stays, rolls no further
+    for k in (1, 2, 3):  # past the robot: bound beyond it, on the side it rolled to
+        a = np.linspace(measured[k], got[k], 201)
         arc = np.trapezoid(np.hypot(*shape.contact(a, r).dp_BR.T), a)
-        np.testing.assert_allclose(abs(arc), hold, rtol=1e-2)
-        assert np.sign(held[k] - measured[k]) == np.sign(rolled[k] - measured[k])
+        np.testing.assert_allclose(abs(arc), bound, rtol=1e-2)
+        assert np.sign(got[k] - measured[k]) == np.sign(rolled[k] - measured[k])
+    # unbounded rolls would have gone where they were asked
+    assert not np.allclose(got[1:4], rolled[1:4])
 
 
 def test_place_directions_are_the_commanded_motions_while_the_task_moves():

@@ -424,7 +424,7 @@ def run_bench(
             friction=scenario.friction.robot_object,
             object_shape=shape,  # as in the loop (diagram.py)
             places=c.differential_places,
-            roll_hold=c.rolling_hold,
+            roll_bound=c.rolling_bound,
             lean=lean_settings(c, scenario.plant, law=law, differential=True),
         )
     )

@@ -229,16 +229,25 @@ def roll_update(angles, previous, directions, shape: Shape, radius: float, max_t
     return roll_kernel(angles, previous, directions, speed, float(radius), max_turn)
 
 
-def hold_to_robots(rolled, measured, arc_speed, hold: float) -> np.ndarray:
-    """Rolled places (n,) [rad] kept within ``hold`` [m] of arc length of their robots'
-    measured places ``measured`` (n,) [rad], ``arc_speed`` the curve's ``|dp_BR/dtheta|``
-    near them [m/rad] (to first order). Rolling assumes the contact does not slip; a robot
-    whose heading turns faster than its friction lets it roll slips instead and stays where
-    it is, and its rolled place would run away from it (the bench's spins and sweeps: 5-79
-    mm)."""
-    width = hold / np.maximum(np.asarray(arc_speed, dtype=float), 1e-9)
-    measured = np.asarray(measured, dtype=float)
-    return np.clip(np.asarray(rolled, dtype=float), measured - width, measured + width)
+def bound_by_robots(rolled, before, measured, plan, arc_speed, bound: float) -> np.ndarray:
+    """Rolled places (n,) [rad] that roll no further from the plan's places ``plan`` than
+    their robots' measured places ``measured`` are, plus ``bound`` [m] of arc length
+    (``arc_speed`` the curve's ``|dp_BR/dtheta|`` near them [m/rad], to first order);
+    ``before`` are the places before this tick's roll, and a place already further out
+    than that stays where it was (the bound limits a roll, it never pulls a place back).
+
+    Rolling assumes the contact does not slip; a robot whose heading turns faster than
+    its friction lets it roll slips instead and stays where it is, and its rolled place
+    would run away from it (the bench's spins and sweeps: 5-79 mm), the law chasing it.
+    Bounded, the place goes no further than the robot went; where the robot rolls, it
+    goes with it. Never pulling back keeps pose noise from ratcheting the place to the
+    plan's (the measured place moves by the noise; a symmetric hold about it did worse
+    against a mismatched plant: docs/differential_drive.md)."""
+    width = bound / np.maximum(np.asarray(arc_speed, dtype=float), 1e-9)
+    plan, measured, before = (np.asarray(x, dtype=float) for x in (plan, measured, before))
+    lo = np.minimum(np.minimum(plan, measured) - width, before)
+    hi = np.maximum(np.maximum(plan, measured) + width, before)
+    return np.clip(np.asarray(rolled, dtype=float), lo, hi)
 
 
 def _vector(x, n: int) -> np.ndarray:
@@ -520,7 +529,7 @@ class RobotController(LeafSystem):
         friction: float = 0.2,
         object_shape: Shape | None = None,
         places: str = "shared",
-        roll_hold: float = 0.0,
+        roll_bound: float = 0.0,
         gate_filter: float = 0.0,
         lean: tuple[float, float] = (0.0, 0.0),
     ):
@@ -538,7 +547,8 @@ class RobotController(LeafSystem):
         ``control_point`` d [m] and ``friction`` mu (laws "heading" and "twist");
         ``places`` (law "twist"): "shared" or "follow", each place following its robot
         along ``object_shape`` (:func:`~drake_push.model.shapes.nearest_places`), or
-        "rolling", held within ``roll_hold`` [m] of its robot if that is > 0;
+        "rolling", bounded by its robot with ``roll_bound`` [m] if that is > 0
+        (:func:`bound_by_robots`);
         ``gate_filter`` [s]: the ray gate's low-pass (0: none); ``lean`` = ``(rate [1/s],
         k_lat [N/m])`` (law "twist"): the lean's rate (0: off) and the tyres' lateral
         stiffness it assumes (:mod:`~drake_push.systems.lean`). See the class docstring."""
@@ -549,7 +559,7 @@ class RobotController(LeafSystem):
         if places in ("follow", "rolling") and law == "twist" and object_shape is None:
             raise ValueError(f"places {places!r} needs the object_shape")
         self._object_shape, self._places = object_shape, places
-        self._roll_hold = float(roll_hold)
+        self._roll_bound = float(roll_bound)
         self._gate_filter = gate_filter
         self._lean_rate, self._lean_stiffness = (float(x) for x in lean)
         if self._lean_rate > 0 and not (law == "twist" and headings and self._lean_stiffness > 0):
@@ -951,9 +961,9 @@ class RobotController(LeafSystem):
         """Places "rolling" (law twist): the rolled angles in use while pushing (None
         otherwise: the plan's places), one :func:`roll_update` per tick with the
         :func:`place_directions` of the commanded twist ``velocity`` at the rolled places,
-        rolling at most ``ROLL_SPEED_SHARE`` of the task's speed there and held within
-        ``roll_hold`` of the robots at ``positions`` (W) if that is > 0
-        (:func:`hold_to_robots`); they
+        rolling at most ``ROLL_SPEED_SHARE`` of the task's speed there and bounded by
+        the robots at ``positions`` (W) with ``roll_bound`` if that is > 0
+        (:func:`bound_by_robots`); they
         start again from the plan's at every approach, move and new contact set."""
         if self._places != "rolling" or self._law != "twist":
             return None
@@ -973,13 +983,15 @@ class RobotController(LeafSystem):
         max_turn = ROLL_SPEED_SHARE * task_speed * self._period / self._radius
         rolled_now = rolled
         rolled, psi = roll_update(rolled, previous, psi, self._object_shape, self._radius, max_turn)
-        if self._roll_hold > 0:  # controller.rolling_hold
+        if self._roll_bound > 0:  # controller.rolling_bound
             q_B = (np.reshape(positions, (n, 2)) - pose[:2]) @ rotation(pose[2])
             measured = nearest_places(
                 self._object_shape, rolled_now, q_B, self._radius, TWIST_SLIDE_MAX
             )
             arc_speed = np.hypot(geo.dp_BR[:, 0], geo.dp_BR[:, 1])
-            rolled = hold_to_robots(rolled, measured, arc_speed, self._roll_hold)
+            rolled = bound_by_robots(
+                rolled, rolled_now, measured, self._theta, arc_speed, self._roll_bound
+            )
         discrete_state.set_value(self._roll_state, np.concatenate([self._theta, rolled, psi]))
         return state[n : 2 * n]
 
