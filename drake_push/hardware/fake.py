@@ -38,6 +38,7 @@ from pydrake.systems.primitives import (
 
 from drake_push.diagram import PlantStation, _Assembly, check_theta
 from drake_push.hardware.interface import CommandReceiver, PoseSender
+from drake_push.hardware.interrupts import held_interrupts
 from drake_push.hardware.messages import command_type, pose2d_t
 from drake_push.hardware.wire import WireMonitor, stream_stats
 from drake_push.scenario import Scenario, command_channels, robot_pose_channels
@@ -212,7 +213,8 @@ class FakeHardware:
 
     def advance_to(self, t: float) -> None:
         start = time.perf_counter()
-        self.simulator.AdvanceTo(t)
+        with held_interrupts():  # Ctrl-C raised after the step, not inside a callback
+            self.simulator.AdvanceTo(t)
         self.wall_time += time.perf_counter() - start
 
     def logs(self) -> dict[str, np.ndarray]:

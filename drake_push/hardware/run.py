@@ -34,6 +34,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_push.diagram import PushingDiagram, build_diagram, check_theta
 from drake_push.errors import SimulationError
+from drake_push.hardware.interrupts import held_interrupts
 from drake_push.hardware.messages import command_message, pose2d_t, pose_values
 from drake_push.hardware.station import HardwareStation
 from drake_push.hardware.watchdog import STATUS
@@ -189,14 +190,15 @@ class HardwareRun:
 
     def advance_to(self, t: float) -> None:
         start = time.perf_counter()
-        if self.companion is None:
-            self.simulator.AdvanceTo(t)
-        else:  # lock step, tick by tick, the controller first (module docstring)
-            period = self.scenario.controller.period
-            while self.time < t - 1e-12:
-                tick = min(t, (np.floor(self.time / period + 1e-9) + 1) * period)
-                self.simulator.AdvanceTo(tick)
-                self.companion.advance_to(tick)
+        with held_interrupts():  # Ctrl-C raised after the step, not inside a callback
+            if self.companion is None:
+                self.simulator.AdvanceTo(t)
+            else:  # lock step, tick by tick, the controller first (module docstring)
+                period = self.scenario.controller.period
+                while self.time < t - 1e-12:
+                    tick = min(t, (np.floor(self.time / period + 1e-9) + 1) * period)
+                    self.simulator.AdvanceTo(tick)
+                    self.companion.advance_to(tick)
         self.wall_time += time.perf_counter() - start
 
     def run(
