@@ -17,6 +17,10 @@ import numpy as np
 from drake_push.errors import ConfigError, SimulationError, SolverError
 
 EXIT_OK, EXIT_SOLVER, EXIT_INPUT = 0, 1, 2
+WARM_UP_NOTE = (
+    "loading the controller's compiled kernels (the first run on a machine compiles "
+    "them, up to a minute)"
+)
 
 
 def _fmt(values) -> str:
@@ -251,6 +255,7 @@ def _cmd_run(args) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError("--out", f"{out} exists and is not a directory")
     lcm = _lcm(scenario)
+    print(f"{scenario.name}: {WARM_UP_NOTE}", file=sys.stderr)
     run = HardwareRun(
         scenario, theta, lcm=lcm, clock=WallClock(scenario.hardware.rate), progress=not args.quiet
     )

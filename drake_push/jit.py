@@ -28,6 +28,7 @@ except ImportError:  # pragma: no cover - exercised only where numba is missing
     numba = None
 
 ENABLED = numba is not None and os.environ.get("DRAKE_PUSH_JIT", "1") != "0"
+KERNELS: list = []  # every compiled kernel of this process, for compiled_signatures()
 
 
 def kernel(func):
@@ -38,8 +39,18 @@ def kernel(func):
         func.py_func = func
         return func
     try:
-        return numba.njit(cache=True, nogil=True)(func)
+        compiled = numba.njit(cache=True, nogil=True)(func)
     except RuntimeError:  # no writable cache location: compile in each process
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return numba.njit(cache=False, nogil=True)(func)
+            compiled = numba.njit(cache=False, nogil=True)(func)
+    KERNELS.append(compiled)
+    return compiled
+
+
+def compiled_signatures() -> dict[str, int]:
+    """For every kernel defined so far, how many type signatures this process holds
+    machine code for (compiled, or loaded from the cache on its first call); empty
+    when compilation is off. A kernel's first call in a process is where its cost
+    (a second to compile, milliseconds to load) is paid."""
+    return {f"{k.py_func.__module__}.{k.py_func.__qualname__}": len(k.signatures) for k in KERNELS}

@@ -40,6 +40,7 @@ from drake_push.diagram import PlantStation, _Assembly, check_theta
 from drake_push.hardware.interface import CommandReceiver, PoseSender
 from drake_push.hardware.interrupts import held_interrupts
 from drake_push.hardware.messages import command_type, pose2d_t
+from drake_push.hardware.warm_up import warm_up
 from drake_push.hardware.wire import WireMonitor, stream_stats
 from drake_push.scenario import Scenario, command_channels, robot_pose_channels
 from drake_push.sim.plant import set_initial_state
@@ -73,6 +74,7 @@ class FakeHardware:
     def __init__(self, scenario: Scenario, theta, *, lcm, clock, seed: int = 0):
         self.scenario, self.lcm, self.clock = scenario, lcm, clock
         theta = check_theta(scenario, theta)
+        self.theta = theta
         first = theta if theta.ndim == 1 else theta[0]
         task = reference_task(scenario, theta)
         a = _Assembly(scenario, first, None, task)
@@ -165,6 +167,7 @@ class FakeHardware:
         self.wire = WireMonitor(lcm, {c: command_type(drive) for c in self.command_channels})
         self.wall_time = 0.0  # in advance_to
         self.elapsed = 0.0  # wall seconds since serve started the simulator
+        self.warm_up_s = 0.0  # wall seconds serve took to load the compiled kernels
         self.max_lag = 0.0  # its worst lag behind the wall clock [s of the scenario's time]
         self.cpu_time = 0.0  # the process's CPU seconds meanwhile
 
@@ -236,6 +239,7 @@ class FakeHardware:
             "wall_time_s": self.elapsed,
             "rate": rate,
             "achieved_rate": self.time / max(self.elapsed, 1e-9),
+            "warm_up_s": self.warm_up_s,  # loading the compiled kernels, before the clock
             "max_lag_s": self.max_lag,  # scenario time behind the wall clock, at worst
             "cpu_time_s": self.cpu_time,  # the process's CPU time while it ran
             "commands": {
@@ -268,7 +272,9 @@ def serve(
     to the caller); ``fake.elapsed``, ``max_lag`` and ``cpu_time`` say how it went.
     ``warn(text)`` is told, once, when the plant falls more than ``LAG_WARNING``
     behind the wall clock: its poses then no longer follow real time (the scenario's
-    time runs slow), which real robots never do."""
+    time runs slow), which real robots never do. The compiled kernels are loaded first
+    (:func:`~drake_push.hardware.warm_up.warm_up`; ``fake.warm_up_s`` says how long)."""
+    fake.warm_up_s = warm_up(fake.scenario, fake.theta)
     fake.initialize(realtime_rate=fake.clock.rate)
     start, cpu = time.perf_counter(), time.process_time()
     try:

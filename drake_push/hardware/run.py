@@ -37,6 +37,7 @@ from drake_push.errors import SimulationError
 from drake_push.hardware.interrupts import held_interrupts
 from drake_push.hardware.messages import command_message, pose2d_t, pose_values
 from drake_push.hardware.station import HardwareStation
+from drake_push.hardware.warm_up import warm_up
 from drake_push.hardware.watchdog import STATUS
 from drake_push.hardware.wire import WireMonitor, stream_stats
 from drake_push.model.dynamics import wrap_angle
@@ -88,6 +89,9 @@ class HardwareRun:
         self.scenario, self.lcm, self.clock = scenario, lcm, clock
         self.companion, self.progress = companion, progress
         self.theta = check_theta(scenario, theta)
+        # on the wall clock, the compiled kernels are loaded before anything subscribes
+        # (a frame that arrives meanwhile would wait in a queue of 30 and go stale)
+        self.warm_up_s = 0.0 if companion is not None else warm_up(scenario, self.theta)
         task = reference_task(scenario, self.theta)
         self.station = HardwareStation(scenario, lcm, clock)
         self.built: PushingDiagram = build_diagram(
@@ -119,7 +123,10 @@ class HardwareRun:
     def wait_for_poses(self) -> np.ndarray:
         """Handles LCM until every pose channel has delivered a valid pose (within
         ``hardware.startup_timeout`` wall seconds; with a companion, its first poses);
-        returns the object's. Raises ``SimulationError`` naming the silent channels."""
+        returns the object's. Frames still queued for the diagram's subscribers are
+        handled before it returns, so the first tick sees the newest poses, not a
+        backlog (LCM queues 30 per subscription and drops what comes after). Raises
+        ``SimulationError`` naming the silent channels."""
         if self.companion is not None:
             self.companion.initialize()  # publishes its first poses
         deadline = time.monotonic() + self.scenario.hardware.startup_timeout
@@ -131,6 +138,8 @@ class HardwareRun:
                 return pose_values(self.wire.latest[channels[0]])
             if not silent and len(self.wire.records[channels[0]]) >= RATE_CHECK_FRAMES:
                 self.check_pose_rate()
+                while self.lcm.HandleSubscriptions(0) > 0:  # the backlog, oldest first
+                    pass
                 return pose_values(self.wire.latest[channels[0]])
             if time.monotonic() > deadline or self.companion is not None:
                 raise SimulationError(
@@ -334,6 +343,7 @@ def hardware_metrics(run: HardwareRun, logs: dict) -> dict:
     out["rate"] = rate
     out["sim_time_s"] = run.time
     out["wall_time_s"] = run.elapsed
+    out["warm_up_s"] = run.warm_up_s  # before the clock started: not in wall_time_s
     out["real_time_factor"] = run.time / max(run.elapsed, 1e-9)
     out["max_lag_s"] = run.max_lag
     if run.lags:
