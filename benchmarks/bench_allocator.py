@@ -33,9 +33,10 @@ def main() -> None:
     wrenches = rng.normal(size=(args.solves, 3)) * [1.0, 1.0, 0.2]
     stacked = np.vstack([A, np.sqrt(rho) * np.eye(6)])
     results = {}
+    exact = AllocationQP(A, rho, "nnls")
     for solver in ("clarabel", "osqp", "nnls"):
         qp = AllocationQP(A, rho, solver)
-        times, worst = [], 0.0
+        times, worst, apart = [], 0.0, 0.0
         for F in wrenches:
             t0 = time.perf_counter()
             lam, ok, status = qp.solve(F)
@@ -43,11 +44,13 @@ def main() -> None:
             assert ok, status
             ref, _ = nnls(stacked, np.concatenate([F, np.zeros(6)]))
             worst = max(worst, abs(np.linalg.norm(F - A @ lam) - np.linalg.norm(F - A @ ref)))
+            apart = max(apart, float(np.abs(lam - exact.solve(F)[0]).max()))
         results[solver] = statistics.median(times)
+        refined = "" if qp.solver is None else f"; refined {qp.refinements[0]}, not {qp.refinements[1]}"
         print(
             f"{solver}: median {results[solver] * 1e6:.0f} us per solve, "
             f"p90 {np.percentile(times, 90) * 1e6:.0f} us; max |residual - nnls residual| "
-            f"{worst:.1e}"
+            f"{worst:.1e}, max |Lambda - the nnls path's| {apart:.1e}{refined}"
         )
     times = []
     for F in wrenches:

@@ -2,7 +2,8 @@
 
     python benchmarks/bench_closed_loop.py [--scenario paper_bspline_3] [--seconds 10]
         [--runs 3] [--contact-model hydroelastic_with_fallback|point] [--time-step 0.005]
-        [--allocator nnls|clarabel|osqp] [--drive holonomic|differential] [--floor]
+        [--allocator nnls|clarabel|osqp|nnls,clarabel,...] [--drive holonomic|differential]
+        [--floor]
         [--clock wall|cpu]
 
 Simulates ``--seconds`` of the task (after the approach), single-threaded, and prints
@@ -11,6 +12,9 @@ diagram with the controller's discrete updates replaced by constant commands (th
 robots driven at the speeds the controller commanded at the end of the window;
 differential robots through their wheel drive at the last wheel speeds), and the
 ratio: the controller's overhead.
+
+``--allocator nnls,clarabel`` times the closed loop only, with each allocator in turn,
+run by run, and prints each one's run time against the first's.
 
 ``--floor`` also times (c) the closed loop with its controller callbacks frozen after
 the approach: every Python controller system's update does nothing and its outputs
@@ -163,6 +167,31 @@ def plant_only_rtf(scenario, sim, commands, seconds):
     return seconds / (CLOCK[0]() - t0)
 
 
+def compare_allocators(scenario, solvers, args) -> None:
+    """``--allocator a,b,...``: the closed loop with each allocator, interleaved run by
+    run (a, b, a, b, ...: a noisy machine's drift falls on all alike), the median
+    real-time factor of each and the median of each run's ratio to the first's."""
+    theta = resolve_contacts(scenario, "optimal")
+    rtf = {solver: [] for solver in solvers}
+    with threadpool_limits(1):
+        for _ in range(args.runs):
+            for solver in solvers:
+                s = replace(scenario, controller={"allocator_solver": solver})
+                rtf[solver].append(closed_loop_rtf(s, theta, args.seconds)[0])
+    print(
+        f"{scenario.name}: {args.seconds:g} s of task, {args.runs} interleaved runs, "
+        f"{scenario.robots.drive} robots, {args.clock} clock"
+    )
+    first = solvers[0]
+    for solver in solvers:
+        ratios = [a / b for a, b in zip(rtf[first], rtf[solver], strict=True)]
+        print(
+            f"{solver}: median real-time factor {statistics.median(rtf[solver]):.2f} "
+            f"(runs {[round(x, 2) for x in rtf[solver]]}); its run time / {first}'s: "
+            f"median {statistics.median(ratios):.3f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper_bspline_3")
@@ -193,10 +222,13 @@ def main() -> None:
         plant["time_step"] = args.time_step
     if plant:
         scenario = replace(scenario, plant=plant)
-    if args.allocator:
-        scenario = replace(scenario, controller={"allocator_solver": args.allocator})
     if args.drive:
         scenario = replace(scenario, robots={"drive": args.drive})
+    if args.allocator and "," in args.allocator:
+        compare_allocators(scenario, args.allocator.split(","), args)
+        return
+    if args.allocator:
+        scenario = replace(scenario, controller={"allocator_solver": args.allocator})
     theta = resolve_contacts(scenario, "optimal")
     closed, open_, floor = [], [], []
     with threadpool_limits(1):

@@ -178,8 +178,9 @@ class ControllerConfig:
     position_bandwidth: float = 1.0  # omega_p: rate at which a position error decays [1/s]
     orientation_bandwidth: float = 1.0  # omega_theta: the same for the orientation [1/s]
     velocity_feedback: float = 0.0  # zeta: extra damping from the estimated velocity [-]
-    # the allocation QP's solver: nnls (Lawson-Hanson, exact, ~6x faster) | clarabel | osqp
-    allocator_solver: str = "nnls"
+    # the allocation QP's solver: clarabel | osqp (the MathematicalProgram, each solution
+    # refined to the exact optimum) | nnls (the exact active-set method alone, faster)
+    allocator_solver: str = "clarabel"
     allocator_regularisation: float = 1e-6  # rho of the allocation QP [-]
     # what the allocation QP's residual is measured in (systems/gains.py,
     # allocation_weight): wrench (the paper's eq. 13: the wrench error itself) | motion

@@ -567,3 +567,57 @@ def test_weighted_allocator_is_the_weighted_least_squares_optimum(allocation, rn
     assert moved > 1e-3  # the weight acts on these wrenches
     with pytest.raises(ValueError, match="weight must be 3 x 3"):
         ContactForceAllocator(G, Fhat, period=1 / 128, rho=rho, weight=np.eye(2))
+
+
+def test_the_active_set_method_from_any_start_is_the_optimum(rng):
+    # nnls_from, the refinement's engine: from any x0 >= 0 (its positive entries the
+    # first passive set) the same optimum as scipy's, which starts from zero
+    from drake_push.systems.allocator import nnls_from
+
+    for k in range(200):
+        m, n = (9, 6) if k % 2 else (5, 4)
+        A, b = rng.normal(size=(m, n)), rng.normal(size=m) * 3
+        x0 = np.maximum(rng.normal(size=n), 0.0) * rng.uniform(0, 5)
+        x, converged, solves = nnls_from(A, b, 200, x0)
+        ref, _ = nnls(A, b)
+        assert converged and solves >= 1
+        np.testing.assert_allclose(x, ref, rtol=0, atol=1e-12 * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize("solver", ["clarabel", "osqp"])
+@pytest.mark.parametrize("lower", [0.0, 0.05])
+def test_the_refined_program_gives_the_exact_paths_lambda(allocation, rng, solver, lower):
+    # Lambda itself, not only the objective: the program's solution refined from the
+    # solver's active set is the exact optimum the nnls path finds (the same
+    # least-squares solve on the same set), and mostly in that one solve
+    G, Fhat = allocation
+    A, rho = G @ Fhat, 1e-6
+    qp = AllocationQP(A, rho, solver, lower_bound=lower)
+    exact = AllocationQP(A, rho, "nnls", lower_bound=lower)
+    for _ in range(100):
+        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
+        lam, ok, status = qp.solve(F_od)
+        ref, ok_ref, _ = exact.solve(F_od)
+        assert ok and ok_ref and "not refined" not in status, status
+        np.testing.assert_allclose(lam, ref, rtol=0, atol=1e-12)
+    one, more = qp.refinements
+    assert one + more == 100 and one >= 50
+
+
+def test_the_refinement_mends_a_wrong_active_set(allocation, rng):
+    from drake_push.systems.allocator import refine_to_optimum
+
+    G, Fhat = allocation
+    A, rho = G @ Fhat, 1e-6
+    stacked = np.vstack([A, np.sqrt(rho) * np.eye(6)])
+    mended = 0
+    for _ in range(50):
+        F_od = rng.normal(size=3) * [1.0, 1.0, 0.2]
+        rhs = np.concatenate([F_od, np.zeros(6)])
+        ref, _ = nnls(stacked, rhs)
+        wrong = np.where(ref > 0, 0.0, 0.3)  # every entry on the wrong side of its bound
+        x, converged, solves = refine_to_optimum(stacked, rhs, wrong, 200)
+        assert converged
+        np.testing.assert_allclose(A @ x, A @ ref, atol=1e-9)
+        mended += solves > 1
+    assert mended == 50  # each took more than the one solve of a right active set

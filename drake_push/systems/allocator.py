@@ -14,6 +14,8 @@ from drake_push.model.grasp import grasp_matrix
 from drake_push.scenario import QP_SOLVERS
 
 NNLS_MAX_ITERATIONS = 200  # Lawson-Hanson's active-set iterations (2n variables: ~2n) [-]
+# an interior-point solution's entry this close to its bound (relative) is taken as on it
+REFINE_ACTIVE_TOLERANCE = 1e-6
 
 
 @kernel
@@ -68,31 +70,28 @@ def _passive_solve(A, b, passive):
 
 
 @kernel
-def nnls_kernel(A, b, maxiter):
+def nnls_from(A, b, maxiter, x0):
     """``min |A x - b|`` s.t. ``x >= 0`` by Lawson and Hanson's active-set method (the
     algorithm of ``scipy.optimize.nnls``, the tests' reference), compiled
-    (:mod:`drake_push.jit`): ``(x, converged)``; ``maxiter`` bounds the passive-set
-    solves."""
+    (:mod:`drake_push.jit`), started from ``x0 >= 0``: its positive entries are the
+    first passive set (``x0 = 0``: the textbook start). ``(x, converged, solves)``;
+    ``maxiter`` bounds the passive-set solves. The result is the exact optimum from any
+    start: an interior-point solver's solution makes a start whose passive set is
+    already the optimum's, and one solve finishes it (:func:`refine_to_optimum`)."""
     m, n = A.shape
+    tol = 10.0 * 2.220446049250313e-16 * np.abs(A).sum(axis=0).max() * max(m, n)
     x = np.zeros(n)
     passive = np.zeros(n, np.bool_)
-    tol = 10.0 * 2.220446049250313e-16 * np.abs(A).sum(axis=0).max() * max(m, n)
-    w = A.T @ b
+    for i in range(n):
+        if x0[i] > 0.0:
+            x[i] = x0[i]
+            passive[i] = True
     solves = 0
     while True:
-        j = -1
-        best = tol
-        for i in range(n):  # the most promising variable enters the passive set
-            if not passive[i] and w[i] > best:
-                best = w[i]
-                j = i
-        if j < 0:
-            return x, True
-        passive[j] = True
-        while True:
+        while True:  # x to the least-squares solution on the passive set, staying >= 0
             solves += 1
             if solves > maxiter:
-                return x, False
+                return x, False, solves - 1
             s = _passive_solve(A, b, passive)
             alpha = 2.0  # the step to the first variable that would turn negative
             for i in range(n):
@@ -107,6 +106,38 @@ def nnls_kernel(A, b, maxiter):
                     passive[i] = False
                     x[i] = 0.0
         w = A.T @ (b - A @ x)
+        j = -1
+        best = tol
+        for i in range(n):  # the most promising variable enters the passive set
+            if not passive[i] and w[i] > best:
+                best = w[i]
+                j = i
+        if j < 0:
+            return x, True, solves
+        passive[j] = True
+
+
+@kernel
+def nnls_kernel(A, b, maxiter):
+    """:func:`nnls_from` from ``x = 0``: ``(x, converged)``; ``maxiter`` bounds the
+    passive-set solves after the first (of the empty set)."""
+    x, converged, _ = nnls_from(A, b, maxiter + 1, np.zeros(A.shape[1]))
+    return x, converged
+
+
+@kernel
+def refine_to_optimum(A, b, mu, maxiter):
+    """The exact optimum of ``min |A x - b|`` s.t. ``x >= 0`` from an interior-point
+    solver's ``mu`` (accurate to its tolerance): :func:`nnls_from` started at ``mu``
+    with the entries within ``REFINE_ACTIVE_TOLERANCE`` (relative) of the bound put on
+    it. ``(x, converged, solves)``: one solve where the solver's active set is the
+    optimum's."""
+    x0 = mu.copy()
+    floor = REFINE_ACTIVE_TOLERANCE * max(1.0, np.abs(mu).max())
+    for i in range(len(x0)):
+        if x0[i] <= floor:
+            x0[i] = 0.0
+    return nnls_from(A, b, maxiter, x0)
 
 
 @kernel
@@ -129,13 +160,19 @@ class AllocationQP:
     ``A = G(Theta*) Fhat`` (3 x 2n), built once in a ``MathematicalProgram``; each
     :meth:`solve` only updates the linear cost term in place (``UpdateCoefficients``).
 
-    ``solver="nnls"`` solves the same program as the non-negative least-squares problem
-    it is: with ``mu = Lambda - lb``, the cost is ``1/2 |[A; sqrt(rho) I] mu - [F_od - A
-    lb; -sqrt(rho) lb]|^2``, and Lawson-Hanson's active-set method
-    finds its exact optimum in a few microseconds, against the interior-point solvers'
-    tens (``benchmarks/bench_allocator.py``; tests compare the three). The loop runs it
-    compiled (:func:`nnls_allocation`); :meth:`solve_reference` is the same step with
-    ``scipy.optimize.nnls``, the tests' reference.
+    The program is solved by Clarabel (the default, ``controller.allocator_solver``) or
+    OSQP, and the solver's solution is then refined to the program's exact optimum: the
+    program is the non-negative least-squares problem in ``mu = Lambda - lb`` with cost
+    ``1/2 |[A; sqrt(rho) I] mu - [F_od - A lb; -sqrt(rho) lb]|^2``, and Lawson and
+    Hanson's active-set method started from the solver's solution
+    (:func:`refine_to_optimum`) finishes in one least-squares solve where the solver's
+    active set is the optimum's (``refinements`` counts those and the others). So every
+    solver returns the same ``Lambda`` (bit for bit where the active sets agree, which
+    ``benchmarks/bench_allocator.py`` and the tests check), whatever its tolerance.
+    ``solver="nnls"`` runs the active-set method alone, from zero
+    (:func:`nnls_allocation`): the exact reference, in a few microseconds against the
+    program's tens; :meth:`solve_reference` is that step with ``scipy.optimize.nnls``,
+    the tests' independent reference.
 
     Args:
         A: the 3 x 2n matrix ``G Fhat``.
@@ -160,7 +197,8 @@ class AllocationQP:
         self.options = SolverOptions()
         if solver == "clarabel":
             self.solver = ClarabelSolver()
-            for key, value in (("tol_gap_abs", 1e-10), ("tol_gap_rel", 1e-10), ("tol_feas", 1e-10)):
+            # Clarabel's own default tolerances: the refinement makes the result exact
+            for key, value in (("tol_gap_abs", 1e-8), ("tol_gap_rel", 1e-8), ("tol_feas", 1e-8)):
                 self.options.SetOption(self.solver.solver_id(), key, value)
         elif solver == "osqp":
             self.solver = OsqpSolver()
@@ -173,16 +211,19 @@ class AllocationQP:
                 self.options.SetOption(self.solver.solver_id(), key, value)
         elif solver == "nnls":
             self.solver = None
-            self._stacked = np.vstack([self.A, np.sqrt(rho) * np.eye(m)])
-            self._offset = np.concatenate(
-                [self.A @ np.full(m, lower_bound), np.full(m, np.sqrt(rho) * lower_bound)]
-            )
         else:
             raise ConfigError(
                 "controller.allocator_solver",
                 f"must be one of {', '.join(QP_SOLVERS)}, got '{solver}'",
             )
         self.solver_name = solver
+        # the same program as a least-squares problem in mu = Lambda - lb (class docstring)
+        self._stacked = np.vstack([self.A, np.sqrt(rho) * np.eye(m)])
+        self._offset = np.concatenate(
+            [self.A @ np.full(m, lower_bound), np.full(m, np.sqrt(rho) * lower_bound)]
+        )
+        # program solves whose active set was the optimum's (one solve), and the others
+        self.refinements = [0, 0]
 
     def update_matrix(self, A: np.ndarray) -> None:
         """Replaces ``A`` (the same shape) in place: the next :meth:`solve` is of the
@@ -192,9 +233,8 @@ class AllocationQP:
             raise ValueError(f"A must be {self.A.shape}, got {A.shape}")
         self.A = A
         self._Q = A.T @ A + self._rho_eye
-        if self.solver is None:
-            self._stacked[:3] = A
-            self._offset[:3] = A @ self._lower
+        self._stacked[:3] = A
+        self._offset[:3] = A @ self._lower
 
     def solve(self, F_od: np.ndarray):
         """Returns ``(Lambda, success, status)``."""
@@ -217,12 +257,23 @@ class AllocationQP:
             return lam, bool(np.all(np.isfinite(lam))), "nnls"
         return self._solve_program(F_od)
 
-    def _solve_program(self, F_od: np.ndarray):
+    def _solve_program(self, F_od: np.ndarray, *, refine: bool = True):
         self._cost.evaluator().UpdateCoefficients(self._Q, -self.A.T @ F_od)
         result = self.solver.Solve(self.prog, None, self.options)
         lam = np.maximum(result.GetSolution(self.lam), self.lower_bound)
         ok = result.is_success() and bool(np.all(np.isfinite(lam)))
-        return lam, ok, result.get_solution_result().name
+        status = result.get_solution_result().name
+        if ok and refine:  # from the solver's solution to the exact optimum
+            rhs = np.concatenate([F_od, np.zeros(len(lam))]) - self._offset
+            mu, refined, solves = refine_to_optimum(
+                self._stacked, rhs, lam - self.lower_bound, NNLS_MAX_ITERATIONS
+            )
+            self.refinements[0 if solves <= 1 else 1] += 1
+            if refined:
+                lam = mu + self.lower_bound
+            else:  # the iteration limit: the solver's own solution stands
+                status += " (not refined: iteration limit)"
+        return lam, ok, status
 
 
 class ContactForceAllocator(LeafSystem):
