@@ -1,5 +1,6 @@
 """Allocator QP time per solve (Clarabel, OSQP, the exact NNLS path) against a bare
-``scipy.optimize.nnls`` call.
+``scipy.optimize.nnls`` call, and how far each one's ``Lambda`` is from the NNLS path's
+(the programs' solutions are refined to the exact optimum: 0 expected).
 
     python benchmarks/bench_allocator.py [--solves 2000]
 
@@ -46,7 +47,8 @@ def main() -> None:
             worst = max(worst, abs(np.linalg.norm(F - A @ lam) - np.linalg.norm(F - A @ ref)))
             apart = max(apart, float(np.abs(lam - exact.solve(F)[0]).max()))
         results[solver] = statistics.median(times)
-        refined = "" if qp.solver is None else f"; refined {qp.refinements[0]}, not {qp.refinements[1]}"
+        one, more = qp.refinements
+        refined = "" if qp.solver is None else f"; refined in one solve {one}, in more {more}"
         print(
             f"{solver}: median {results[solver] * 1e6:.0f} us per solve, "
             f"p90 {np.percentile(times, 90) * 1e6:.0f} us; max |residual - nnls residual| "
