@@ -67,3 +67,18 @@ def test_the_warm_up_runs_into_the_task_and_stops(monkeypatch):
     t, start = times[-1]
     assert start >= 0 and t == pytest.approx(start + 0.3, abs=module.WARM_UP_CHUNK + 1e-9)
     assert all(not (s_ >= 0 and t_ >= s_ + 0.3 + 1e-9) for t_, s_ in times[:-1])
+
+
+def test_a_failing_simulation_only_shortens_the_warm_up(monkeypatch):
+    from drake_push import simulate
+    from drake_push.hardware.warm_up import warm_up
+    from drake_push.scenario import load_scenario
+
+    class Failing(simulate.PushingSimulation):
+        def advance_to(self, t):
+            raise RuntimeError("the simulated plant diverged")
+
+    monkeypatch.setattr(simulate, "PushingSimulation", Failing)
+    s = load_scenario("small_diagonal_2")
+    with pytest.warns(UserWarning, match="stopped early: the simulated plant diverged"):
+        assert warm_up(s, s.paper_theta) > 0

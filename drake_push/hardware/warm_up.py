@@ -16,6 +16,7 @@ fake hardware's server (:func:`~drake_push.hardware.fake.serve`) call it first.
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
@@ -35,14 +36,19 @@ def warm_up(
 ) -> float:
     """Runs ``scenario``'s closed loop in simulation at the contacts ``theta`` until
     ``task_time`` seconds into the task (or ``max_time`` simulated seconds) and
-    returns the wall seconds it took. Nothing of the run is kept."""
+    returns the wall seconds it took. Nothing of the run is kept; a simulation that
+    fails (the simulated plant is not the hardware) ends the warm-up with a warning,
+    the kernels it reached loaded."""
     from drake_push.simulate import PushingSimulation  # the simulated loop, built alike
 
     started = time.perf_counter()
-    sim = PushingSimulation(scenario, theta)
-    while sim.time < max_time - 1e-9:
-        start = sim.task_start_time()
-        if np.isfinite(start) and sim.time >= start + task_time - 1e-9:
-            break
-        sim.advance_to(min(sim.time + WARM_UP_CHUNK, max_time))
+    try:
+        sim = PushingSimulation(scenario, theta)
+        while sim.time < max_time - 1e-9:
+            start = sim.task_start_time()
+            if np.isfinite(start) and sim.time >= start + task_time - 1e-9:
+                break
+            sim.advance_to(min(sim.time + WARM_UP_CHUNK, max_time))
+    except Exception as error:  # any failure only shortens the warm-up
+        warnings.warn(f"the kernels' warm-up stopped early: {error}", stacklevel=2)
     return time.perf_counter() - started

@@ -76,8 +76,9 @@ def nnls_from(A, b, maxiter, x0):
     (:mod:`drake_push.jit`), started from ``x0 >= 0``: its positive entries are the
     first passive set (``x0 = 0``: the textbook start). ``(x, converged, solves)``;
     ``maxiter`` bounds the passive-set solves. The result is the exact optimum from any
-    start: an interior-point solver's solution makes a start whose passive set is
-    already the optimum's, and one solve finishes it (:func:`refine_to_optimum`)."""
+    start; from an interior-point solver's solution, whose positive entries are mostly
+    the optimum's passive set already, one solve often finishes it
+    (:func:`refine_to_optimum`)."""
     m, n = A.shape
     tol = 10.0 * 2.220446049250313e-16 * np.abs(A).sum(axis=0).max() * max(m, n)
     x = np.zeros(n)
