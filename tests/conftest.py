@@ -1,5 +1,7 @@
 """Shared fixtures."""
 
+import signal
+
 import numpy as np
 import pytest
 
@@ -87,3 +89,10 @@ def differential_controller(law, theta, *, kv=0.02, control_point=0.01, places="
         places=places,
     )
     return controller, contacts
+
+
+def default_sigint():
+    """``preexec_fn`` for a child that must take Ctrl-C: SIGINT back to its default, so
+    that Python installs its handler even where pytest runs with SIGINT ignored (a
+    shell's background job inherits that, and the child then ignores the test's SIGINT)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

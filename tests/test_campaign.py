@@ -19,6 +19,8 @@ from drake_push.feasibility import check_feasible, peak_contact_speed
 from drake_push.scenario import FloorPatchesConfig, load_scenario, replace
 from drake_push.tasks import make_task
 
+from .conftest import default_sigint
+
 BASE = """
 name: tiny_base
 object: {semi_axis_a: 0.2, semi_axis_b: 0.12, mass: 0.3, inertia: 0.004}
@@ -339,7 +341,9 @@ def test_an_interrupted_campaign_resumes_without_losing_or_repeating_trials(
     out = tmp_path / "out"
     command = [sys.executable, "-m", "drake_push.cli", "campaign", str(campaign_file)]
     command += ["--trials", "4", "--workers", "1", "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(  # SIGINT at its default in the child: see default_sigint
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, preexec_fn=default_sigint
+    )
     deadline = time.time() + 120
     while time.time() < deadline:
         if (out / TRIALS_FILE).is_file() and (out / TRIALS_FILE).read_text().count("\n") >= 1:

@@ -17,6 +17,8 @@ import pytest
 from drake_push.hardware.messages import velocity_command_t
 from drake_push.scenario import dump_scenario, load_scenario, replace
 
+from .conftest import default_sigint
+
 pytestmark = pytest.mark.slow
 
 URL = "udpm://239.255.76.67:7667?ttl=0"
@@ -77,7 +79,12 @@ def _cli(*args, **kwargs):
     cmd = [sys.executable, "-m", "drake_push.cli", *map(str, args), "--contacts", "paper"]
     cmd += ["--lcm-url", URL]
     return subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_sigint,
+        **kwargs,
     )
 
 
