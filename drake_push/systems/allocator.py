@@ -142,18 +142,33 @@ def refine_to_optimum(A, b, mu, maxiter):
 
 
 @kernel
+def _allocation_rhs(offset, F_od):
+    """The least-squares right-hand side ``[F_od; 0] - offset`` (the class docstring)."""
+    rhs = -offset.copy()
+    for k in range(3):
+        rhs[k] += F_od[k]
+    return rhs
+
+
+@kernel
 def nnls_allocation(stacked, offset, F_od, lower_bound, maxiter):
     """One tick of :class:`AllocationQP`'s ``nnls`` path (its docstring):
     ``(Lambda, success)``."""
     m = stacked.shape[1]
-    rhs = -offset.copy()
-    for k in range(3):
-        rhs[k] += F_od[k]
-    mu, ok = nnls_kernel(stacked, rhs, maxiter)
+    mu, ok = nnls_kernel(stacked, _allocation_rhs(offset, F_od), maxiter)
     lam = mu + lower_bound
     for i in range(m):
         ok = ok and np.isfinite(lam[i])
     return lam, ok
+
+
+@kernel
+def refined_allocation(stacked, offset, F_od, lam, lower_bound, maxiter):
+    """The program's ``Lambda`` (a solver's) refined to the exact optimum
+    (:func:`refine_to_optimum`): ``(Lambda, converged, solves)``."""
+    rhs = _allocation_rhs(offset, F_od)
+    mu, converged, solves = refine_to_optimum(stacked, rhs, lam - lower_bound, maxiter)
+    return mu + lower_bound, converged, solves
 
 
 class AllocationQP:
@@ -258,20 +273,19 @@ class AllocationQP:
             return lam, bool(np.all(np.isfinite(lam))), "nnls"
         return self._solve_program(F_od)
 
-    def _solve_program(self, F_od: np.ndarray, *, refine: bool = True):
+    def _solve_program(self, F_od: np.ndarray):
         self._cost.evaluator().UpdateCoefficients(self._Q, -self.A.T @ F_od)
         result = self.solver.Solve(self.prog, None, self.options)
         lam = np.maximum(result.GetSolution(self.lam), self.lower_bound)
         ok = result.is_success() and bool(np.all(np.isfinite(lam)))
         status = result.get_solution_result().name
-        if ok and refine:  # from the solver's solution to the exact optimum
-            rhs = np.concatenate([F_od, np.zeros(len(lam))]) - self._offset
-            mu, refined, solves = refine_to_optimum(
-                self._stacked, rhs, lam - self.lower_bound, NNLS_MAX_ITERATIONS
+        if ok:  # from the solver's solution to the exact optimum
+            exact, refined, solves = refined_allocation(
+                self._stacked, self._offset, F_od, lam, self.lower_bound, NNLS_MAX_ITERATIONS
             )
             self.refinements[0 if solves <= 1 else 1] += 1
             if refined:
-                lam = mu + self.lower_bound
+                lam = exact
             else:  # the iteration limit: the solver's own solution stands
                 status += " (not refined: iteration limit)"
         return lam, ok, status
