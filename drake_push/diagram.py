@@ -288,6 +288,28 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
     return supervisor, follow, loss is not None
 
 
+def weighs_motion(scenario: Scenario) -> bool:
+    """Whether the allocator measures its residual in the object's motion
+    (``controller.allocator_weight``): ``motion``, or ``auto`` (the default) for holonomic
+    robots whose plan holds the orientation (an orientation weight at least the holding
+    one, :func:`~drake_push.planning.problem.holding_orientation_weight`). A plan that
+    lets the object turn gives up the torque it would take to hold it, and weighing that
+    torque residual had the allocator give up the force for it (docs/closed_loop.md);
+    differential robots keep the paper's QP, with which their law was designed."""
+    weight = scenario.controller.allocator_weight
+    if weight != "auto":
+        return weight == "motion"
+    if scenario.robots.drive == "differential":
+        return False
+    from drake_push.planning.problem import holding_orientation_weight, orientation_weight
+
+    return orientation_weight(scenario) >= holding_orientation_weight(scenario)
+
+
+def _noisy_poses(a: _Assembly) -> bool:
+    return a.c.pose_noise_position > 0 or a.c.pose_noise_orientation > 0
+
+
 def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state):
     """The paper's controller: the task source, the wrench law (eq. 10-11), the allocator
     (eq. 12-14) and the robot law (eq. 15), connected; returns ``(source, wrench,
@@ -323,8 +345,9 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             else None,
             theta=a.theta,
             weight=allocation_weight(gains.damping, a.shape.max_radius)
-            if c.allocator_weight == "motion"
+            if weighs_motion(scenario)
             else None,
+            weight_filter=c.allocator_weight_filter if _noisy_poses(a) else 0.0,
         ),
     )
     a.connect(
@@ -333,7 +356,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
 
     # holonomic robots with noisy poses: the ray gate on a low-passed distance (measured
     # to do worse with differential robots, docs/sensing.md)
-    filtered = not a.differential and (c.pose_noise_position > 0 or c.pose_noise_orientation > 0)
+    filtered = not a.differential and _noisy_poses(a)
     robots = a.add(
         "robot_controller",
         RobotController(

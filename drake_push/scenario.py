@@ -24,7 +24,7 @@ QP_SOLVERS = ("clarabel", "osqp", "nnls")  # the allocator's (systems/allocator.
 # differential robots' contact laws (systems/robot_controller.py)
 DIFFERENTIAL_LAWS = ("centre", "at_b", "heading", "twist")
 ROBOT_FEEDFORWARDS = ("task", "twist")
-ALLOCATOR_WEIGHTS = ("motion", "wrench")
+ALLOCATOR_WEIGHTS = ("auto", "motion", "wrench")
 DIFFERENTIAL_PLACES = ("shared", "follow", "rolling")  # controller.differential_places
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
@@ -185,9 +185,13 @@ class ControllerConfig:
     # what the allocation QP's residual is measured in (systems/gains.py,
     # allocation_weight): wrench (the paper's eq. 13: the wrench error itself) | motion
     # (the object's turn a torque residual leaves, at its far end, against the
-    # translation a force residual leaves; rescues torque-poor 2-robot grasps, costs
-    # contact under noisy poses: docs/closed_loop.md)
-    allocator_weight: str = "wrench"
+    # translation a force residual leaves; rescues torque-poor 2-robot grasps) | auto:
+    # motion for holonomic robots whose plan holds the orientation, wrench for plans that
+    # turn the object and for differential robots (docs/closed_loop.md)
+    allocator_weight: str = "auto"
+    # with noisy poses (pose_noise_* > 0) the motion weight acts on the torque demand
+    # low-passed over this, the rest weighed as the paper's QP does; 0 = the raw demand [s]
+    allocator_weight_filter: float = 0.5
     preload: float = 0.1  # each robot's minimum normal force, as a share of mu_f m g / n [-]
     min_preload: float = 0.1  # ... and at least this, 5x the 0.02 N "in contact" threshold [N]
     kp_robot: float = 0.5  # K_PR [1/s]; 2 was measured to slide robots along the object (README)
@@ -736,6 +740,7 @@ def validate(s: Scenario) -> None:
     _choice("controller.allocator_solver", c.allocator_solver, QP_SOLVERS)
     _choice("controller.robot_feedforward", c.robot_feedforward, ROBOT_FEEDFORWARDS)
     _choice("controller.allocator_weight", c.allocator_weight, ALLOCATOR_WEIGHTS)
+    _non_negative("controller.allocator_weight_filter", c.allocator_weight_filter, "s")
     _choice("controller.differential_law", c.differential_law, DIFFERENTIAL_LAWS)
     _choice("controller.differential_places", c.differential_places, DIFFERENTIAL_PLACES)
     _positive("controller.differential_approach_tolerance", c.differential_approach_tolerance, "m")

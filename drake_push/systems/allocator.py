@@ -171,6 +171,20 @@ def refined_allocation(stacked, offset, F_od, lam, lower_bound, maxiter):
     return mu + lower_bound, converged, solves
 
 
+def filtered_torque_demand(tau, slow, w2: float) -> float:
+    """The torque demand [N m] the motion-weighted QP is solved for where its weight acts
+    on the slow part of the demand alone (``weight_filter`` > 0):
+
+        tau_w = slow + (tau - slow) / w_theta^2,
+
+    so that ``w_theta^2 |tau_w - G_tau F|^2`` is ``|tau - G_tau F|^2 + (w_theta^2 - 1)
+    |slow - G_tau F|^2`` up to a constant: the demand's fast part (the estimate's noise)
+    is weighed as the paper's QP weighs it, its low-passed part ``slow`` by the turn it
+    leaves (:func:`~drake_push.systems.gains.allocation_weight`). ``slow = tau`` gives
+    ``tau`` itself: the weight on the raw demand."""
+    return slow + (tau - slow) / w2
+
+
 class AllocationQP:
     """``min 1/2 |F_od - A Lambda|^2 + 1/2 rho |Lambda|^2`` s.t. ``Lambda >= lb``, with
     ``A = G(Theta*) Fhat`` (3 x 2n), built once in a ``MathematicalProgram``; each
@@ -315,7 +329,12 @@ class ContactForceAllocator(LeafSystem):
     ``weight`` ``W`` (3 x 3) the residual is measured as ``W (F_od - G F_c)``: the QP is
     solved for ``W F_od`` and ``W G`` (``controller.allocator_weight``,
     :func:`~drake_push.systems.gains.allocation_weight`, from the plan's contacts; kept
-    when the contacts change); ``wrench_residual`` stays unweighted.
+    when the contacts change); ``wrench_residual`` stays unweighted. With
+    ``weight_filter`` > 0 [s] the weight acts on the torque demand low-passed over that
+    time (first order; the state starts at the first demand) and the rest of the demand
+    is weighed as without a weight (:func:`filtered_torque_demand`): noisy poses reach
+    the wrench law's torque, and a weight on the raw demand had the robots' forces chase
+    that noise (``controller.allocator_weight_filter``).
 
     Contacts that change (``contacts_model = (shape, robot_radius, mu)`` given): the
     contacts come from the ``contact_angles`` input (NaN: a lost robot) and the optional
@@ -338,12 +357,19 @@ class ContactForceAllocator(LeafSystem):
         contacts_model=None,
         theta=None,
         weight=None,
+        weight_filter: float = 0.0,
     ):
         super().__init__()
         self._G, self._Fhat = np.asarray(G), np.asarray(Fhat)
         self._W = None if weight is None else np.asarray(weight, dtype=float)
         if self._W is not None and self._W.shape != (3, 3):
             raise ValueError(f"weight must be 3 x 3, got {self._W.shape}")
+        if not (np.isfinite(weight_filter) and weight_filter >= 0.0):
+            raise ValueError(f"weight_filter must be >= 0 [s], got {weight_filter}")
+        # the low-passed torque demand's step share and w_theta^2 (None: the raw demand)
+        self._torque_filter = None
+        if self._W is not None and weight_filter > 0.0:
+            self._torque_filter = (min(1.0, period / weight_filter), float(self._W[2, 2]) ** 2)
         # both cone edges of a robot at lambda_min give a normal force 2 lambda_min cos(alpha)
         lower = min_normal_force / (2.0 * float(self._Fhat[1, 0]))
         self.qp = AllocationQP(self._weighted(self._G @ self._Fhat), rho, solver, lower_bound=lower)
@@ -362,6 +388,8 @@ class ContactForceAllocator(LeafSystem):
         self._forces_state = self.DeclareDiscreteState(m)  # F_c = Fhat Lambda
         self._residual_state = self.DeclareDiscreteState(3)
         self._failures_state = self.DeclareDiscreteState(1)
+        # weight_filter > 0: the low-passed torque demand [N m] (NaN: none yet)
+        self._torque_state = self.DeclareDiscreteState(np.array([np.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._forces_output = self.DeclareStateOutputPort("contact_forces", self._forces_state)
@@ -370,6 +398,15 @@ class ContactForceAllocator(LeafSystem):
         self._failures_output = self.DeclareStateOutputPort(
             "allocator_failures", self._failures_state
         )
+
+    def _filtered_demand(self, context, discrete_state, F_od: np.ndarray) -> np.ndarray:
+        """``F_od`` with its torque replaced by the blend of :func:`filtered_torque_demand`
+        (``weight_filter`` > 0), the low-pass advanced by one tick."""
+        share, w2 = self._torque_filter
+        slow = context.get_discrete_state(self._torque_state).get_value()[0]
+        slow = F_od[2] if not np.isfinite(slow) else slow + share * (F_od[2] - slow)
+        discrete_state.set_value(self._torque_state, [slow])
+        return np.array([F_od[0], F_od[1], filtered_torque_demand(F_od[2], slow, w2)])
 
     def _weighted(self, M: np.ndarray) -> np.ndarray:
         """``W M`` (``M`` itself without a weight)."""
@@ -434,7 +471,10 @@ class ContactForceAllocator(LeafSystem):
             self._use_contacts(context)
         F_od = self._input.Eval(context)
         finite = bool(np.all(np.isfinite(F_od)))
-        lam, ok, _ = self.qp.solve(self._weighted(F_od)) if finite else (None, False, "nan")
+        target = F_od
+        if finite and self._torque_filter is not None:
+            target = self._filtered_demand(context, discrete_state, F_od)
+        lam, ok, _ = self.qp.solve(self._weighted(target)) if finite else (None, False, "nan")
         if ok and len(lam) < self._Fhat.shape[1]:  # lost robots: Lambda = 0
             full = np.zeros(self._Fhat.shape[1])
             full[self._columns] = lam
