@@ -288,22 +288,33 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
     return supervisor, follow, loss is not None
 
 
-def weighs_motion(scenario: Scenario) -> bool:
+def weighs_motion(scenario: Scenario, theta) -> bool:
     """Whether the allocator measures its residual in the object's motion
-    (``controller.allocator_weight``): ``motion``, or ``auto`` (the default) for holonomic
-    robots whose plan holds the orientation (an orientation weight at least the holding
-    one, :func:`~drake_push.planning.problem.holding_orientation_weight`). A plan that
-    lets the object turn gives up the torque it would take to hold it, and weighing that
-    torque residual had the allocator give up the force for it (docs/closed_loop.md);
-    differential robots keep the paper's QP, with which their law was designed."""
+    (``controller.allocator_weight``): ``motion``, or ``auto`` (the default) where the
+    plan says the contacts ``theta`` hold the orientation: holonomic robots, an
+    orientation weight at least the holding one
+    (:func:`~drake_push.planning.problem.holding_orientation_weight`), and the plan's
+    rollout at ``theta`` trackable (SPEC 9). A plan that lets the object turn gives up
+    the torque it would take to hold it, and contacts whose plan cannot track cannot make
+    it: weighing that torque residual had the allocator give up the force for it
+    (docs/closed_loop.md). Differential robots keep the paper's QP, with which their law
+    was designed."""
     weight = scenario.controller.allocator_weight
     if weight != "auto":
         return weight == "motion"
     if scenario.robots.drive == "differential":
         return False
+    from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
     from drake_push.planning.problem import holding_orientation_weight, orientation_weight
 
-    return orientation_weight(scenario) >= holding_orientation_weight(scenario)
+    if orientation_weight(scenario) < holding_orientation_weight(scenario):
+        return False
+    return evaluate_plan(scenario, theta).rms_position_error() <= TRACKABLE_PLAN_RMS
+
+
+def _planned_theta(a: _Assembly) -> np.ndarray:
+    """The contacts (n,), or the whole schedule (K, n), the diagram was built for."""
+    return a.theta if a.schedule is None else np.vstack([a.theta[None], a.schedule[1]])
 
 
 def _noisy_poses(a: _Assembly) -> bool:
@@ -345,7 +356,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             else None,
             theta=a.theta,
             weight=allocation_weight(gains.damping, a.shape.max_radius)
-            if weighs_motion(scenario)
+            if weighs_motion(scenario, _planned_theta(a))
             else None,
             weight_filter=c.allocator_weight_filter if _noisy_poses(a) else 0.0,
         ),

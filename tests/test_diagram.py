@@ -163,7 +163,8 @@ def test_simulate_cli_writes_metrics_and_plots(tmp_path, capsys):
 def test_the_motion_weighted_allocator_holds_a_torque_poor_grasps_orientation():
     """small_bspline_2 (half-size object, both normals within 3.5 mm of the centre), the
     first 10 s of the task: with the allocator's residual measured in the object's
-    motion (controller.allocator_weight: motion) the object turns at most 0.073 rad
+    motion (controller.allocator_weight: motion, which the default auto chooses for
+    this holding plan, tests/test_systems.py) the object turns at most 0.073 rad
     off its plan and the tip robot stays in contact (2.8 % out), as measured on this
     project's machine; with the paper's QP it turns 0.27 rad away and the tip robot is
     out of contact 70 % of the time (docs/closed_loop.md)."""

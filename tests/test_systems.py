@@ -10,6 +10,7 @@ from drake_push.model.dynamics import rotation, world_to_body
 from drake_push.model.friction_cone import friction_cone_matrix
 from drake_push.model.grasp import grasp_matrix
 from drake_push.model.limit_surface import LimitSurface
+from drake_push.scenario import load_scenario, replace
 from drake_push.systems.allocator import AllocationQP, ContactForceAllocator
 from drake_push.systems.estimator import ObjectPoseSensor, ObjectStateEstimator
 from drake_push.systems.robot_controller import (
@@ -567,6 +568,96 @@ def test_weighted_allocator_is_the_weighted_least_squares_optimum(allocation, rn
     assert moved > 1e-3  # the weight acts on these wrenches
     with pytest.raises(ValueError, match="weight must be 3 x 3"):
         ContactForceAllocator(G, Fhat, period=1 / 128, rho=rho, weight=np.eye(2))
+
+
+@pytest.mark.parametrize("solver", ["nnls", "clarabel"])
+def test_a_filtered_weight_weighs_the_slow_torque_demand_alone(allocation, rng, solver):
+    """With ``weight_filter`` tau_f the allocator's Lambda minimises
+
+        |f_od - G_f F|^2 + |tau_od - G_tau F|^2 + (w^2 - 1) |tau_slow - G_tau F|^2
+        + rho |Lambda|^2,   Lambda >= 0,
+
+    ``tau_slow`` the torque demand low-passed over tau_f (first order, started at the
+    first demand): checked tick by tick against scipy's nnls on that four-row stacked
+    system, with the low-pass recomputed here. A constant demand is the unfiltered
+    weight's optimum, bit for bit; a noisy one moves the robots' forces less than the
+    unfiltered weight does."""
+    G, Fhat = allocation
+    rho, m, w, period, tau_f = 1e-6, Fhat.shape[1], 12.0, 1 / 128, 0.5
+    W = np.diag([1.0, 1.0, w])
+    A = G @ Fhat
+    stacked = np.vstack([A, np.sqrt(w**2 - 1) * A[2:3], np.sqrt(rho) * np.eye(m)])
+
+    def allocator(**kwargs):
+        system = ContactForceAllocator(G, Fhat, period=period, rho=rho, solver=solver, **kwargs)
+        return system, system.CreateDefaultContext()
+
+    filtered, ctx = allocator(weight=W, weight_filter=tau_f)
+    raw, raw_ctx = allocator(weight=W)
+    share, slow = period / tau_f, None
+    base = np.array([0.2, 1.5, 0.05])
+    spread = {"filtered": [], "raw": []}
+    for k in range(60):
+        F_od = base + rng.normal(size=3) * [0.02, 0.02, 0.05]  # a noisy torque demand
+        slow = F_od[2] if slow is None else slow + share * (F_od[2] - slow)
+        lams = []
+        for system, context in ((filtered, ctx), (raw, raw_ctx)):
+            system.get_desired_body_wrench_input_port().FixValue(context, F_od)
+            _discrete_step(system, context)
+            lams.append(system.get_cone_coefficients_output_port().Eval(context).copy())
+        rhs = np.concatenate([F_od, [np.sqrt(w**2 - 1) * slow], np.zeros(m)])
+        ref, _ = nnls(stacked, rhs)
+        np.testing.assert_allclose(A @ lams[0], A @ ref, atol=1e-8)
+        np.testing.assert_allclose(
+            filtered.get_wrench_residual_output_port().Eval(ctx), F_od - A @ lams[0], atol=1e-12
+        )
+        if k >= 20:
+            spread["filtered"].append(A[2] @ lams[0])
+            spread["raw"].append(A[2] @ lams[1])
+    # the raw demand's noise reaches the allocated torque in full, the filtered one's less
+    assert np.std(spread["filtered"]) < 0.5 * np.std(spread["raw"])
+
+    constant, ctx = allocator(weight=W, weight_filter=tau_f)
+    unfiltered, raw_ctx = allocator(weight=W)
+    for _ in range(3):
+        for system, context in ((constant, ctx), (unfiltered, raw_ctx)):
+            system.get_desired_body_wrench_input_port().FixValue(context, base)
+            _discrete_step(system, context)
+        np.testing.assert_array_equal(
+            constant.get_cone_coefficients_output_port().Eval(ctx),
+            unfiltered.get_cone_coefficients_output_port().Eval(raw_ctx),
+        )
+    with pytest.raises(ValueError, match="weight_filter"):
+        allocator(weight=W, weight_filter=-1.0)
+
+
+def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
+    """``allocator_weight: auto``: the motion weight for holonomic robots whose plan holds
+    the orientation (the default weight, or a larger one), the paper's QP for a plan
+    that turns the object (the paper's weight 1) and for differential robots; the
+    explicit choices stand."""
+    from drake_push.diagram import weighs_motion
+    from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
+    from drake_push.planning.problem import holding_orientation_weight
+
+    held = replace(load_scenario("paper_bspline_2"), optimizer={"knots": 40})
+    theta = np.array([4.742, 3.144])  # the default plan's optimum
+    assert held.controller.allocator_weight == "auto" and weighs_motion(held, theta)
+    holding = holding_orientation_weight(held)
+    assert weighs_motion(replace(held, optimizer={"q_orientation": 2 * holding}), theta)
+    assert not weighs_motion(replace(held, optimizer={"q_orientation": 0.5 * holding}), theta)
+    assert not weighs_motion(replace(held, optimizer={"q_orientation": 1.0}), theta)
+    # the baseline's contacts cannot hold the orientation: their plan is not trackable
+    baseline = np.asarray(held.baseline_theta)
+    assert evaluate_plan(held, baseline).rms_position_error() > TRACKABLE_PLAN_RMS
+    assert not weighs_motion(held, baseline)
+    differential = load_scenario("paper_bspline_3_differential")
+    assert not weighs_motion(differential, np.asarray(differential.baseline_theta))
+    assert not weighs_motion(replace(held, controller={"allocator_weight": "wrench"}), theta)
+    turning = replace(
+        held, optimizer={"q_orientation": 1.0}, controller={"allocator_weight": "motion"}
+    )
+    assert weighs_motion(turning, baseline)
 
 
 def test_the_active_set_method_from_any_start_is_the_optimum(rng):
