@@ -3,7 +3,7 @@
 python examples/simulate_diagram.py [--short]
 
 Full run measured on this project's 2-core machine (2 s): after 12 s (approach, then
-the task) the object is at [0.0026, 0.365, -0.0003] and the robots push with
+the task) the object is at [0.0025, 0.365, -0.0003] and the robots push with
 [0.98, 0.78, 0.10] N.
 """
 
