@@ -159,6 +159,7 @@ class _Assembly:
         self.builder = DiagramBuilder()
         self.handles = self.plant = None  # a PlantStation's add_world sets them
         self.detects_loss = True  # the station can tell a lost robot (station.detects_loss)
+        self.plan_rms = None  # the plan's predicted RMS error at theta, if the caller has it [m]
         self.systems = {}
 
     def add(self, name, system):
@@ -288,13 +289,14 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
     return supervisor, follow, loss is not None
 
 
-def weighs_motion(scenario: Scenario, theta) -> bool:
+def weighs_motion(scenario: Scenario, theta, plan_rms: float | None = None) -> bool:
     """Whether the allocator measures its residual in the object's motion
     (``controller.allocator_weight``): ``motion``, or ``auto`` (the default) where the
     plan says the contacts ``theta`` hold the orientation: holonomic robots, an
     orientation weight at least the holding one
     (:func:`~drake_push.planning.problem.holding_orientation_weight`), and the plan's
-    rollout at ``theta`` trackable (SPEC 9). A plan that lets the object turn gives up
+    rollout at ``theta`` trackable (SPEC 9; ``plan_rms`` [m], the rollout's RMS error
+    where the caller has it, else evaluated here). A plan that lets the object turn gives up
     the torque it would take to hold it, and contacts whose plan cannot track cannot make
     it: weighing that torque residual had the allocator give up the force for it
     (docs/closed_loop.md). Differential robots keep the paper's QP, with which their law
@@ -309,7 +311,9 @@ def weighs_motion(scenario: Scenario, theta) -> bool:
 
     if orientation_weight(scenario) < holding_orientation_weight(scenario):
         return False
-    return evaluate_plan(scenario, theta).rms_position_error() <= TRACKABLE_PLAN_RMS
+    if plan_rms is None:
+        plan_rms = evaluate_plan(scenario, theta).rms_position_error()
+    return plan_rms <= TRACKABLE_PLAN_RMS
 
 
 def _planned_theta(a: _Assembly) -> np.ndarray:
@@ -356,7 +360,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             else None,
             theta=a.theta,
             weight=allocation_weight(gains.damping, a.shape.max_radius)
-            if weighs_motion(scenario, _planned_theta(a))
+            if weighs_motion(scenario, _planned_theta(a), a.plan_rms)
             else None,
             weight_filter=c.allocator_weight_filter if _noisy_poses(a) else 0.0,
         ),
@@ -629,6 +633,7 @@ def build_diagram(
     theta,
     *,
     task: Task | None = None,
+    plan_rms: float | None = None,
     pose_dropout: tuple[float, float] | None = None,
     drop_robot: tuple[int, float] | None = None,
     station=None,
@@ -647,6 +652,9 @@ def build_diagram(
             a contact schedule (K, n) (``segment_theta``): segment k's contacts from task
             time ``switch_times(scenario, K)[k - 1]`` on.
         task: the desired trajectory (default: built from ``scenario.task``).
+        plan_rms: the RMS position error [m] the plan at ``theta`` predicts, where the
+            caller evaluated it (:func:`~drake_push.simulate.reference_plan`); None: the
+            allocator's ``auto`` weight evaluates the plan itself.
         pose_dropout: optional ``(t0, t1)`` during which the pose measurement is NaN.
         drop_robot: optional ``(i, tau)``: robot i's actuators die at task time tau
             (:class:`~drake_push.systems.robot_loss.ActuatorFailure`).
@@ -670,6 +678,7 @@ def build_diagram(
         theta = theta[0]
     task = task or make_task(scenario.task)
     a = _Assembly(scenario, theta, schedule, task)
+    a.plan_rms = plan_rms
     if station is None:
         station = PlantStation(pose_dropout=pose_dropout, drop_robot=drop_robot)
     station.add_world(a)

@@ -46,9 +46,17 @@ def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
     the optimiser predicts for these contacts (``plan``). The paper observes that the
     object turns towards the motion direction; holding it at 0 instead makes the
     orientation loop fight the contacts."""
+    return reference_plan(scenario, theta)[0]
+
+
+def reference_plan(scenario: Scenario, theta: np.ndarray):
+    """``(task, plan)``: :func:`reference_task`'s reference and the plan evaluated at
+    ``theta`` for it (None with ``orientation_reference: task``, which needs none), so
+    that the diagram's allocator weight (:func:`~drake_push.diagram.weighs_motion`) reads
+    the same plan instead of evaluating it again."""
     task = make_task(scenario.task)
     if scenario.controller.orientation_reference == "task":
-        return task
+        return task, None
     from drake_push.planning.contact_optimizer import evaluate_plan
     from drake_push.planning.no_slip import plan_choice
 
@@ -56,7 +64,12 @@ def reference_task(scenario: Scenario, theta: np.ndarray) -> Task:
     planned, plan = plan_choice(scenario, theta)
     plan = plan or evaluate_plan(planned, theta)
     times = np.linspace(0.0, task.duration, len(plan.poses))
-    return task.with_orientation(times, plan.poses[:, 2])
+    return task.with_orientation(times, plan.poses[:, 2]), plan
+
+
+def plan_error(plan) -> float | None:
+    """The plan's predicted RMS position error [m], or None without a plan."""
+    return None if plan is None else plan.rms_position_error()
 
 
 def run_end(start: float, now: float, T: float, max_approach_time: float, settle: float):
@@ -107,9 +120,14 @@ class PushingSimulation:
         self.scenario = scenario
         self.drop_robot = check_drop_robot(scenario, drop_robot)
         self.theta = check_theta(scenario, theta)  # (n,), or (K, n) for a contact schedule
-        task = reference_task(scenario, self.theta)
+        task, plan = reference_plan(scenario, self.theta)
         self.built: PushingDiagram = build_diagram(
-            scenario, self.theta, task=task, pose_dropout=pose_dropout, drop_robot=self.drop_robot
+            scenario,
+            self.theta,
+            task=task,
+            plan_rms=plan_error(plan),
+            pose_dropout=pose_dropout,
+            drop_robot=self.drop_robot,
         )
         first = self.built.theta  # the first segment's
         self.progress = progress

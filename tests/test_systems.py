@@ -651,6 +651,13 @@ def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
     baseline = np.asarray(held.baseline_theta)
     assert evaluate_plan(held, baseline).rms_position_error() > TRACKABLE_PLAN_RMS
     assert not weighs_motion(held, baseline)
+    # a caller's own evaluation of the plan (simulate's reference_plan) is used as given
+    from drake_push.simulate import plan_error, reference_plan
+
+    _, plan = reference_plan(held, baseline)
+    assert plan_error(plan) == evaluate_plan(held, baseline).rms_position_error()
+    assert weighs_motion(held, baseline, plan_rms=0.0)
+    assert not weighs_motion(held, theta, plan_rms=2 * TRACKABLE_PLAN_RMS)
     differential = load_scenario("paper_bspline_3_differential")
     assert not weighs_motion(differential, np.asarray(differential.baseline_theta))
     assert not weighs_motion(replace(held, controller={"allocator_weight": "wrench"}), theta)

@@ -47,7 +47,8 @@ from drake_push.simulate import (
     SimulationResult,
     compute_metrics,
     loss_metrics,
-    reference_task,
+    plan_error,
+    reference_plan,
     run_end,
     write_outputs,
 )
@@ -92,10 +93,10 @@ class HardwareRun:
         # on the wall clock, the compiled kernels are loaded before anything subscribes
         # (a frame that arrives meanwhile would wait in a queue of 30 and go stale)
         self.warm_up_s = 0.0 if companion is not None else warm_up(scenario, self.theta)
-        task = reference_task(scenario, self.theta)
+        task, plan = reference_plan(scenario, self.theta)
         self.station = HardwareStation(scenario, lcm, clock)
         self.built: PushingDiagram = build_diagram(
-            scenario, self.theta, task=task, station=self.station
+            scenario, self.theta, task=task, plan_rms=plan_error(plan), station=self.station
         )
         self.simulator = Simulator(self.built.diagram)
         self.context = self.simulator.get_mutable_context()

@@ -388,8 +388,8 @@ class ContactForceAllocator(LeafSystem):
         self._forces_state = self.DeclareDiscreteState(m)  # F_c = Fhat Lambda
         self._residual_state = self.DeclareDiscreteState(3)
         self._failures_state = self.DeclareDiscreteState(1)
-        # weight_filter > 0: the low-passed torque demand [N m] (NaN: none yet)
-        self._torque_state = self.DeclareDiscreteState(np.array([np.nan]))
+        if self._torque_filter is not None:  # the low-passed torque demand [N m] (NaN: none)
+            self._torque_state = self.DeclareDiscreteState(np.array([np.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareForcedDiscreteUpdateEvent(self._update)  # a tick on demand (tests)
         self._forces_output = self.DeclareStateOutputPort("contact_forces", self._forces_state)
