@@ -56,7 +56,7 @@ from pydrake.systems.primitives import (
 
 from drake_push.errors import ConfigError
 from drake_push.model.friction_cone import friction_cone_matrix
-from drake_push.model.grasp import grasp_matrix
+from drake_push.model.grasp import friction_turns_it, grasp_matrix
 from drake_push.model.shape_factory import make_shape
 from drake_push.planning.clearance import min_robot_clearance
 from drake_push.planning.problem import nominal_limit_surface, switch_times
@@ -292,19 +292,27 @@ def _add_supervisor(a: _Assembly, estimator, positions, headings):
 def weighs_motion(scenario: Scenario, theta, plan_rms: float | None = None) -> bool:
     """Whether the allocator measures its residual in the object's motion
     (``controller.allocator_weight``): ``motion``, or ``auto`` (the default) where the
-    plan says the contacts ``theta`` hold the orientation: holonomic robots, an
-    orientation weight at least the holding one
-    (:func:`~drake_push.planning.problem.holding_orientation_weight`), and the plan's
+    contacts ``theta`` make their torque from friction and the plan says they hold the
+    orientation: holonomic robots; a grasp in which no contact's normal force turns the
+    object more than its friction can (:func:`~drake_push.model.grasp.friction_turns_it`,
+    every segment of a schedule); an orientation weight at least the holding one
+    (:func:`~drake_push.planning.problem.holding_orientation_weight`); and the plan's
     rollout at ``theta`` trackable (SPEC 9; ``plan_rms`` [m], the rollout's RMS error
-    where the caller has it, else evaluated here). A plan that lets the object turn gives up
-    the torque it would take to hold it, and contacts whose plan cannot track cannot make
-    it: weighing that torque residual had the allocator give up the force for it
-    (docs/closed_loop.md). Differential robots keep the paper's QP, with which their law
-    was designed."""
+    where the caller has it, else evaluated here). Where a normal force has the longer
+    lever the paper's QP makes the torque without spending friction, and the weight only
+    traded force for the torque a mismatched model asks for (the poor-sensing campaign's
+    low-friction trials). A plan that lets the object turn gives up the torque it would
+    take to hold it, and contacts whose plan cannot track cannot make it: weighing that
+    torque residual had the allocator give up the force for it (docs/closed_loop.md).
+    Differential robots keep the paper's QP, with which their law was designed."""
     weight = scenario.controller.allocator_weight
     if weight != "auto":
         return weight == "motion"
     if scenario.robots.drive == "differential":
+        return False
+    shape, mu = make_shape(scenario.object), scenario.friction.robot_object
+    rows = np.atleast_2d(np.asarray(theta, dtype=float))
+    if not all(friction_turns_it(shape.contact(row), mu) for row in rows):
         return False
     from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
     from drake_push.planning.problem import holding_orientation_weight, orientation_weight

@@ -30,3 +30,26 @@ def test_grasp_block_derivative_against_finite_differences(ellipse):
         2 * h
     )
     np.testing.assert_allclose(grasp_block_derivatives(ellipse.contact(theta)), fd, atol=1e-7)
+
+
+def test_friction_turns_it_against_the_ellipses_closed_form(ellipse, rng):
+    # On the ellipse p = (a cos u, b sin u) the normal's lever over the friction's is
+    # (a^2 - b^2) |sin u cos u| / (a b): a grasp's torque comes from friction where that
+    # ratio is below mu at every contact
+    from drake_push.model.grasp import friction_turns_it
+
+    a, b = ellipse.a, ellipse.b
+    for _ in range(200):
+        theta = rng.uniform(0, 2 * np.pi, rng.integers(1, 5))
+        mu = rng.uniform(0.05, 1.5)
+        geo = ellipse.contact(theta)
+        u = np.arctan2(geo.p_BC[:, 1] / b, geo.p_BC[:, 0] / a)
+        ratio = (a**2 - b**2) * np.abs(np.sin(u) * np.cos(u)) / (a * b)
+        if np.min(np.abs(ratio - mu)) < 1e-9:
+            continue
+        assert friction_turns_it(geo, mu) == bool(np.all(ratio < mu))
+    # the paper's 2-robot plans: under the middle and at the tip, both normals through
+    # the centre; one robot at the shoulder (u = pi/4, ratio 1.05 here) has the lever
+    assert friction_turns_it(ellipse.contact(np.array([1.5 * np.pi, np.pi])), 0.2)
+    shoulder = np.arctan2(b * np.sin(np.pi / 4), a * np.cos(np.pi / 4))
+    assert not friction_turns_it(ellipse.contact(np.array([1.5 * np.pi, shoulder])), 0.2)

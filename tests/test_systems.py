@@ -632,10 +632,11 @@ def test_a_filtered_weight_weighs_the_slow_torque_demand_alone(allocation, rng, 
 
 
 def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
-    """``allocator_weight: auto``: the motion weight for holonomic robots whose plan holds
-    the orientation (the default weight, or a larger one), the paper's QP for a plan
-    that turns the object (the paper's weight 1) and for differential robots; the
-    explicit choices stand."""
+    """``allocator_weight: auto``: the motion weight for holonomic robots whose grasp
+    makes its torque from friction and whose plan holds the orientation (the default
+    weight, or a larger one), the paper's QP for a plan that turns the object (the paper's
+    weight 1), for a grasp whose normal forces have the lever, and for differential
+    robots; the explicit choices stand."""
     from drake_push.diagram import weighs_motion
     from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
     from drake_push.planning.problem import holding_orientation_weight
@@ -656,7 +657,8 @@ def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
 
     _, plan = reference_plan(held, baseline)
     assert plan_error(plan) == evaluate_plan(held, baseline).rms_position_error()
-    assert weighs_motion(held, baseline, plan_rms=0.0)
+    assert weighs_motion(held, theta, plan_rms=0.0)
+    assert not weighs_motion(held, baseline, plan_rms=0.0)  # its normals have the lever
     assert not weighs_motion(held, theta, plan_rms=2 * TRACKABLE_PLAN_RMS)
     differential = load_scenario("paper_bspline_3_differential")
     assert not weighs_motion(differential, np.asarray(differential.baseline_theta))
@@ -665,6 +667,14 @@ def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
         held, optimizer={"q_orientation": 1.0}, controller={"allocator_weight": "motion"}
     )
     assert weighs_motion(turning, baseline)
+    # a grasp whose normal forces have the longer lever keeps the paper's QP: robots 0 and
+    # 1 of paper_bspline_3's plan (normal levers 0.19 of the reach against mu x 0.08), and
+    # the same contacts as a 2-segment schedule; the friction-turned pair above is weighed
+    rich = load_scenario("paper_bspline_3")
+    rich_theta = np.array([5.238, 4.175, 3.141])
+    assert not weighs_motion(rich, rich_theta, plan_rms=0.0)
+    assert not weighs_motion(held, np.array([[4.742, 3.144], [5.3, 4.2]]), plan_rms=0.0)
+    assert weighs_motion(held, np.array([[4.742, 3.144], [4.74, 3.15]]), plan_rms=0.0)
 
 
 def test_the_active_set_method_from_any_start_is_the_optimum(rng):

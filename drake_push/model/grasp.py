@@ -58,3 +58,17 @@ def grasp_columns(p, t, z):
         G[2, 2 * i] = p[i, 0] * t[i, 1] - p[i, 1] * t[i, 0]
         G[2, 2 * i + 1] = p[i, 0] * z[i, 1] - p[i, 1] * z[i, 0]
     return G
+
+
+def friction_turns_it(contacts: ContactGeometry, mu: float) -> bool:
+    """Whether the grasp's torque comes from friction: no contact's normal force turns
+    the object more than its friction can at the cone's edge,
+
+        |p_i x z_i| < mu |p_i x t_i|   for every contact i,
+
+    the normal and tangential entries of ``G``'s moment row (:func:`grasp_matrix`). Such a
+    grasp (both normals of the paper's 2-robot plans pass near the centre) makes its
+    torque only by spending friction that could push; the allocator's motion weight is for
+    it (:func:`drake_push.diagram.weighs_motion`)."""
+    moment = grasp_matrix(contacts)[2]
+    return bool(np.all(np.abs(moment[1::2]) < mu * np.abs(moment[0::2])))
