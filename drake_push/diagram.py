@@ -311,8 +311,9 @@ def weighs_motion(scenario: Scenario, theta, plan_rms: float | None = None) -> b
     if scenario.robots.drive == "differential":
         return False
     shape, mu = make_shape(scenario.object), scenario.friction.robot_object
+    radius = scenario.robots.radius
     rows = np.atleast_2d(np.asarray(theta, dtype=float))
-    if not all(friction_turns_it(shape.contact(row), mu) for row in rows):
+    if not all(friction_turns_it(shape.contact(row, radius), mu) for row in rows):
         return False
     from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
     from drake_push.planning.problem import holding_orientation_weight, orientation_weight

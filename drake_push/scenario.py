@@ -186,8 +186,9 @@ class ControllerConfig:
     # allocation_weight): wrench (the paper's eq. 13: the wrench error itself) | motion
     # (the object's turn a torque residual leaves, at its far end, against the
     # translation a force residual leaves; rescues torque-poor 2-robot grasps) | auto:
-    # motion for holonomic robots whose plan holds the orientation, wrench for plans that
-    # turn the object and for differential robots (docs/closed_loop.md)
+    # motion for holonomic robots whose grasp turns the object with friction and whose plan
+    # holds the orientation, wrench for torque-rich grasps (a normal force with the longer
+    # lever), plans that turn the object and differential robots (docs/closed_loop.md)
     allocator_weight: str = "auto"
     # with noisy poses (pose_noise_* > 0) the motion weight acts on the torque demand
     # low-passed over this, the rest weighed as the paper's QP does; 0 = the raw demand [s]

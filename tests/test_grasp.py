@@ -53,3 +53,26 @@ def test_friction_turns_it_against_the_ellipses_closed_form(ellipse, rng):
     assert friction_turns_it(ellipse.contact(np.array([1.5 * np.pi, np.pi])), 0.2)
     shoulder = np.arctan2(b * np.sin(np.pi / 4), a * np.cos(np.pi / 4))
     assert not friction_turns_it(ellipse.contact(np.array([1.5 * np.pi, shoulder])), 0.2)
+
+
+def test_friction_turns_it_against_the_boxs_closed_form(rng):
+    # On a sharp 0.6 x 0.4 m box a contact at x on a long side has lever ratio |x| / 0.2,
+    # one at y on a short side |y| / 0.3 (the normal's lever over the friction's)
+    from drake_push.model.grasp import friction_turns_it
+    from drake_push.model.polygon import rectangle
+
+    box, hl, hw = rectangle(0.6, 0.4), 0.3, 0.2
+    checked = 0
+    for _ in range(400):
+        theta = rng.uniform(0, 2 * np.pi, rng.integers(1, 5))
+        mu = rng.uniform(0.05, 1.5)
+        geo = box.contact(theta, 0.05)
+        if np.any(np.max(np.abs(geo.z), axis=1) < 1 - 1e-9):
+            continue  # a robot at a corner: its normal points from the vertex to it
+        long_side = np.abs(geo.z[:, 1]) > 0.5
+        ratio = np.where(long_side, np.abs(geo.p_BC[:, 0]) / hw, np.abs(geo.p_BC[:, 1]) / hl)
+        if np.min(np.abs(ratio - mu)) < 1e-9:
+            continue
+        assert friction_turns_it(geo, mu) == bool(np.all(ratio < mu))
+        checked += 1
+    assert checked > 100

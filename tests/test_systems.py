@@ -675,6 +675,9 @@ def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
     assert not weighs_motion(rich, rich_theta, plan_rms=0.0)
     assert not weighs_motion(held, np.array([[4.742, 3.144], [5.3, 4.2]]), plan_rms=0.0)
     assert weighs_motion(held, np.array([[4.742, 3.144], [4.74, 3.15]]), plan_rms=0.0)
+    # a sharp box's contacts are placed with the robots' radius (its robot centres' angles)
+    box = load_scenario("box_bspline_3")
+    assert isinstance(weighs_motion(box, np.array([5.536, 3.895, 3.133]), plan_rms=0.0), bool)
 
 
 def test_the_active_set_method_from_any_start_is_the_optimum(rng):
