@@ -2,8 +2,8 @@
 
 python examples/compare_contacts.py [--short]
 
-Full run measured on this project's 2-core machine (32 s, beside a campaign): optimal
-[5.238, 4.175, 3.141] RMS 0.21 cm; baseline 7.35 cm; [5.2, 4.3, 3.4] 10.46 cm;
+Full run measured on this project's 2-core machine (31 s, beside a campaign): optimal
+[5.238, 4.175, 3.141] RMS 0.20 cm; baseline 7.35 cm; [5.2, 4.3, 3.4] 10.46 cm;
 [4.75, 4.65, 3.0] refused (the robots would overlap by 79 mm).
 """
 
