@@ -669,15 +669,18 @@ def test_the_motion_weight_is_on_where_the_plan_holds_the_orientation():
     assert weighs_motion(turning, baseline)
     # a grasp whose normal forces have the longer lever keeps the paper's QP: robots 0 and
     # 1 of paper_bspline_3's plan (normal levers 0.19 of the reach against mu x 0.08), and
-    # the same contacts as a 2-segment schedule; the friction-turned pair above is weighed
+    # a schedule with one such segment; a schedule of friction-turned pairs is weighed
     rich = load_scenario("paper_bspline_3")
     rich_theta = np.array([5.238, 4.175, 3.141])
     assert not weighs_motion(rich, rich_theta, plan_rms=0.0)
     assert not weighs_motion(held, np.array([[4.742, 3.144], [5.3, 4.2]]), plan_rms=0.0)
     assert weighs_motion(held, np.array([[4.742, 3.144], [4.74, 3.15]]), plan_rms=0.0)
-    # a sharp box's contacts are placed with the robots' radius (its robot centres' angles)
+    # a sharp box's contacts are placed with the robots' radius (its robot centres' angles):
+    # box_bspline_3's plan pushes the long side 0.27 m either side of its middle (lever
+    # 0.27 m against mu x 0.2 m), a torque-rich grasp
     box = load_scenario("box_bspline_3")
-    assert isinstance(weighs_motion(box, np.array([5.536, 3.895, 3.133]), plan_rms=0.0), bool)
+    assert not weighs_motion(box, np.array([5.536, 3.895, 3.133]), plan_rms=0.0)
+    assert weighs_motion(box, np.array([1.5 * np.pi, np.pi, 0.5 * np.pi]), plan_rms=0.0)  # middles
 
 
 def test_the_active_set_method_from_any_start_is_the_optimum(rng):
