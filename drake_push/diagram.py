@@ -310,17 +310,16 @@ def weighs_motion(scenario: Scenario, theta, plan_rms: float | None = None) -> b
         return weight == "motion"
     if scenario.robots.drive == "differential":
         return False
-    shape, mu = make_shape(scenario.object), scenario.friction.robot_object
-    radius = scenario.robots.radius
-    rows = np.atleast_2d(np.asarray(theta, dtype=float))
-    if not all(friction_turns_it(shape.contact(row, radius), mu) for row in rows):
-        return False
     from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
     from drake_push.planning.problem import holding_orientation_weight, orientation_weight
 
     if orientation_weight(scenario) < holding_orientation_weight(scenario):
         return False
-    if plan_rms is None:
+    shape, mu = make_shape(scenario.object), scenario.friction.robot_object
+    rows = np.atleast_2d(np.asarray(theta, dtype=float))
+    if not all(friction_turns_it(shape.contact(row, scenario.robots.radius), mu) for row in rows):
+        return False
+    if plan_rms is None:  # the plan's evaluation last: the one check that costs
         plan_rms = evaluate_plan(scenario, theta).rms_position_error()
     return plan_rms <= TRACKABLE_PLAN_RMS
 
