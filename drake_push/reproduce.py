@@ -42,6 +42,18 @@ SMALL_SCENARIOS = ("small_bspline_3", "small_bspline_2", "small_polynomial_3", "
 # contact schedules beside fixed contacts: scenario -> segments (README "Contact
 # schedules and robot loss": both tasks are already trackable with fixed contacts)
 SCHEDULES = {"figure_eight_3": 4, "hairpin_3": 2}
+# the paper's four tasks, each with its figure
+PAPER_TASKS = (
+    ("paper_bspline_3", "Fig. 6, 8"),
+    ("paper_bspline_2", "Fig. 7"),
+    ("paper_polynomial_3", "Fig. 9"),
+    ("paper_diagonal_2", "Fig. 10"),
+)
+# the paper's own orientation weight (eq. 6, q_theta = 1 against q_p = 1e4; `drake-push
+# table --paper-program`): its plans turn the object towards the motion, as the paper's
+# figures show ("orientation is sacrificed"); each task is also run with it (*_turning),
+# the loop tracking the plan's orientation. The default weight holds the orientation.
+PAPER_Q_ORIENTATION = 1.0
 # beyond the paper: boxes and polygons (diagrams/box_bspline_3.yaml, ...), one figure
 SHAPES = (
     ("box_bspline_3", "Fig. 6 path"),
@@ -64,12 +76,7 @@ class Run:
 
 def _experiments() -> list[Run]:
     runs = []
-    for name, figure in (
-        ("paper_bspline_3", "Fig. 6, 8"),
-        ("paper_bspline_2", "Fig. 7"),
-        ("paper_polynomial_3", "Fig. 9"),
-        ("paper_diagonal_2", "Fig. 10"),
-    ):
+    for name, figure in PAPER_TASKS:
         scenario = load_scenario(name)
         runs.append(Run(f"{name}_optimal", scenario, "optimal", figure))
         runs.append(Run(f"{name}_baseline", scenario, "baseline", figure))
@@ -79,6 +86,13 @@ def _experiments() -> list[Run]:
             scenario, name=f"{name}_differential", robots={"drive": "differential"}
         )
         runs.append(Run(f"{name}_differential", differential, "optimal", figure))
+    for name, figure in PAPER_TASKS:  # the paper's orientation weight: plans that turn
+        turning = replace(
+            load_scenario(name),
+            name=f"{name}_turning",
+            optimizer={"q_orientation": PAPER_Q_ORIENTATION},
+        )
+        runs.append(Run(f"{name}_turning", turning, "optimal", figure))
     real = load_scenario("real_ellipse_diagonal_2")
     runs.append(Run("real_ellipse_noise_free", real, "optimal", "Fig. 11"))
     runs.append(
@@ -163,6 +177,11 @@ def run_all(out: Path, *, animate: bool = True, html: bool = True) -> dict:
     return {"runs": {r.key: r.metrics for r in runs}}
 
 
+def _plan_rms(run) -> float:
+    """The plan's predicted RMS position error of a finished run [m]."""
+    return run.metrics["plan_rms_position_error_m"]
+
+
 def _task_window(result):
     t = result.logs["time"] - result.task_start_time
     return t, (t >= 0) & (t <= result.metrics["task_duration_s"])
@@ -239,7 +258,51 @@ def _figures(runs: dict, out: Path) -> list[str]:
         plt.close(fig)
         names.append(fig_name)
     names.append(_shapes_figure(runs, out))
+    names.append(_turning_figure(runs, out))
     return names
+
+
+def turning_summary(result, plan_rms: float) -> dict:
+    """What a run with the paper's orientation weight shows (its reference's orientation is
+    the plan's): the plan's and the loop's most-turned heading over the task [rad] (the
+    sample furthest from 0), the loop's RMS orientation error against the plan [rad],
+    its position RMS and maximum [m], the least-touching robot's out-of-contact share and
+    whether the run meets SPEC 9 (:func:`~drake_push.campaign.trial.judge`)."""
+    from drake_push.campaign.config import CampaignConfig
+    from drake_push.campaign.trial import judge
+
+    _, w = _task_window(result)
+    plan = result.logs["desired_pose"][w, 2]
+    loop = result.logs["true_pose"][w, 2]
+    m = result.metrics
+    success, _, violations = judge(m, plan_rms, CampaignConfig())
+    return {
+        "plan_turn_rad": float(plan[np.argmax(np.abs(plan))]),
+        "loop_turn_rad": float(loop[np.argmax(np.abs(loop))]),
+        "rms_orientation_error_rad": m["rms_orientation_error_rad"],
+        "rms_position_error_m": m["rms_position_error_m"],
+        "max_position_error_m": m["max_position_error_m"],
+        "worst_out_of_contact": float(np.max(m["out_of_contact_fraction"])),
+        "success": success,
+        "violations": violations,
+    }
+
+
+def _turning_figure(runs: dict, out: Path) -> str:
+    """turning.png: each paper task's orientation over the task with the paper's weight,
+    the plan's (the loop's reference) against the loop's."""
+    fig, axes = plt.subplots(1, len(PAPER_TASKS), figsize=(4.2 * len(PAPER_TASKS), 3.6))
+    for ax, (name, _) in zip(np.atleast_1d(axes), PAPER_TASKS, strict=True):
+        res = runs[f"{name}_turning"].result
+        t, w = _task_window(res)
+        ax.plot(t[w], res.logs["desired_pose"][w, 2], "k--", label="plan")
+        ax.plot(t[w], res.logs["true_pose"][w, 2], "r-", label="loop")
+        ax.set(xlabel="task time [s]", ylabel="orientation [rad]", title=name)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "turning.png", dpi=100)
+    plt.close(fig)
+    return "turning.png"
 
 
 def _shapes_figure(runs: dict, out: Path) -> str:
@@ -291,11 +354,12 @@ def _claims(runs: dict, optima: dict) -> list[tuple[str, str, bool]]:
         return float(f.std() / f.mean())
 
     two = runs["paper_bspline_2_optimal"].metrics
-    # the heading the optimiser's own plan predicts (what "the object turns" is about)
-    plan_turn = [
-        min(float(np.min(optima[name][1].poses[:, 2])), 0.0)
-        for name in ("paper_polynomial_3", "paper_diagonal_2")
+    # with the paper's orientation weight: the plan's and the loop's most-turned heading
+    turning = [
+        turning_summary(runs[f"{name}_turning"].result, _plan_rms(runs[f"{name}_turning"]))
+        for name, _ in PAPER_TASKS
     ]
+    met = sum(t["success"] for t in turning)
     o_m, b_m = o.metrics, b.metrics
     return [
         (
@@ -333,11 +397,13 @@ def _claims(runs: dict, optima: dict) -> list[tuple[str, str, bool]]:
         ),
         (
             "Orientation tracking is sacrificed: the object turns towards the motion direction",
-            "optimiser's predicted heading reaches "
-            f"{_fmt(plan_turn)} rad (polynomial, diagonal; clockwise = towards +x); closed-loop "
-            "RMS orientation error (b-spline 3, held at 0) "
-            f"{o_m['rms_orientation_error_rad']:.3f} rad",
-            all(p < -0.2 for p in plan_turn),
+            f"with the paper's weight (q_theta = {PAPER_Q_ORIENTATION:g}) the plans turn the "
+            f"object to {_fmt([t['plan_turn_rad'] for t in turning])} rad and the loop to "
+            f"{_fmt([t['loop_turn_rad'] for t in turning])} (b-spline 3, b-spline 2, "
+            "polynomial, diagonal; clockwise = towards +x), SPEC 9 met by "
+            f"{met} of {len(turning)}; the default weight holds it (b-spline 3: RMS "
+            f"orientation error {o_m['rms_orientation_error_rad']:.3f} rad)",
+            all(t["loop_turn_rad"] < -0.2 for t in turning),
         ),
     ]
 
@@ -426,6 +492,30 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
             f"{m.get('segment_switches', 0)} | {m.get('pause_time_s', 0.0):.2f} | "
             f"{m.get('robots_lost', [])} | {'-' if delay is None else f'{delay:.3f}'} | "
             f"{m.get('replan_wall_time_s', 0.0):.3f} |"
+        )
+    lines += [
+        "",
+        "## The paper's orientation weight: plans that turn the object",
+        "",
+        f"Each paper task planned with the paper's orientation weight (q_theta = "
+        f"{PAPER_Q_ORIENTATION:g}, `drake-push table --paper-program`), the loop tracking "
+        "the plan's orientation (`turning.png`). The most-turned heading is the sample "
+        "furthest from 0 over the task; SPEC 9: RMS < 2 cm, max < 5 cm, every robot in "
+        "contact >= 95 %, no overlap, no allocator failure.",
+        "",
+        "| run | Theta [rad] | plan turns to [rad] | loop turns to [rad] | RMS orient. vs "
+        "plan [rad] | RMS pos. [cm] | max pos. [cm] | worst robot out | SPEC 9 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, _ in PAPER_TASKS:
+        r = by_key[f"{name}_turning"]
+        t = turning_summary(r.result, _plan_rms(r))
+        verdict = "meets" if t["success"] else "fails: " + ", ".join(t["violations"])
+        lines.append(
+            f"| {r.key} | {_fmt(r.metrics['theta'])} | {t['plan_turn_rad']:+.2f} | "
+            f"{t['loop_turn_rad']:+.2f} | {t['rms_orientation_error_rad']:.3f} | "
+            f"{t['rms_position_error_m'] * 100:.2f} | {t['max_position_error_m'] * 100:.2f} | "
+            f"{t['worst_out_of_contact'] * 100:.1f} % | {verdict} |"
         )
     lines += [
         "",
