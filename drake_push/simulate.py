@@ -218,6 +218,9 @@ class PushingSimulation:
                 metrics["replan_theta"] = replan.theta.tolist()
                 metrics["replan_plan_rms_position_error_m"] = replan.plan.rms_position_error()
                 metrics["replan_status"] = replan.status
+        allocator = self.built.systems.get("contact_force_allocator")
+        if allocator is not None:  # which QP allocated (controller.allocator_weight)
+            metrics["allocator_weighs_motion"] = allocator.weighs_motion
         metrics["sim_time_s"] = self.time
         metrics["wall_time_s"] = self.wall_time
         metrics["real_time_factor"] = self.time / max(self.wall_time, 1e-9)

@@ -130,3 +130,21 @@ def test_the_report_is_rewritten_from_a_campaign_directory(records, tmp_path, ca
     (out / CAMPAIGN_FILE).write_text("name: another\n")
     with pytest.raises(Exception, match="different campaign"):
         rewrite_report(c, out)
+
+
+def test_the_report_says_which_allocation_qp_ran():
+    c = load_campaign("random_tasks")
+    records = [_record(i, 0.001, 0.002 * (i + 1), success=i != 2) for i in range(4)]
+    for r, weighed in zip(records, (True, True, True, False), strict=True):
+        r["metrics"]["allocator_weighs_motion"] = weighed
+    records.append(_record(4, 0.001, 0.004, success=True))  # an older record: no metric
+    s = summarise(c, records, wall_time_s=1.0, workers=1, engine="test", ran_now=set())
+    motion, wrench = s["by_allocator"]["motion"], s["by_allocator"]["wrench"]
+    assert (motion["run"], motion["succeeded"]) == (3, 2)
+    assert motion["rms_median_m"] == pytest.approx(0.004)  # of 0.002, 0.004, 0.006
+    assert (wrench["run"], wrench["succeeded"], wrench["success_rate"]) == (1, 1, 1.0)
+    text = _markdown(s, records, c, [])
+    assert "motion-weighted: 3 trials, 2 succeeded (66.7 %), RMS median 0.40 cm" in text
+    assert "the paper's QP: 1 trial, 1 succeeded (100.0 %), RMS median 0.80 cm" in text
+    old = summarise(c, records[4:], wall_time_s=1.0, workers=1, engine="test", ran_now=set())
+    assert "allocation QP" not in _markdown(old, records[4:], c, [])  # nothing to say

@@ -177,6 +177,7 @@ def test_the_motion_weighted_allocator_holds_a_torque_poor_grasps_orientation():
         start = _start(sim)
         sim.advance_to(start + 10.0)
         result = sim.result()
+        assert result.metrics["allocator_weighs_motion"] is (weight == "motion")
         task = result.logs["time"] >= start
         error = result.logs["true_pose"][task, 2] - result.logs["desired_pose"][task, 2]
         turned[weight] = np.max(np.abs(error))

@@ -93,7 +93,28 @@ def summarise(
     }
     if any("shape" in (r.get("drawn") or {}) for r in records):  # generator.shapes
         summary["by_shape"] = _by_shape(ran)
+    summary["by_allocator"] = _by_allocator(ran)
     return summary
+
+
+def _by_allocator(ran: list[dict]) -> dict:
+    """The trials by the allocation QP that ran (``metrics.allocator_weighs_motion``:
+    ``motion`` where ``controller.allocator_weight`` weighed the residual by the object's
+    motion, ``wrench`` the paper's QP); records without the metric are left out."""
+    out = {}
+    for kind, weighed in (("motion", True), ("wrench", False)):
+        rows = [
+            r for r in ran if (r.get("metrics") or {}).get("allocator_weighs_motion") is weighed
+        ]
+        rms = [r["metrics"]["rms_position_error_m"] for r in rows]
+        succeeded = sum(bool(r["success"]) for r in rows)
+        out[kind] = {
+            "run": len(rows),
+            "succeeded": succeeded,
+            "success_rate": succeeded / len(rows) if rows else None,
+            "rms_median_m": float(np.median(rms)) if rms else None,
+        }
+    return out
 
 
 def _compared(records: list[dict]) -> list[dict]:
@@ -307,6 +328,34 @@ def _format_drawn(drawn: dict) -> str:
     return ", ".join(parts) or "-"
 
 
+PAPER_QP = "the paper's QP"
+
+
+def _allocator_lines(summary: dict) -> list[str]:
+    """The line on which allocation QP ran (nothing for records without the metric)."""
+    rows = summary.get("by_allocator") or {}
+    if not any(row["run"] for row in rows.values()):
+        return []
+
+    def part(kind: str, label: str) -> str:
+        row = rows[kind]
+        if not row["run"]:
+            return f"{label}: none"
+        return (
+            f"{label}: {row['run']} trial{'s' if row['run'] != 1 else ''}, "
+            f"{row['succeeded']} succeeded "
+            f"({_pct(row['success_rate'])}), RMS median {row['rms_median_m'] * 100:.2f} cm"
+        )
+
+    return [
+        "The allocation QP (`controller.allocator_weight`; `auto` weighs the residual by "
+        "the object's motion where friction turns the grasp and the plan holds the "
+        f"orientation): {part('motion', 'motion-weighted')}; "
+        f"{part('wrench', PAPER_QP)}.",
+        "",
+    ]
+
+
 def _gap_lines(summary: dict) -> list[str]:
     gap = summary["plan_loop_gap"]
     rule = f"loop RMS > {gap['ratio_above']:g} x the plan's and > {gap['rms_above_m'] * 100:g} cm"
@@ -427,6 +476,7 @@ def _markdown(summary: dict, records: list[dict], campaign: CampaignConfig, figu
                 f"{rms} |"
             )
         lines.append("")
+    lines += _allocator_lines(s)
     lines += _gap_lines(s)
     errors = [r for r in records if r["failure"] in ("error", "refused")]
     if errors:

@@ -427,6 +427,12 @@ class ContactForceAllocator(LeafSystem):
     def get_working_robots_input_port(self):
         return self._working
 
+    @property
+    def weighs_motion(self) -> bool:
+        """Whether the residual is measured in the object's motion (a ``weight`` was given:
+        ``controller.allocator_weight`` ``motion``, or ``auto`` where it chose it)."""
+        return self._W is not None
+
     def _use_contacts(self, context) -> None:
         """Re-builds G and the QP for the working robots when the contacts change (``Fhat``,
         the same cone for every robot, stays)."""
