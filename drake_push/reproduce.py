@@ -279,7 +279,7 @@ def turning_summary(result, plan_rms: float) -> dict:
     return {
         "plan_turn_rad": float(plan[np.argmax(np.abs(plan))]),
         "loop_turn_rad": float(loop[np.argmax(np.abs(loop))]),
-        "rms_orientation_error_rad": m["rms_orientation_error_rad"],
+        "rms_orientation_error_vs_plan_rad": m["rms_orientation_error_vs_reference_rad"],
         "rms_position_error_m": m["rms_position_error_m"],
         "max_position_error_m": m["max_position_error_m"],
         "worst_out_of_contact": float(np.max(m["out_of_contact_fraction"])),
@@ -513,7 +513,7 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         verdict = "meets" if t["success"] else "fails: " + ", ".join(t["violations"])
         lines.append(
             f"| {r.key} | {_fmt(r.metrics['theta'])} | {t['plan_turn_rad']:+.2f} | "
-            f"{t['loop_turn_rad']:+.2f} | {t['rms_orientation_error_rad']:.3f} | "
+            f"{t['loop_turn_rad']:+.2f} | {t['rms_orientation_error_vs_plan_rad']:.3f} | "
             f"{t['rms_position_error_m'] * 100:.2f} | {t['max_position_error_m'] * 100:.2f} | "
             f"{t['worst_out_of_contact'] * 100:.1f} % | {verdict} |"
         )

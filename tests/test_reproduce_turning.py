@@ -26,7 +26,7 @@ def _result(plan_turn, loop_turn, out, rms=0.005, maximum=0.02):
         task_start_time=3.0,
         metrics={
             "task_duration_s": 10.0,
-            "rms_orientation_error_rad": 0.1,
+            "rms_orientation_error_vs_reference_rad": 0.1,
             "rms_position_error_m": rms,
             "max_position_error_m": maximum,
             "out_of_contact_fraction": out,
@@ -52,6 +52,7 @@ def test_turning_summary_reads_the_most_turned_headings_within_the_task():
     assert got["plan_turn_rad"] == pytest.approx(-1.0, abs=1e-3)
     assert got["loop_turn_rad"] == pytest.approx(-1.2, abs=1e-3)  # not the 5 rad after it
     assert got["worst_out_of_contact"] == pytest.approx(0.02)
+    assert got["rms_orientation_error_vs_plan_rad"] == 0.1
     assert got["success"] and got["violations"] == []
 
 
