@@ -160,6 +160,7 @@ class _Assembly:
         self.handles = self.plant = None  # a PlantStation's add_world sets them
         self.detects_loss = True  # the station can tell a lost robot (station.detects_loss)
         self.plan_rms = None  # the plan's predicted RMS error at theta, if the caller has it [m]
+        self.follows = False  # the places follow holonomic robots (follows_robots)
         self.systems = {}
 
     def add(self, name, system):
@@ -310,7 +311,6 @@ def weighs_motion(scenario: Scenario, theta, plan_rms: float | None = None) -> b
         return weight == "motion"
     if scenario.robots.drive == "differential":
         return False
-    from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
     from drake_push.planning.problem import holding_orientation_weight, orientation_weight
 
     if orientation_weight(scenario) < holding_orientation_weight(scenario):
@@ -319,9 +319,38 @@ def weighs_motion(scenario: Scenario, theta, plan_rms: float | None = None) -> b
     rows = np.atleast_2d(np.asarray(theta, dtype=float))
     if not all(friction_turns_it(shape.contact(row, scenario.robots.radius), mu) for row in rows):
         return False
-    if plan_rms is None:  # the plan's evaluation last: the one check that costs
+    return _trackable(scenario, theta, plan_rms)  # the plan's evaluation last: it costs
+
+
+def _trackable(scenario: Scenario, theta, plan_rms: float | None) -> bool:
+    """Whether the plan at ``theta`` is trackable (SPEC 9): ``plan_rms`` [m] where the
+    caller has it, else the plan evaluated here."""
+    from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS, evaluate_plan
+
+    if plan_rms is None:
         plan_rms = evaluate_plan(scenario, theta).rms_position_error()
     return plan_rms <= TRACKABLE_PLAN_RMS
+
+
+def follows_robots(scenario: Scenario, theta, plan_rms: float | None = None) -> bool:
+    """Whether the places follow holonomic robots that slid along the object
+    (``controller.holonomic_places``; :meth:`RobotController._followed`): ``follow``, or
+    ``auto`` (the default) where the plan at ``theta`` is trackable (SPEC 9; ``plan_rms``
+    as for :func:`weighs_motion`). Contacts whose plan cannot track (the paper's
+    baselines) drift further when their slid robots keep pushing where they are (7.35 ->
+    24 cm RMS on paper_bspline_3's): there the robots are brought back to the plan's
+    places. Differential robots have their own places (``controller.differential_places``)."""
+    places = scenario.controller.holonomic_places
+    if scenario.robots.drive == "differential" or places == "plan":
+        return False
+    return places == "follow" or _trackable(scenario, theta, plan_rms)
+
+
+def _planned_rms(a: _Assembly) -> float:
+    """The RMS position error [m] the plan at the diagram's contacts predicts."""
+    from drake_push.planning.contact_optimizer import evaluate_plan
+
+    return evaluate_plan(a.scenario, _planned_theta(a)).rms_position_error()
 
 
 def _planned_theta(a: _Assembly) -> np.ndarray:
@@ -340,6 +369,9 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     scenario, c, n, period = a.scenario, a.c, a.n, a.period
     positions, velocities, headings = robot_state
     gains = derive_gains(scenario, a.contacts)
+    if a.plan_rms is None and not a.differential and c.holonomic_places == "auto":
+        a.plan_rms = _planned_rms(a)  # evaluated once, for both rules below
+    a.follows = follows_robots(scenario, _planned_theta(a), a.plan_rms)
     source = a.add("task_trajectory_source", TaskTrajectorySource(a.task, period=period))
     a.connect(supervisor.get_task_start_time_output_port(), source.get_task_start_time_input_port())
 
@@ -364,7 +396,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             solver=c.allocator_solver,
             min_normal_force=gains.min_normal_force,
             contacts_model=(a.shape, scenario.robots.radius, scenario.friction.robot_object)
-            if follow or _rolls(a)
+            if follow or _rolls(a) or a.follows
             else None,
             theta=a.theta,
             weight=allocation_weight(gains.damping, a.shape.max_radius)
@@ -403,13 +435,14 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
             feedforward=c.robot_feedforward if not a.differential else "task",
             control_point=scenario.robots.control_point,
             friction=scenario.friction.robot_object,
-            object_shape=a.shape if a.differential else None,
+            object_shape=a.shape if a.differential or a.follows else None,
             places=c.differential_places,
             roll_bound=c.rolling_bound,
             lean=lean_settings(
                 c, scenario.plant, law=c.differential_law, differential=a.differential
             ),
             gate_filter=GATE_FILTER if filtered else 0.0,
+            follow=a.follows,
         ),
     )
     if a.differential:
@@ -421,7 +454,7 @@ def _add_control(a: _Assembly, estimator, supervisor, follow: bool, robot_state)
     a.connect(source.get_desired_pose_output_port(), robots.get_desired_pose_input_port())
     a.connect(allocator.get_contact_forces_output_port(), robots.get_contact_forces_input_port())
     a.connect(supervisor.get_phase_output_port(), robots.get_phase_input_port())
-    if _rolls(a):  # the allocator's grasp map at the places the robots have rolled to
+    if _rolls(a) or a.follows:  # the allocator's grasp map at the places in use
         a.connect(robots.get_places_in_use_output_port(), allocator.get_contact_angles_input_port())
     return source, wrench, allocator, robots
 
@@ -439,7 +472,8 @@ def _connect_contact_set(a: _Assembly, supervisor, allocator, robots, loss_veloc
     their wheels' motion, :class:`WheelOdometry`, against which the supervisor sets the
     commands' wheel motion)."""
     for system in (robots, allocator):
-        if system is robots or not _rolls(a):  # rolling: the robot law's places feed it
+        # places that roll or follow their robots: the robot law's places feed the allocator
+        if system is robots or not (_rolls(a) or a.follows):
             a.connect(
                 supervisor.get_contact_angles_output_port(), system.get_contact_angles_input_port()
             )

@@ -26,6 +26,7 @@ DIFFERENTIAL_LAWS = ("centre", "at_b", "heading", "twist")
 ROBOT_FEEDFORWARDS = ("task", "twist")
 ALLOCATOR_WEIGHTS = ("auto", "motion", "wrench")
 DIFFERENTIAL_PLACES = ("shared", "follow", "rolling")  # controller.differential_places
+HOLONOMIC_PLACES = ("auto", "follow", "plan")  # controller.holonomic_places
 GAP_CONSTRAINTS = ("angular", "clearance")
 TASK_KINDS = ("bspline", "polynomial", "piecewise_linear")
 CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
@@ -212,6 +213,14 @@ class ControllerConfig:
     # hold the plan's, following the team's common slide up to 3 cm) | follow (each
     # follows its robot, up to 6 cm); docs/differential_drive.md has all three measured
     differential_places: str = "rolling"
+    # holonomic robots' places (systems/robot_controller.py, RobotController._followed):
+    # follow (a robot that slid along the object keeps its contact where it is, up to 10
+    # cm from the plan's place: its contact frames and the allocator's grasp map follow it,
+    # and it is not pulled back) | plan (the plan's places: a robot more than 1 cm off its
+    # ray backs out and comes back along it, the earlier law) | auto (follow where the
+    # plan is trackable, SPEC 9; the plan's places for contacts that cannot track, which
+    # drift further the more their robots slide: docs/closed_loop.md)
+    holonomic_places: str = "auto"
     # places "rolling": a rolled place rolls no further from the plan's place than its
     # robot's measured place is, plus this [m] along the object (a robot that slips rather
     # than rolls keeps its place; a place never pulled back); 0 = unbounded
@@ -744,6 +753,7 @@ def validate(s: Scenario) -> None:
     _non_negative("controller.allocator_weight_filter", c.allocator_weight_filter, "s")
     _choice("controller.differential_law", c.differential_law, DIFFERENTIAL_LAWS)
     _choice("controller.differential_places", c.differential_places, DIFFERENTIAL_PLACES)
+    _choice("controller.holonomic_places", c.holonomic_places, HOLONOMIC_PLACES)
     _positive("controller.differential_approach_tolerance", c.differential_approach_tolerance, "m")
     _choice("controller.orientation_reference", c.orientation_reference, ("plan", "task"))
 

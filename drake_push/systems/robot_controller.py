@@ -48,6 +48,9 @@ GATE_FILTER = 0.2
 # plant slides robots 10-15 mm along the object, and the noise took them in and out of the
 # 1 cm gate; paper_polynomial_3_poor_sensing, docs/sensing.md) [m]
 RAY_GATE_EXIT = 0.02
+# holonomic places "follow": a robot on the ray of a place within this arc of its own is at
+# its contact there (docs/closed_loop.md, "Places that follow a slid robot") [m]
+FOLLOW_SLIDE_MAX = 0.10
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
 LEAN_MAX_SPEED = 0.005  # the lean turns a robot in at most this fast [m/s]
@@ -532,6 +535,7 @@ class RobotController(LeafSystem):
         roll_bound: float = 0.0,
         gate_filter: float = 0.0,
         lean: tuple[float, float] = (0.0, 0.0),
+        follow: bool = False,
     ):
         """``contacts`` at Theta*; ``kp`` = K_PR [1/s], ``kv`` = K_VR = 1 / k_d [m/(N s)],
         ``max_speed`` [m/s], ``standoff`` [m], ``keep_rate`` [1/s], ``keep_force`` [N],
@@ -551,7 +555,9 @@ class RobotController(LeafSystem):
         (:func:`bound_by_robots`);
         ``gate_filter`` [s]: the ray gate's low-pass (0: none); ``lean`` = ``(rate [1/s],
         k_lat [N/m])`` (law "twist"): the lean's rate (0: off) and the tyres' lateral
-        stiffness it assumes (:mod:`~drake_push.systems.lean`). See the class docstring."""
+        stiffness it assumes (:mod:`~drake_push.systems.lean`); ``follow`` (holonomic
+        robots, law "centre", needs ``object_shape``): the places follow robots that slid
+        along the object (:meth:`_followed`). See the class docstring."""
         super().__init__()
         self._shape, self._reposition = shape, reposition
         if places not in DIFFERENTIAL_PLACES:
@@ -561,6 +567,9 @@ class RobotController(LeafSystem):
         self._object_shape, self._places = object_shape, places
         self._roll_bound = float(roll_bound)
         self._gate_filter = gate_filter
+        self._follow = bool(follow)
+        if self._follow and (headings or law != "centre" or object_shape is None):
+            raise ValueError("follow needs holonomic robots (law 'centre') and object_shape")
         self._lean_rate, self._lean_stiffness = (float(x) for x in lean)
         if self._lean_rate > 0 and not (law == "twist" and headings and self._lean_stiffness > 0):
             raise ValueError("lean needs law 'twist', differential robots and k_lat > 0")
@@ -739,6 +748,8 @@ class RobotController(LeafSystem):
         ``keep`` are the contact keeper's extra inward speeds (n,) [m/s], ``headings``
         the differential robots' (n,) [rad] (the laws "at_b" and "heading")."""
         g = self._geometry(positions, pose, phase >= PHASE_PUSH, velocity)
+        if self._follow and phase >= PHASE_PUSH:
+            g = self._followed(g, pose)[0]
         return self._commands_and_pressing(g, velocity, forces, phase, keep, headings)[0]
 
     def _commands_and_pressing(
@@ -995,6 +1006,48 @@ class RobotController(LeafSystem):
         discrete_state.set_value(self._roll_state, np.concatenate([self._theta, rolled, psi]))
         return state[n : 2 * n]
 
+    def _followed(self, g: _Geometry, pose):
+        """Holonomic places "follow" (``follow``): ``(geometry, angles in use or None)``.
+
+        A pushing robot on the ray of the place nearest it, within ``FOLLOW_SLIDE_MAX`` of
+        arc of its own (:func:`~drake_push.model.shapes.nearest_places`), is at its contact
+        there. Past ``RAY_GATE`` of slide its place follows it, less ``RAY_GATE`` (so a
+        robot within the gate is where it was without the rule): the contact frames, the
+        lever of its feed-forward and the allocator's grasp map (``places_in_use``) are the
+        followed place's, and its target is that place, so nothing pulls it back along the
+        object. Pulled back, a robot that presses drags the object by its friction with a
+        force the allocator does not know of: paper_bspline_2's turning plan turned 0.4 rad
+        past its plan that way; backed out through the funnel instead, a robot that slid
+        at a path's corner leaves its contact for seconds (paper_diagonal_2's, 11.8 %;
+        docs/closed_loop.md). A robot further than that, or off the ray of every place
+        near its own, is off its contact as before (the funnel brings it back). ``None``
+        when no place moved (the plan's places, bit for bit)."""
+        q_B = (g.p - pose[:2]) @ g.R_o
+        shape, theta = self._object_shape, self._theta
+        nearest = nearest_places(shape, theta, q_B, self._radius, FOLLOW_SLIDE_MAX)
+        at = shape.contact(nearest, self._radius)
+        offset = q_B - at.p_BR
+        off_nearest = np.abs(offset[:, 0] * at.n[:, 1] - offset[:, 1] * at.n[:, 0])
+        near = g.near | (off_nearest < RAY_GATE)
+        speed = shape.contact(theta, self._radius).dp_BR
+        dead = RAY_GATE / np.maximum(np.hypot(speed[:, 0], speed[:, 1]), 1e-9)  # [rad]
+        slid = nearest - theta
+        angles = np.where(
+            near & (np.abs(slid) > dead), theta + np.sign(slid) * (np.abs(slid) - dead), theta
+        )
+        moved = angles != theta
+        if not moved.any():
+            return g._replace(near=near), None
+        geo = shape.contact(angles, self._radius)
+        r_W = np.where(moved[:, None], geo.p_BR @ g.R_o.T, g.r_W)
+        n_W = np.where(moved[:, None], geo.n @ g.R_o.T, g.n_W)
+        t_W = np.where(moved[:, None], geo.t @ g.R_o.T, g.t_W)
+        target = np.where(moved[:, None], pose[:2] + r_W, g.target)
+        # the funnel reads the distance from the nearest place's ray (0 on it)
+        off_ray = np.where(moved, np.minimum(g.off_ray, off_nearest), g.off_ray)
+        geometry = g._replace(r_W=r_W, target=target, n_W=n_W, t_W=t_W, off_ray=off_ray, near=near)
+        return geometry, angles
+
     def _use_contacts(self, angles) -> None:
         """The contact geometry for the supervisor's ``angles`` (a memo keyed by them;
         a lost robot's NaN angle gets the geometry of angle 0: it is commanded 0)."""
@@ -1191,6 +1244,8 @@ class RobotController(LeafSystem):
             context, discrete_state, velocity, task_velocity, pose, phase, positions
         )
         g = self._geometry(positions, pose, phase >= PHASE_PUSH, velocity, rolled)
+        if self._follow and phase >= PHASE_PUSH:
+            g, rolled = self._followed(g, pose)
         if self._gate_filter > 0:  # noisy poses: the gate on the low-passed distance
             filtered = context.get_discrete_state(self._gate_state).get_value()
             at_contact = context.get_discrete_state(self._at_contact_state).get_value() > 0.5
