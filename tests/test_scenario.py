@@ -48,6 +48,7 @@ def test_wrong_type_is_named():
         ("controller", {"differential_law": "magic"}, "controller.differential_law"),
         ("controller", {"robot_feedforward": "model"}, "controller.robot_feedforward"),
         ("controller", {"allocator_weight": "torque"}, "controller.allocator_weight"),
+        ("controller", {"holonomic_places": "rolling"}, "controller.holonomic_places"),
         (
             "controller",
             {"differential_approach_tolerance": 0.0},
