@@ -11,6 +11,7 @@ from drake_push.planning.contact_optimizer import TRACKABLE_PLAN_RMS
 from drake_push.scenario import load_scenario, replace
 from drake_push.simulate import PushingSimulation
 from drake_push.systems.robot_controller import (
+    FOLLOW_CHECK,
     FOLLOW_SLIDE_MAX,
     PHASE_PUSH,
     RAY_GATE,
@@ -69,11 +70,20 @@ VELOCITY = np.array([0.01, 0.03, 0.05])
 FORCES = np.array([0.05, 0.6, -0.02, 0.4, 0.0, 0.9])
 
 
-def test_robots_within_the_gate_are_commanded_as_at_the_plans_places_bit_for_bit():
-    positions, _ = _slid([0.008, -0.009, 0.0], POSE)
+@pytest.mark.parametrize(
+    "arc",
+    [
+        [0.008, -0.0085, 0.0],  # within 9 mm of their places: the cheap check
+        [0.0095, -0.0098, 0.004],  # past it but within the 1 cm gate: searched, not moved
+    ],
+)
+def test_robots_within_the_gate_are_commanded_as_at_the_plans_places_bit_for_bit(arc):
+    positions, _ = _slid(arc, POSE)
     plan, follow = _controller(False), _controller(True)
     args = (positions.ravel(), POSE, VELOCITY, FORCES, PHASE_PUSH)
     np.testing.assert_array_equal(follow.commands(*args), plan.commands(*args))
+    far = np.hypot(*(positions - _slid([0, 0, 0], POSE)[0]).T) >= FOLLOW_CHECK * RAY_GATE
+    assert far.any() == (max(np.abs(arc)) > 0.009)
 
 
 def test_a_slid_robot_is_commanded_at_its_followed_place_less_the_gate():

@@ -51,6 +51,8 @@ RAY_GATE_EXIT = 0.02
 # holonomic places "follow": a robot on the ray of a place within this arc of its own is at
 # its contact there (docs/closed_loop.md, "Places that follow a slid robot") [m]
 FOLLOW_SLIDE_MAX = 0.10
+# ... searched for only once a robot is further than this times RAY_GATE from its place [-]
+FOLLOW_CHECK = 0.9
 FUNNEL = 0.005  # a robot further than this off its ray heads out along the ray first [m]
 KEEP_MAX_SPEED = 0.05  # the contact keeper's extra inward speed is at most this [m/s]
 LEAN_MAX_SPEED = 0.005  # the lean turns a robot in at most this fast [m/s]
@@ -1022,6 +1024,11 @@ class RobotController(LeafSystem):
         docs/closed_loop.md). A robot further than that, or off the ray of every place
         near its own, is off its contact as before (the funnel brings it back). ``None``
         when no place moved (the plan's places, bit for bit)."""
+        if np.all(np.hypot(*(g.p - g.target).T) < FOLLOW_CHECK * RAY_GATE):
+            # every robot within 9 mm of its place: within its ray gate and under the 1 cm
+            # of arc past which a place follows (the offset curve bends at radii >= r, so
+            # a chord that short spans less arc), i.e. the plan's places, checked cheaply
+            return g, None
         q_B = (g.p - pose[:2]) @ g.R_o
         shape, theta = self._object_shape, self._theta
         nearest = nearest_places(shape, theta, q_B, self._radius, FOLLOW_SLIDE_MAX)
