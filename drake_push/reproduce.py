@@ -337,7 +337,7 @@ def _fmt(v):
     return "[" + ", ".join(f"{x:.3f}" for x in v) + "]"
 
 
-def _claims(runs: dict, optima: dict) -> list[tuple[str, str, bool]]:
+def _claims(runs: dict) -> list[tuple[str, str, bool]]:
     o, b = runs["paper_bspline_3_optimal"], runs["paper_bspline_3_baseline"]
 
     def second_half_std(run):
@@ -524,7 +524,7 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         "| claim | measured | holds? |",
         "|---|---|---|",
     ]
-    for claim, measured, holds in _claims(by_key, optima):
+    for claim, measured, holds in _claims(by_key):
         lines.append(f"| {claim} | {measured} | {'holds' if holds else 'does not hold'} |")
     lines += ["", "## Figures", ""] + [f"- ![{f}]({f})" for f in figures]
     lines += [
