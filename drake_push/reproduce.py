@@ -267,7 +267,9 @@ def turning_summary(result, plan_rms: float) -> dict:
     the plan's): the plan's and the loop's most-turned heading over the task [rad] (the
     sample furthest from 0), the loop's RMS orientation error against the plan [rad],
     its position RMS and maximum [m], the least-touching robot's out-of-contact share and
-    whether the run meets SPEC 9 (:func:`~drake_push.campaign.trial.judge`)."""
+    whether the run meets SPEC 9 (:func:`~drake_push.campaign.trial.judge`). The plan's
+    heading is read from the reference, so the run must track the plan's orientation
+    (``controller.orientation_reference: plan``, the default)."""
     from drake_push.campaign.config import CampaignConfig
     from drake_push.campaign.trial import judge
 
@@ -501,7 +503,9 @@ def _report(runs: list[Run], optima: dict, by_key: dict, figures: list[str]) -> 
         f"{PAPER_Q_ORIENTATION:g}, `drake-push table --paper-program`), the loop tracking "
         "the plan's orientation (`turning.png`). The most-turned heading is the sample "
         "furthest from 0 over the task; SPEC 9: RMS < 2 cm, max < 5 cm, every robot in "
-        "contact >= 95 %, no overlap, no allocator failure.",
+        "contact >= 95 %, no overlap, no allocator failure. (The closed-loop table's RMS "
+        "orientation error is against the task's held orientation, which these plans "
+        "give up.)",
         "",
         "| run | Theta [rad] | plan turns to [rad] | loop turns to [rad] | RMS orient. vs "
         "plan [rad] | RMS pos. [cm] | max pos. [cm] | worst robot out | SPEC 9 |",

@@ -14,6 +14,7 @@ from drake_push.systems.robot_controller import (
     FOLLOW_CHECK,
     FOLLOW_SLIDE_MAX,
     PHASE_PUSH,
+    PHASE_REPOSITION,
     RAY_GATE,
     RobotController,
     rotation,
@@ -74,7 +75,7 @@ FORCES = np.array([0.05, 0.6, -0.02, 0.4, 0.0, 0.9])
     "arc",
     [
         [0.008, -0.0085, 0.0],  # within 9 mm of their places: the cheap check
-        [0.0095, -0.0098, 0.004],  # past it but within the 1 cm gate: searched, not moved
+        [0.0095, -0.0098, 0.004],  # past it but within the 1 cm of arc: searched, not moved
     ],
 )
 def test_robots_within_the_gate_are_commanded_as_at_the_plans_places_bit_for_bit(arc):
@@ -190,3 +191,73 @@ def test_a_turning_plans_robot_keeps_its_contact_through_the_first_corner():
         sim.advance_to(sim.task_start_time() + 13.0)
         out[places] = sim.result().metrics["out_of_contact_fraction"][0]
     assert out["follow"] < 0.15 and out["follow"] < 0.6 * out["plan"]
+
+
+def test_a_move_starts_from_where_a_slid_robot_is():
+    """A contact switch (a schedule's, or a re-plan's after a robot loss) starts the
+    re-positioning moves from the places the robots are at: robot 0, slid 4 cm along the
+    object, moves from there, not from the plan's place (which would have dragged it back
+    along the object first)."""
+    c = RobotController(
+        SHAPE.contact(THETA, R),
+        period=1 / 128,
+        kp=KP,
+        kv=KV,
+        max_speed=0.13,
+        standoff=0.1,
+        radius=R,
+        shape=SHAPE,
+        object_shape=SHAPE,
+        follow=True,
+    )
+    arc = np.array([0.04, 0.0, 0.0])
+    positions, at = _slid(arc, POSE)
+    ctx = c.CreateDefaultContext()
+    n = len(THETA)
+    c.get_robot_positions_input_port().FixValue(ctx, positions.ravel())
+    c.get_robot_velocities_input_port().FixValue(ctx, np.zeros(2 * n))
+    c.get_estimated_pose_input_port().FixValue(ctx, POSE)
+    c.get_desired_velocity_input_port().FixValue(ctx, VELOCITY)
+    c.get_desired_pose_input_port().FixValue(ctx, POSE)
+    c.get_contact_forces_input_port().FixValue(ctx, FORCES)
+    c.get_working_robots_input_port().FixValue(ctx, np.ones(n))
+    c.get_contact_angles_input_port().FixValue(ctx, THETA)
+    phase = c.get_phase_input_port().FixValue(ctx, [PHASE_PUSH])
+    for _ in range(2):
+        state = ctx.get_discrete_state().Clone()
+        c.CalcForcedDiscreteVariableUpdate(ctx, state)
+        ctx.SetDiscreteState(state)
+    c.get_contact_angles_input_port().FixValue(ctx, THETA + np.array([0.3, 0.0, 0.0]))
+    phase.GetMutableData().set_value([PHASE_REPOSITION])
+    state = ctx.get_discrete_state().Clone()
+    c.CalcForcedDiscreteVariableUpdate(ctx, state)
+    ctx.SetDiscreteState(state)
+    move = ctx.get_discrete_state(c._move_state).get_value()
+    np.testing.assert_allclose(move[1 : 1 + n], at, atol=1e-3)  # from where they are
+
+
+@pytest.mark.parametrize("name", ["paper_bspline_3", "box_bspline_3"])
+def test_the_cheap_check_is_the_full_search_on_the_shipped_shapes(monkeypatch, name):
+    """Robots within 9 mm of their places (random, on and off the object): the commands
+    with the cheap check are bit for bit the full search's (``FOLLOW_CHECK`` 0)."""
+    import drake_push.systems.robot_controller as rc
+    from drake_push.model.shape_factory import make_shape
+
+    shape = make_shape(load_scenario(name).object)
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        theta = np.sort(rng.uniform(0.0, 2 * np.pi, 3))
+        contacts = shape.contact(theta, R)
+        c = RobotController(
+            contacts, period=1 / 128, kp=KP, kv=KV, max_speed=10.0, standoff=0.1,
+            object_shape=shape, follow=True,
+        )  # fmt: skip
+        step = rng.normal(size=(3, 2))
+        step *= rng.uniform(0.0, 0.0089, (3, 1)) / np.linalg.norm(step, axis=1, keepdims=True)
+        positions = (POSE[:2] + (contacts.p_BR + step) @ rotation(POSE[2]).T).ravel()
+        args = (positions, POSE, VELOCITY, FORCES, PHASE_PUSH)
+        cheap = c.commands(*args)
+        monkeypatch.setattr(rc, "FOLLOW_CHECK", 0.0)
+        full = c.commands(*args)
+        monkeypatch.setattr(rc, "FOLLOW_CHECK", 0.9)
+        np.testing.assert_array_equal(cheap, full)

@@ -436,12 +436,14 @@ def test_commanded_twist_and_plan_frames_match_numpy(rng):
     assert got[2] == np.pi
 
 
+@pytest.mark.parametrize("follow", [False, True])
 @pytest.mark.parametrize("feedforward", ["task", "twist"])
-def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward):
+def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward, follow):
     """Law "centre" (holonomic robots) through its kernels against the class's own numpy
     path (``RobotController.numpy_reference``), on random robots near and off their
-    places, with and without the keeper, before and during the push; robots packed close
-    enough to be pushed apart and commands fast enough to saturate."""
+    places, with and without the keeper, before and during the push, with the plan's
+    places and with places that follow slid robots; robots packed close enough to be
+    pushed apart and commands fast enough to saturate."""
     from drake_push.model.shapes import Ellipse
     from drake_push.systems.robot_controller import PHASE_APPROACH, PHASE_PUSH, RobotController
 
@@ -460,6 +462,8 @@ def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward):
             keep_rate=float(rng.choice([0.0, 2.0])),
             keep_force=0.1,
             feedforward=feedforward,
+            object_shape=shape if follow else None,
+            follow=follow,
         )
         pose = rng.normal(size=3) * [0.2, 0.2, 1.0]
         target = (
@@ -479,6 +483,8 @@ def test_the_compiled_centre_law_gives_the_numpy_commands(rng, feedforward):
             c = RobotController(contacts, **kw)
             c.numpy_reference = reference
             g = c._geometry(positions, pose, phase >= PHASE_PUSH)
+            if follow and phase >= PHASE_PUSH:
+                g = c._followed(g, pose)[0]
             ff = task if feedforward == "twist" else None
             outputs.append((g, c._commands_and_pressing(g, twist, forces, phase, keep, None, ff)))
         (g, (u, pressing)), (g_ref, (u_ref, pressing_ref)) = outputs

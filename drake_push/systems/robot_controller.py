@@ -801,8 +801,8 @@ class RobotController(LeafSystem):
                 v_c = contact_velocities(velocity, p - target + r_W + self._d * h)
                 if lean is not None:
                     v_c = v_c + lean
-            if self._places == "rolling" and self._law == "twist":  # in the rolled frames
-                f_W = g.t_W * f[:, :1] - n_W * f[:, 1:]
+            if (self._places == "rolling" and self._law == "twist") or self._follow:
+                f_W = g.t_W * f[:, :1] - n_W * f[:, 1:]  # in the rolled or followed frames
             else:
                 f_W = (self._t_B * f[:, :1] - self._n_B * f[:, 1:]) @ R_o.T  # R_o R_BC f
             pushed = u - outward[:, None] * n_W + v_c + self._kv * f_W
@@ -1026,8 +1026,11 @@ class RobotController(LeafSystem):
         when no place moved (the plan's places, bit for bit)."""
         if np.all(np.hypot(*(g.p - g.target).T) < FOLLOW_CHECK * RAY_GATE):
             # every robot within 9 mm of its place: within its ray gate and under the 1 cm
-            # of arc past which a place follows (the offset curve bends at radii >= r, so
-            # a chord that short spans less arc), i.e. the plan's places, checked cheaply
+            # of arc past which a place follows, i.e. the plan's places, checked cheaply.
+            # Exact where the robot centres' curve's speed |dp_BR / dtheta| changes by less
+            # than 10 % within 1 cm of a place (the dead zone is measured with its speed at
+            # the place): every shipped shape's; a small object with small robots (0.1 x
+            # 0.03 m, r = 2 cm) can differ by under a millimetre of place
             return g, None
         q_B = (g.p - pose[:2]) @ g.R_o
         shape, theta = self._object_shape, self._theta
@@ -1107,7 +1110,7 @@ class RobotController(LeafSystem):
         p = np.reshape(self._positions.Eval(context), (n, 2))
         if np.isnan(move[0]):  # the first tick of the move: from the angles in use
             start = context.get_discrete_state(self._in_use_state).get_value()
-            if self._headings:  # differential: from where they are (places slide)
+            if self._headings or self._follow:  # from where they are (places slide, follow)
                 start = present_angles(self._shape, self._radius, start, (p - pose[:2]) @ R_o)
             move = self._move_state_at(context, start, angles, working, pose)
             discrete_state.set_value(self._move_state, move)
