@@ -26,17 +26,11 @@ R = 0.05  # the robots' radius [m]
 KP, KV = 0.5, 0.02
 
 
-def _controller(follow: bool) -> RobotController:
-    return RobotController(
-        SHAPE.contact(THETA, R),
-        period=1 / 128,
-        kp=KP,
-        kv=KV,
-        max_speed=10.0,
-        standoff=0.1,
-        object_shape=SHAPE if follow else None,
-        follow=follow,
-    )
+def _controller(follow: bool, **kwargs) -> RobotController:
+    args = dict(period=1 / 128, kp=KP, kv=KV, max_speed=10.0, standoff=0.1)
+    if follow:
+        args |= dict(object_shape=SHAPE, follow=True)
+    return RobotController(SHAPE.contact(THETA, R), **(args | kwargs))
 
 
 def _speeds():
@@ -110,7 +104,8 @@ def test_a_robot_slid_past_the_limit_is_off_its_contact():
     )
 
 
-def _ticked(controller, positions, pose):
+def _context(controller, positions, pose):
+    """A context with every input the push reads fixed; returns it and the phase's value."""
     ctx = controller.CreateDefaultContext()
     n = len(THETA)
     controller.get_robot_positions_input_port().FixValue(ctx, positions.ravel())
@@ -119,10 +114,19 @@ def _ticked(controller, positions, pose):
     controller.get_desired_velocity_input_port().FixValue(ctx, VELOCITY)
     controller.get_desired_pose_input_port().FixValue(ctx, pose)
     controller.get_contact_forces_input_port().FixValue(ctx, FORCES)
-    controller.get_phase_input_port().FixValue(ctx, [PHASE_PUSH])
+    phase = controller.get_phase_input_port().FixValue(ctx, [PHASE_PUSH])
+    return ctx, phase
+
+
+def _tick(controller, ctx) -> None:
     state = ctx.get_discrete_state().Clone()
     controller.CalcForcedDiscreteVariableUpdate(ctx, state)
     ctx.SetDiscreteState(state)
+
+
+def _ticked(controller, positions, pose):
+    ctx, _ = _context(controller, positions, pose)
+    _tick(controller, ctx)
     return controller.get_places_in_use_output_port().Eval(ctx)
 
 
@@ -198,40 +202,18 @@ def test_a_move_starts_from_where_a_slid_robot_is():
     re-positioning moves from the places the robots are at: robot 0, slid 4 cm along the
     object, moves from there, not from the plan's place (which would have dragged it back
     along the object first)."""
-    c = RobotController(
-        SHAPE.contact(THETA, R),
-        period=1 / 128,
-        kp=KP,
-        kv=KV,
-        max_speed=0.13,
-        standoff=0.1,
-        radius=R,
-        shape=SHAPE,
-        object_shape=SHAPE,
-        follow=True,
-    )
+    c = _controller(True, max_speed=0.13, radius=R, shape=SHAPE)
     arc = np.array([0.04, 0.0, 0.0])
     positions, at = _slid(arc, POSE)
-    ctx = c.CreateDefaultContext()
+    ctx, phase = _context(c, positions, POSE)
     n = len(THETA)
-    c.get_robot_positions_input_port().FixValue(ctx, positions.ravel())
-    c.get_robot_velocities_input_port().FixValue(ctx, np.zeros(2 * n))
-    c.get_estimated_pose_input_port().FixValue(ctx, POSE)
-    c.get_desired_velocity_input_port().FixValue(ctx, VELOCITY)
-    c.get_desired_pose_input_port().FixValue(ctx, POSE)
-    c.get_contact_forces_input_port().FixValue(ctx, FORCES)
     c.get_working_robots_input_port().FixValue(ctx, np.ones(n))
     c.get_contact_angles_input_port().FixValue(ctx, THETA)
-    phase = c.get_phase_input_port().FixValue(ctx, [PHASE_PUSH])
     for _ in range(2):
-        state = ctx.get_discrete_state().Clone()
-        c.CalcForcedDiscreteVariableUpdate(ctx, state)
-        ctx.SetDiscreteState(state)
+        _tick(c, ctx)
     c.get_contact_angles_input_port().FixValue(ctx, THETA + np.array([0.3, 0.0, 0.0]))
     phase.GetMutableData().set_value([PHASE_REPOSITION])
-    state = ctx.get_discrete_state().Clone()
-    c.CalcForcedDiscreteVariableUpdate(ctx, state)
-    ctx.SetDiscreteState(state)
+    _tick(c, ctx)
     move = ctx.get_discrete_state(c._move_state).get_value()
     np.testing.assert_allclose(move[1 : 1 + n], at, atol=1e-3)  # from where they are
 
