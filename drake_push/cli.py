@@ -103,6 +103,14 @@ def _print_result(scenario, out):
     if base["cost"] is not None:
         print(f"baseline      {_fmt(base['theta'])} rad  cost {base['cost']:.4f}")
     print(f"min robot-robot clearance {out['min_robot_clearance_m'] * 1000:.1f} mm")
+    if out.get("authority") is not None:
+        replanned = {
+            None: "",
+            True: ", planned again within narrowed friction cones (optimizer.authority_margin)",
+            False: ", short of optimizer.authority_margin; the re-plan within narrowed cones "
+            "was not kept",
+        }[out["authority_replanned"]]
+        print(f"wrench authority {out['authority']:.3f}{replanned}")
     if out["segments"] > 1:
         for k, row in enumerate(out["segment_theta"]):
             start = 0.0 if k == 0 else out["switch_times"][k - 1]

@@ -145,6 +145,14 @@ class OptimizerConfig:
     # starts all fail is planned again from this many starts (the first the same), and the
     # one with the lower predicted RMS kept; 0 (or <= starts) = never [-]
     retry_starts: int = 8
+    # plans with authority (planning/authority.py): a fixed-contacts plan whose wrench
+    # authority (the median over its knots of how far, as a share of its force, the loop
+    # can move the knot's wrench in the worst of six directions within the friction
+    # cones) is below authority_margin is planned again from its own Theta within cones
+    # narrowed to authority_friction x mu, and that plan is kept where, evaluated with the
+    # full cones, it is trackable and meets the margin; 0 = never (the paper's program)
+    authority_margin: float = 0.05  # [-]
+    authority_friction: float = 0.75  # [-] in (0, 1)
     seed: int = 0  # random seed of the multi-start initial Theta [-]
     max_iterations: int = 3000  # solver iteration limit [-]
     tolerance: float = 1e-6  # solver optimality / feasibility tolerance [-]
@@ -679,6 +687,14 @@ def validate(s: Scenario) -> None:
     if not (isinstance(opt.retry_starts, int) and opt.retry_starts >= 0):
         raise ConfigError(
             "optimizer.retry_starts", f"must be an integer >= 0, got {opt.retry_starts}"
+        )
+    if not (_finite(opt.authority_margin) and 0 <= opt.authority_margin < 1):
+        raise ConfigError(
+            "optimizer.authority_margin", f"must be in [0, 1), got {opt.authority_margin}"
+        )
+    if not (_finite(opt.authority_friction) and 0 < opt.authority_friction < 1):
+        raise ConfigError(
+            "optimizer.authority_friction", f"must be in (0, 1), got {opt.authority_friction}"
         )
     if not (isinstance(opt.max_iterations, int) and opt.max_iterations >= 1):
         raise ConfigError(

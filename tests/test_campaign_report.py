@@ -148,3 +148,21 @@ def test_the_report_says_which_allocation_qp_ran():
     assert "the paper's QP: 1 trial, 1 succeeded (100.0 %), RMS median 0.80 cm" in text
     old = summarise(c, records[4:], wall_time_s=1.0, workers=1, engine="test", ran_now=set())
     assert "allocation QP" not in _markdown(old, records[4:], c, [])  # nothing to say
+
+
+def test_the_report_lists_the_plans_the_authority_margin_re_planned():
+    c = load_campaign("random_shapes")
+    records = [_record(i, 0.001, 0.002, success=i != 1) for i in range(5)]
+    for r, replanned in zip(records, (True, True, False, None, None), strict=True):
+        r["plan_authority_replanned"] = replanned
+    del records[4]["plan_authority_replanned"]  # an older record: no field
+    s = summarise(c, records, wall_time_s=1.0, workers=1, engine="test", ran_now=set())
+    assert s["authority_margin"] == {
+        "kept": {"trials": [0, 1], "succeeded": 1},
+        "not_kept": {"trials": [2], "succeeded": 1},
+    }
+    text = _markdown(s, records, c, [])
+    assert "the re-plan kept 2 (1 succeeded; trials 0, 1)" in text
+    assert "the first plan kept 1 (1 succeeded; trials 2)" in text
+    none = summarise(c, records[3:], wall_time_s=1.0, workers=1, engine="test", ran_now=set())
+    assert "authority_margin`" not in _markdown(none, records[3:], c, [])  # nothing to say

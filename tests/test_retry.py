@@ -36,6 +36,8 @@ def _fake(monkeypatch, outcomes):
         return _Plan(outcome, starts)
 
     monkeypatch.setattr(contact_optimizer, "_optimize_contacts", plan)
+    # the authority margin acts after the retry (tests/test_authority.py): not here
+    monkeypatch.setattr(contact_optimizer, "_with_authority", lambda scenario, plan, **_: plan)
     return calls
 
 

@@ -94,7 +94,22 @@ def summarise(
     if any("shape" in (r.get("drawn") or {}) for r in records):  # generator.shapes
         summary["by_shape"] = _by_shape(ran)
     summary["by_allocator"] = _by_allocator(ran)
+    summary["authority_margin"] = _authority_margin(ran)
     return summary
+
+
+def _authority_margin(ran: list[dict]) -> dict:
+    """The trials whose plan the authority margin re-planned (``plan_authority_replanned``:
+    True kept, False tried and not kept), with their success; records without the field
+    count as not re-planned."""
+    out = {}
+    for kind, replanned in (("kept", True), ("not_kept", False)):
+        rows = [r for r in ran if r.get("plan_authority_replanned") is replanned]
+        out[kind] = {
+            "trials": [r["trial"] for r in rows],
+            "succeeded": sum(bool(r["success"]) for r in rows),
+        }
+    return out
 
 
 def _by_allocator(ran: list[dict]) -> dict:
@@ -356,6 +371,29 @@ def _allocator_lines(summary: dict) -> list[str]:
     ]
 
 
+def _authority_lines(summary: dict) -> list[str]:
+    """The line on the plans the authority margin re-planned (nothing where none was)."""
+    rows = summary.get("authority_margin") or {}
+    kept, tried = rows.get("kept"), rows.get("not_kept")
+    if not kept or not (kept["trials"] or tried["trials"]):
+        return []
+
+    def part(row: dict, label: str) -> str:
+        trials = ", ".join(str(t) for t in row["trials"][:20])
+        more = " ..." if len(row["trials"]) > 20 else ""
+        return (
+            f"{label} {len(row['trials'])} ({row['succeeded']} succeeded"
+            + (f"; trials {trials}{more})" if row["trials"] else ")")
+        )
+
+    return [
+        "Plans with less wrench authority than `optimizer.authority_margin`, planned again "
+        f"within narrowed friction cones: {part(kept, 'the re-plan kept')}; "
+        f"{part(tried, 'the first plan kept')}.",
+        "",
+    ]
+
+
 def _gap_lines(summary: dict) -> list[str]:
     gap = summary["plan_loop_gap"]
     rule = f"loop RMS > {gap['ratio_above']:g} x the plan's and > {gap['rms_above_m'] * 100:g} cm"
@@ -477,6 +515,7 @@ def _markdown(summary: dict, records: list[dict], campaign: CampaignConfig, figu
             )
         lines.append("")
     lines += _allocator_lines(s)
+    lines += _authority_lines(s)
     lines += _gap_lines(s)
     errors = [r for r in records if r["failure"] in ("error", "refused")]
     if errors:

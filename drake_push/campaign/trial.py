@@ -126,6 +126,10 @@ def empty_record(campaign: CampaignConfig, index: int) -> dict:
         "plan_rms_position_error_m": None,
         "plan_orientation": None,  # a no-slip team's plan: "holding" or "turning" (no_slip.py)
         "plan_starts": None,  # the starts of the plan kept (more: optimizer.retry_starts')
+        # the plan's wrench authority and its re-plan within narrowed cones (None: not
+        # needed; True: kept; False: tried, not kept), optimizer.authority_margin
+        "plan_authority": None,
+        "plan_authority_replanned": None,
         "trackable": None,
         "metrics": None,
         "success": False,
@@ -171,6 +175,8 @@ def run_trial(campaign: CampaignConfig, base: Scenario, index: int) -> dict:
         record["plan_status"] = plan.status
         record["plan_orientation"] = plan.orientation or None
         record["plan_starts"] = plan.starts
+        record["plan_authority"] = plan.authority
+        record["plan_authority_replanned"] = plan.authority_replanned
         sim = PushingSimulation(scenario, schedule_of(plan), seed=index)
         try:
             sim.run(settle_time=campaign.settle_time)

@@ -124,6 +124,12 @@ class ContactPlacementResult:
     orientation: str = ""
     orientation_weight: float | None = None
     steep_turning_share: list[float] = field(default_factory=list)
+    # plans with authority (planning/authority.py, optimizer.authority_margin): the plan's
+    # wrench authority [-] (None: not measured, a schedule) and its re-plan within narrowed
+    # friction cones: None = not needed, True = that plan is this one, False = tried and
+    # not kept (not trackable, or short of the margin too), or it failed
+    authority: float | None = None
+    authority_replanned: bool | None = None
 
     @property
     def segments(self) -> int:
@@ -162,6 +168,8 @@ class ContactPlacementResult:
             "orientation": self.orientation,
             "orientation_weight": self.orientation_weight,
             "steep_turning_share": self.steep_turning_share,
+            "authority": self.authority,
+            "authority_replanned": self.authority_replanned,
             "pause_time_s": self.pause_time_s,
             "reposition_clearance_m": self.reposition_clearance_m,
             "baseline": {
@@ -665,9 +673,73 @@ def optimize_contacts(
         starts=starts, workers=workers, with_baseline=with_baseline, initial_theta=initial_theta
     )
     retry = scenario.optimizer.retry_starts
-    if scenario.optimizer.segments != 1 or retry <= (starts or scenario.optimizer.starts):
+    if scenario.optimizer.segments != 1:
         return _optimize_contacts(scenario, **kwargs)
-    return _retried(scenario, retry, **kwargs)
+    if retry <= (starts or scenario.optimizer.starts):
+        plan = _optimize_contacts(scenario, **kwargs)
+    else:
+        plan = _retried(scenario, retry, **kwargs)
+    return _with_authority(scenario, plan, **kwargs)
+
+
+def plan_authority(scenario: Scenario, plan: ContactPlacementResult) -> float:
+    """The wrench authority of a fixed-contacts ``plan`` (:mod:`drake_push.planning.authority`)
+    with the scenario's friction cones, at the plan's own cone coefficients."""
+    from drake_push.planning.authority import authority
+
+    problem = PushingProblem.from_scenario(_with_plan_weight(scenario, plan))
+    return authority(problem, plan.theta, plan.cone_coefficients)
+
+
+def _with_plan_weight(scenario: Scenario, plan: ContactPlacementResult) -> Scenario:
+    """The scenario with the orientation weight its plan was made with (a no-slip
+    team's holding or turning plan, :func:`_no_slip_plan`), else as it is."""
+    if plan.orientation_weight is None:
+        return scenario
+    return replace(scenario, optimizer={"q_orientation": plan.orientation_weight})
+
+
+def _with_authority(scenario: Scenario, plan: ContactPlacementResult, **kwargs):
+    """:func:`optimize_contacts`'s margin (``optimizer.authority_margin``): a plan with
+    less wrench authority than the margin is planned again from its own Theta within
+    friction cones narrowed to ``optimizer.authority_friction`` times mu, so that its
+    forces keep off the cones' edges. That plan, evaluated with the full cones, replaces
+    it where it is trackable and its authority meets the margin. ``plan.authority`` is measured in
+    any case; ``plan.authority_replanned`` says what the margin did."""
+    opt = scenario.optimizer
+    plan.authority = plan_authority(scenario, plan)
+    if opt.authority_margin <= 0 or plan.authority >= opt.authority_margin:
+        return plan
+    mu = scenario.friction.robot_object * opt.authority_friction
+    narrowed = replace(scenario, friction={"robot_object": mu})
+    plan.authority_replanned = False
+    try:
+        again = _optimize_contacts(
+            narrowed, **{**kwargs, "initial_theta": plan.theta, "with_baseline": False}
+        )
+    except SolverError:
+        return plan
+    full = ContactOptimizer(_with_plan_weight(scenario, again)).evaluate(again.theta)
+    if not full.success or full.rms_position_error() > TRACKABLE_PLAN_RMS:
+        return plan
+    full.authority = plan_authority(scenario, full)
+    if full.authority < opt.authority_margin:
+        return plan
+    # the narrowed solve's record, with the full cones' forces and cost
+    for name in ("status", "solver", "evaluations", "inner_iterations", "starts", "all_costs"):
+        setattr(full, name, getattr(again, name))
+    full.success = again.success
+    full.initial_theta = again.initial_theta
+    full.solve_time_s = plan.solve_time_s + again.solve_time_s
+    full.max_constraint_violation = again.max_constraint_violation
+    full.orientation = again.orientation
+    full.orientation_weight = again.orientation_weight
+    full.steep_turning_share = again.steep_turning_share
+    full.authority_replanned = True
+    if plan.baseline_theta is not None:
+        full.baseline_theta, full.baseline_cost = plan.baseline_theta, plan.baseline_cost
+        full.baseline_converged = plan.baseline_converged
+    return full
 
 
 def _retried(scenario: Scenario, retry: int, **kwargs) -> ContactPlacementResult:
