@@ -22,19 +22,29 @@ from drake_push.scenario import load_scenario, replace
 CASES = ["paper_diagonal_2", "paper_bspline_3", "hexagon_arc_3"]
 
 
-def _median(function, repeats: int) -> float:
+def _median(function, repeats: int, *args) -> float:
     times = []
     for _ in range(repeats):
         start = time.perf_counter()
-        function()
+        function(*args)
         times.append(time.perf_counter() - start)
     return statistics.median(times)
+
+
+def _solve(scenario):
+    ContactOptimizer(scenario).solve()
+
+
+def _one_lp_each(generators, lam, lambda_min, rho):
+    for k in range(len(lam)):
+        knot_authority(generators[k], lam[k], lambda_min, rho)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
+    slow = max(1, args.repeats // 2)
     print(
         f"{'scenario':20s} {'robots':>6s} {'plan solve':>11s} {'authority':>10s} "
         f"{'linprog':>9s} {'linprog / batched':>18s} {'authority / plan':>17s}"
@@ -43,18 +53,14 @@ def main() -> None:
         scenario = replace(load_scenario(name), optimizer={"authority_margin": 0.0})
         optimizer = ContactOptimizer(scenario)
         plan = optimizer.solve()
-        solve = _median(lambda: ContactOptimizer(scenario).solve(), max(1, args.repeats // 2))
-        batched = _median(lambda: plan_authority(scenario, plan), args.repeats)
         problem = optimizer.problem
         generators = wrench_generators(problem, plan.theta)
         rho = float(problem.shape.max_radius)
-        lam = plan.cone_coefficients
-
-        def one_lp_each():
-            for k in range(len(lam)):
-                knot_authority(generators[k], lam[k], problem.lambda_min, rho)
-
-        reference = _median(one_lp_each, max(1, args.repeats // 2))
+        solve = _median(_solve, slow, scenario)
+        batched = _median(plan_authority, args.repeats, scenario, plan)
+        reference = _median(
+            _one_lp_each, slow, generators, plan.cone_coefficients, problem.lambda_min, rho
+        )
         print(
             f"{name:20s} {scenario.robots.count:6d} {solve * 1e3:9.0f} ms {batched * 1e3:7.1f} ms "
             f"{reference * 1e3:6.0f} ms {reference / batched:17.0f}x {batched / solve:16.3f}x"

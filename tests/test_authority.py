@@ -5,6 +5,9 @@ import numpy as np
 import pytest
 from scipy.optimize import nnls
 
+from drake_push.campaign.config import load_campaign
+from drake_push.campaign.generator import make_trial
+from drake_push.errors import ConfigError
 from drake_push.model.friction_cone import cone_edges
 from drake_push.model.grasp import grasp_blocks
 from drake_push.model.shapes import Ellipse
@@ -16,9 +19,6 @@ from drake_push.planning.authority import (
     knots_authority,
 )
 from drake_push.planning.authority import plan_authority as knot_by_knot
-from drake_push.campaign.config import load_campaign
-from drake_push.campaign.generator import make_trial
-from drake_push.errors import ConfigError
 from drake_push.planning.contact_optimizer import (
     TRACKABLE_PLAN_RMS,
     ContactOptimizer,

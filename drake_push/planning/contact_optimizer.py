@@ -687,8 +687,7 @@ def plan_authority(scenario: Scenario, plan: ContactPlacementResult) -> float:
     with the scenario's friction cones, at the plan's own cone coefficients."""
     from drake_push.planning.authority import authority
 
-    problem = PushingProblem.from_scenario(_with_plan_weight(scenario, plan))
-    return authority(problem, plan.theta, plan.cone_coefficients)
+    return authority(PushingProblem.from_scenario(scenario), plan.theta, plan.cone_coefficients)
 
 
 def _with_plan_weight(scenario: Scenario, plan: ContactPlacementResult) -> Scenario:
@@ -704,8 +703,9 @@ def _with_authority(scenario: Scenario, plan: ContactPlacementResult, **kwargs):
     less wrench authority than the margin is planned again from its own Theta within
     friction cones narrowed to ``optimizer.authority_friction`` times mu, so that its
     forces keep off the cones' edges. That plan, evaluated with the full cones, replaces
-    it where it is trackable and its authority meets the margin. ``plan.authority`` is measured in
-    any case; ``plan.authority_replanned`` says what the margin did."""
+    it where it is trackable and its authority meets the margin (``docs/authority.md``).
+    ``plan.authority`` is measured in any case; ``plan.authority_replanned`` says what
+    the margin did."""
     opt = scenario.optimizer
     plan.authority = plan_authority(scenario, plan)
     if opt.authority_margin <= 0 or plan.authority >= opt.authority_margin:
@@ -726,8 +726,12 @@ def _with_authority(scenario: Scenario, plan: ContactPlacementResult, **kwargs):
     if full.authority < opt.authority_margin:
         return plan
     # the narrowed solve's record, with the full cones' forces and cost
-    for name in ("status", "solver", "evaluations", "inner_iterations", "starts", "all_costs"):
+    for name in ("solver", "evaluations", "inner_iterations", "starts", "all_costs"):
         setattr(full, name, getattr(again, name))
+    full.status = (
+        f"{again.status}; planned again from the first plan (authority {plan.authority:.3f})"
+        f" within cones at {opt.authority_friction:g} mu (optimizer.authority_margin)"
+    )
     full.success = again.success
     full.initial_theta = again.initial_theta
     full.solve_time_s = plan.solve_time_s + again.solve_time_s
