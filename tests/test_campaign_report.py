@@ -163,6 +163,6 @@ def test_the_report_lists_the_plans_the_authority_margin_re_planned():
     }
     text = _markdown(s, records, c, [])
     assert "the re-plan kept 2 (1 succeeded; trials 0, 1)" in text
-    assert "the first plan kept 1 (1 succeeded; trials 2)" in text
+    assert "the first plan kept 1 (1 succeeded; trial 2)" in text
     none = summarise(c, records[3:], wall_time_s=1.0, workers=1, engine="test", ran_now=set())
     assert "authority_margin`" not in _markdown(none, records[3:], c, [])  # nothing to say

@@ -381,8 +381,12 @@ def _authority_lines(summary: dict) -> list[str]:
     def part(row: dict, label: str) -> str:
         trials = ", ".join(str(t) for t in row["trials"][:20])
         more = " ..." if len(row["trials"]) > 20 else ""
-        return f"{label} {len(row['trials'])} ({row['succeeded']} succeeded" + (
-            f"; trials {trials}{more})" if row["trials"] else ")"
+        if not row["trials"]:
+            return f"{label} 0"
+        plural = "s" if len(row["trials"]) > 1 else ""
+        return (
+            f"{label} {len(row['trials'])} ({row['succeeded']} succeeded; "
+            f"trial{plural} {trials}{more})"
         )
 
     return [
