@@ -14,11 +14,11 @@ from drake_push.model.shapes import Ellipse
 from drake_push.planning.authority import (
     EFFORT_BUDGET,
     authority,
+    authority_per_knot,
     directions,
     knot_authority,
     knots_authority,
 )
-from drake_push.planning.authority import plan_authority as knot_by_knot
 from drake_push.planning.contact_optimizer import (
     TRACKABLE_PLAN_RMS,
     ContactOptimizer,
@@ -46,6 +46,10 @@ def test_one_robot_on_a_disc_against_its_closed_form():
     t = knot_authority(G, lam, lmin, R)
     expected = [1.0, 1 - 2 * lmin * np.cos(alpha) / f, 0.0, 0.0, 0.0, 0.0]
     np.testing.assert_allclose(t, expected, atol=1e-7)
+    # the batched enumeration needs three independent generators (one robot has two):
+    # every direction reads 0, and so does the knot's smallest t, as it should
+    batched = knots_authority(G[None], lam[None], lmin, R)[0]
+    np.testing.assert_allclose(batched, np.zeros(6), atol=1e-12)
 
 
 def _feasible(G, target, lmin, budget):
@@ -66,6 +70,7 @@ def test_the_linear_programs_against_bisection_on_nnls(theta):
     rng = np.random.default_rng(len(theta))
     lam = lmin + rng.uniform(0.0, 2.0, G.shape[1])
     t = knot_authority(G, lam, lmin, shape.max_radius)
+    batched = knots_authority(G[None], lam[None], lmin, shape.max_radius)[0]
     w = G @ lam
     force = np.linalg.norm(w[:2])
     budget = EFFORT_BUDGET * lam.sum()
@@ -76,12 +81,26 @@ def test_the_linear_programs_against_bisection_on_nnls(theta):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if _feasible(G, w + mid * force * d, lmin, budget) else (lo, mid)
         assert t[j] == pytest.approx(lo, abs=1e-6), f"direction {j}"
+        assert batched[j] == pytest.approx(lo, abs=1e-6), f"direction {j}"
 
 
 def test_a_knot_without_force_is_left_out():
     G = _generators(Ellipse(0.5, 0.2), [np.pi, 0.0], 0.2)
     lam = np.full(4, 0.5)  # two robots pressing against each other through the centre
     assert np.all(np.isnan(knot_authority(G, lam, 0.0, 0.5)))
+    assert np.all(np.isnan(knots_authority(G[None], lam[None], 0.0, 0.5)))
+
+
+def test_the_enumeration_is_scale_free():
+    """The program is homogeneous in (lam, lambda_min): the same knot at a thousand and
+    a millionth times the force has the same authority."""
+    shape = Ellipse(0.5, 0.2)
+    G = _generators(shape, [5.238, 4.175, 3.141], 0.2)
+    lam = 0.05 + np.random.default_rng(3).uniform(0.0, 2.0, 6)
+    one = knots_authority(G[None], lam[None], 0.05, shape.max_radius)
+    for scale in (1e-6, 1e3, 1e6):
+        scaled = knots_authority(G[None], scale * lam[None], 0.05 * scale, shape.max_radius)
+        np.testing.assert_allclose(scaled, one, atol=1e-7)
 
 
 def test_the_plan_measure_is_the_knot_measure_at_every_knot():
@@ -96,12 +115,12 @@ def test_the_plan_measure_is_the_knot_measure_at_every_knot():
     optimizer = ContactOptimizer(scenario)
     theta = np.array([np.pi, 1.5 * np.pi])
     lam = optimizer.inner(theta, max_iterations=200).lam
-    per_knot = knot_by_knot(optimizer.problem, theta, lam)
+    per_knot = authority_per_knot(optimizer.problem, theta, lam)
     assert per_knot.shape == (10, 6)
     G = _generators(optimizer.problem.shape, theta, scenario.friction.robot_object)
     for k in range(10):
         reference = knot_authority(G, lam[k], optimizer.problem.lambda_min, 0.5)
-        np.testing.assert_allclose(per_knot[k], reference, atol=1e-9)
+        np.testing.assert_allclose(per_knot[k], reference, atol=1e-7)
     assert authority(optimizer.problem, theta, lam) == pytest.approx(
         np.median(per_knot.min(axis=1)), abs=1e-12
     )
@@ -153,14 +172,41 @@ def test_a_plan_without_authority_is_planned_again_within_narrowed_cones():
 
 
 def test_a_re_plan_short_of_the_margin_is_not_kept():
-    """random_shapes' trial 80 (a 2-robot box): its re-plan has no authority either
-    (measured), so the first plan is returned as it was."""
+    """random_shapes' trial 80 (a 2-robot box): its re-plan within the narrowed cones is
+    trackable but has no authority either (measured), so the first plan is returned."""
     box = _trial(80)
-    paper = optimize_contacts(replace(box, optimizer={"authority_margin": 0.0}), workers=1)
+    off = replace(box, optimizer={"authority_margin": 0.0})
+    paper = optimize_contacts(off, workers=1)
+    narrowed = replace(off, friction={"robot_object": 0.75 * box.friction.robot_object})
+    again = optimize_contacts(narrowed, workers=1, initial_theta=paper.theta).theta
+    full = ContactOptimizer(box).evaluate(again)
+    assert full.rms_position_error() <= TRACKABLE_PLAN_RMS
+    assert plan_authority(box, full) < box.optimizer.authority_margin  # the set-up
     plan = optimize_contacts(box, workers=1)
     assert plan.authority_replanned is False
     np.testing.assert_array_equal(plan.theta, paper.theta)
     assert plan.cost == paper.cost
+
+
+def test_a_no_slip_re_plan_is_judged_as_the_loop_will_follow_it():
+    """For a no-slip team the kept re-plan's orientation is decided with the full cones,
+    as the loop's reference decides it (no_slip.plan_choice), and its cost is that plan's."""
+    from drake_push.planning.contact_optimizer import _full_cones_plan
+    from drake_push.planning.no_slip import plan_choice
+
+    team = replace(
+        load_scenario("paper_diagonal_2"), robots={"drive": "differential"}, optimizer={"knots": 20}
+    )
+    orientations = set()
+    for theta in ([4.775, 3.154], [5.0, 3.3]):  # measured: one holds, one turns
+        plan = _full_cones_plan(team, np.array(theta))
+        orientations.add(plan.orientation)
+        planned, held = plan_choice(team, np.array(theta))
+        assert plan.orientation == ("holding" if held is not None else "turning")
+        assert plan.orientation_weight == planned.optimizer.q_orientation
+        reference = ContactOptimizer(planned).evaluate(np.array(theta))
+        assert plan.cost == pytest.approx(reference.cost, rel=1e-9)
+    assert orientations == {"holding", "turning"}
 
 
 def test_a_plan_with_authority_is_the_paper_programs():

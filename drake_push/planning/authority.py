@@ -15,10 +15,10 @@ torque +-rho [N m], rho the object's largest radius) the authority is the larges
                          lam >= lambda_min,  sum(lam) <= budget * sum(Lambda_k),
 
 a small linear program (:func:`knots_authority`, checked against
-``scipy.optimize.linprog`` in :func:`knot_authority`). ``sum(lam)`` is the total
-normal force (the cone edges' normal parts are 1), and the budget (twice the plan's)
-keeps a squeeze from counting as authority without bound. A knot's authority is its
-smallest ``t``; a plan's is the median over its knots.
+``scipy.optimize.linprog`` in :func:`knot_authority`). ``sum(lam)`` is the sum of the
+cone-edge forces (unit edges: the total normal force over cos atan mu), and the budget
+(twice the plan's) keeps a squeeze from counting as authority without bound. A knot's
+authority is its smallest ``t``; a plan's is the median over its knots.
 """
 
 from __future__ import annotations
@@ -92,8 +92,12 @@ def knots_authority(
     for the budget, ``t >= 0``) has four equality rows, so an optimum with ``t > 0`` is a
     basic solution whose basis is ``t`` and three of the ``m + 1`` other columns. Every
     such basis is solved (a batch of 4 x 4 systems) and the largest ``t`` of the
-    feasible ones kept; none feasible means the optimum is ``t = 0``. Exact, and a
-    hundred times faster than one ``linprog`` per direction (``benchmarks/bench_authority.py``).
+    feasible ones kept; none feasible means the optimum is ``t = 0``. Exact where the
+    generators span the wrench space (rank 3), and 30-80 times faster than one
+    ``linprog`` per direction (``benchmarks/bench_authority.py``). With fewer independent
+    generators (one robot, or two without friction) every basis is singular and every
+    direction reads 0, where :func:`knot_authority` finds those within their span; the
+    knot's smallest ``t`` is 0 either way (a span of two misses a direction).
     """
     N, _, m = generators.shape
     w = np.einsum("kij,kj->ki", generators, lam)
@@ -116,9 +120,8 @@ def knots_authority(
     scale = np.maximum(np.abs(rhs).max(axis=1), MIN_FORCE)  # (N,)
     for j, d in enumerate(directions(rho)):
         basis[..., :3, 3] = -(force[:, None] * d)[:, None, :]
-        basis[..., 3, 3] = 0.0
-        det = np.linalg.det(basis)
-        regular = np.abs(det) > 1e-12 * np.maximum(force, MIN_FORCE)[:, None] ** 3
+        det = np.linalg.det(basis)  # linear in the force (only t's column carries it)
+        regular = np.abs(det) > 1e-12 * np.maximum(force, MIN_FORCE)[:, None]
         safe = np.where(regular[..., None, None], basis, np.eye(4))
         y = np.linalg.solve(safe, np.broadcast_to(rhs[:, None, :, None], (*safe.shape[:2], 4, 1)))
         y = y[..., 0]
@@ -130,14 +133,15 @@ def knots_authority(
     return out
 
 
-def plan_authority(problem: PushingProblem, theta, lam: np.ndarray) -> np.ndarray:
+def authority_per_knot(problem: PushingProblem, theta, lam: np.ndarray) -> np.ndarray:
     """``t(d)`` at every knot, (N, 6): the plan ``theta`` with cone coefficients ``lam``."""
     generators = wrench_generators(problem, theta)
     return knots_authority(generators, lam, problem.lambda_min, float(problem.shape.max_radius))
 
 
 def authority(problem: PushingProblem, theta, lam: np.ndarray) -> float:
-    """The plan's authority: the median over its knots of the smallest ``t(d)`` [-]."""
-    per_knot = np.min(plan_authority(problem, theta, lam), axis=1)
+    """The plan's authority: the median over its knots of the smallest ``t(d)`` [-];
+    NaN when no knot has a force."""
+    per_knot = np.min(authority_per_knot(problem, theta, lam), axis=1)
     finite = per_knot[np.isfinite(per_knot)]
-    return float(np.median(finite)) if finite.size else 0.0
+    return float(np.median(finite)) if finite.size else float("nan")

@@ -41,6 +41,7 @@ from pydrake.solvers import (
 from threadpoolctl import threadpool_limits
 
 from drake_push.errors import ConfigError, SolverError
+from drake_push.planning.authority import authority
 from drake_push.planning.clearance import (
     adjacent_distances_and_jacobian,
     adjacent_pairs,
@@ -125,9 +126,10 @@ class ContactPlacementResult:
     orientation_weight: float | None = None
     steep_turning_share: list[float] = field(default_factory=list)
     # plans with authority (planning/authority.py, optimizer.authority_margin): the plan's
-    # wrench authority [-] (None: not measured, a schedule) and its re-plan within narrowed
-    # friction cones: None = not needed, True = that plan is this one, False = tried and
-    # not kept (not trackable, or short of the margin too), or it failed
+    # wrench authority [-] (None: not measured, a schedule, or no knot with a force) and
+    # its re-plan within narrowed friction cones: None = not needed, True = that plan is
+    # this one, False = tried and not kept (not trackable, or short of the margin too), or
+    # it failed
     authority: float | None = None
     authority_replanned: bool | None = None
 
@@ -684,32 +686,52 @@ def optimize_contacts(
 
 def plan_authority(scenario: Scenario, plan: ContactPlacementResult) -> float:
     """The wrench authority of a fixed-contacts ``plan`` (:mod:`drake_push.planning.authority`)
-    with the scenario's friction cones, at the plan's own cone coefficients."""
-    from drake_push.planning.authority import authority
-
+    with the scenario's friction cones, at the plan's own cone coefficients; NaN when no
+    knot of the plan has a force."""
     return authority(PushingProblem.from_scenario(scenario), plan.theta, plan.cone_coefficients)
 
 
-def _with_plan_weight(scenario: Scenario, plan: ContactPlacementResult) -> Scenario:
-    """The scenario with the orientation weight its plan was made with (a no-slip
-    team's holding or turning plan, :func:`_no_slip_plan`), else as it is."""
-    if plan.orientation_weight is None:
-        return scenario
-    return replace(scenario, optimizer={"q_orientation": plan.orientation_weight})
+def _full_cones_plan(scenario: Scenario, theta: np.ndarray) -> ContactPlacementResult:
+    """The plan at ``theta`` with the scenario's own friction cones, as the loop will
+    follow it: for a no-slip team with the default weight the holding plan where it
+    passes the check, else the turning one (as :func:`~drake_push.planning.no_slip.plan_choice`
+    decides for the loop's reference), with its orientation fields."""
+    from drake_push.planning.no_slip import chooses_orientation, holding_check
+
+    if not chooses_orientation(scenario):
+        return ContactOptimizer(scenario).evaluate(theta)
+    holds, share, plan = holding_check(scenario, theta)
+    weight = holding_orientation_weight(scenario) if holds else orientation_weight(scenario)
+    if not holds:
+        turning = replace(scenario, optimizer={"q_orientation": weight})
+        plan = ContactOptimizer(turning).evaluate(theta)
+    plan.orientation = "holding" if holds else "turning"
+    plan.orientation_weight = weight
+    plan.steep_turning_share = share
+    return plan
 
 
-def _with_authority(scenario: Scenario, plan: ContactPlacementResult, **kwargs):
+def _with_authority(
+    scenario: Scenario, plan: ContactPlacementResult, **kwargs
+) -> ContactPlacementResult:
     """:func:`optimize_contacts`'s margin (``optimizer.authority_margin``): a plan with
     less wrench authority than the margin is planned again from its own Theta within
     friction cones narrowed to ``optimizer.authority_friction`` times mu, so that its
     forces keep off the cones' edges. That plan, evaluated with the full cones, replaces
     it where it is trackable and its authority meets the margin (``docs/authority.md``).
-    ``plan.authority`` is measured in any case; ``plan.authority_replanned`` says what
-    the margin did."""
+    ``plan.authority`` is measured in any case (None where no knot has a force: nothing
+    to re-plan for); ``plan.authority_replanned`` says what the margin did.
+
+    A kept re-plan's cost, forces, predicted poses (and a no-slip team's orientation
+    choice) are the full cones'; its solver record (status, evaluations, starts and
+    ``all_costs``) is the narrowed program's, and its solve time both solves'."""
     opt = scenario.optimizer
-    plan.authority = plan_authority(scenario, plan)
-    if opt.authority_margin <= 0 or plan.authority >= opt.authority_margin:
+    value = plan_authority(scenario, plan)
+    plan.authority = value if np.isfinite(value) else None
+    if plan.authority is None or opt.authority_margin <= 0:
         return plan
+    if plan.authority >= opt.authority_margin or scenario.friction.robot_object == 0:
+        return plan  # (frictionless cones cannot be narrowed)
     mu = scenario.friction.robot_object * opt.authority_friction
     narrowed = replace(scenario, friction={"robot_object": mu})
     plan.authority_replanned = False
@@ -719,13 +741,12 @@ def _with_authority(scenario: Scenario, plan: ContactPlacementResult, **kwargs):
         )
     except SolverError:
         return plan
-    full = ContactOptimizer(_with_plan_weight(scenario, again)).evaluate(again.theta)
+    full = _full_cones_plan(scenario, again.theta)
     if not full.success or full.rms_position_error() > TRACKABLE_PLAN_RMS:
         return plan
     full.authority = plan_authority(scenario, full)
-    if full.authority < opt.authority_margin:
+    if not full.authority >= opt.authority_margin:  # (NaN: not kept either)
         return plan
-    # the narrowed solve's record, with the full cones' forces and cost
     for name in ("solver", "evaluations", "inner_iterations", "starts", "all_costs"):
         setattr(full, name, getattr(again, name))
     full.status = (
@@ -736,9 +757,6 @@ def _with_authority(scenario: Scenario, plan: ContactPlacementResult, **kwargs):
     full.initial_theta = again.initial_theta
     full.solve_time_s = plan.solve_time_s + again.solve_time_s
     full.max_constraint_violation = again.max_constraint_violation
-    full.orientation = again.orientation
-    full.orientation_weight = again.orientation_weight
-    full.steep_turning_share = again.steep_turning_share
     full.authority_replanned = True
     if plan.baseline_theta is not None:
         full.baseline_theta, full.baseline_cost = plan.baseline_theta, plan.baseline_cost
