@@ -36,6 +36,13 @@ def test_optimize_json(small_yaml, capsys):
     assert out["success"] and out["solver"] == "snopt" and len(out["theta"]) == 3
     assert {"theta", "cost", "converged"} <= set(out["baseline"])
     assert out["baseline"]["cost"] > out["cost"]
+    assert out["authority"] > 0 and out["authority_replanned"] is None  # docs/authority.md
+
+
+def test_optimize_prints_the_plans_authority(small_yaml, capsys):
+    assert main(["optimize", str(small_yaml)]) == 0
+    line = [x for x in capsys.readouterr().out.splitlines() if x.startswith("wrench authority")]
+    assert len(line) == 1 and float(line[0].split()[2]) > 0
 
 
 @pytest.mark.parametrize(
