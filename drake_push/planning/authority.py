@@ -28,7 +28,6 @@ from itertools import combinations
 import numpy as np
 from scipy.optimize import linprog
 
-from drake_push.model.grasp import grasp_blocks
 from drake_push.planning.problem import PushingProblem
 
 EFFORT_BUDGET = 2.0  # the loop may ask for up to this times the plan's total normal force [-]
@@ -36,19 +35,12 @@ MIN_FORCE = 1e-9  # knots whose planned force is below this are left out [N]
 
 
 def wrench_generators(problem: PushingProblem, theta) -> np.ndarray:
-    """``G Fhat`` at each knot, (N, 3, 2n): the body wrench per unit cone coefficient."""
-    theta = np.asarray(theta, dtype=float)
-    rows = np.atleast_2d(theta)
-    per_segment = np.stack(
-        [
-            np.concatenate(list(grasp_blocks(problem.shape.contact(row, problem.robot_radius))), 1)
-            @ problem.Fhat
-            for row in rows
-        ]
-    )
-    if theta.ndim == 1:
-        return np.broadcast_to(per_segment[0], (problem.num_knots, *per_segment.shape[1:]))
-    return per_segment[problem.segments]
+    """``G Fhat`` at each knot, (N, 3, 2n): the body wrench per unit cone coefficient
+    (a schedule's segment at each knot, as :meth:`PushingProblem.knot_mobility`)."""
+    generators = problem.grasp_map(theta) @ problem.Fhat
+    if generators.ndim == 2:
+        return np.broadcast_to(generators, (problem.num_knots, *generators.shape))
+    return generators[problem.segments]
 
 
 def directions(rho: float) -> np.ndarray:

@@ -694,14 +694,13 @@ def plan_authority(scenario: Scenario, plan: ContactPlacementResult) -> float:
 def _full_cones_plan(scenario: Scenario, theta: np.ndarray) -> ContactPlacementResult:
     """The plan at ``theta`` with the scenario's own friction cones, as the loop will
     follow it: for a no-slip team with the default weight the holding plan where it
-    passes the check, else the turning one (as :func:`~drake_push.planning.no_slip.plan_choice`
-    decides for the loop's reference), with its orientation fields."""
-    from drake_push.planning.no_slip import chooses_orientation, holding_check
+    passes the check, else the turning one (the rule the loop's reference follows,
+    :func:`~drake_push.planning.no_slip.orientation_choice`), with its orientation fields."""
+    from drake_push.planning.no_slip import chooses_orientation, orientation_choice
 
     if not chooses_orientation(scenario):
         return ContactOptimizer(scenario).evaluate(theta)
-    holds, share, plan = holding_check(scenario, theta)
-    weight = holding_orientation_weight(scenario) if holds else orientation_weight(scenario)
+    holds, share, weight, plan = orientation_choice(scenario, theta)
     if not holds:
         turning = replace(scenario, optimizer={"q_orientation": weight})
         plan = ContactOptimizer(turning).evaluate(theta)

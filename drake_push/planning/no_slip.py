@@ -118,6 +118,18 @@ def holding_check(scenario: Scenario, theta) -> tuple[bool, list[float], Contact
     return holds, share.tolist(), plan
 
 
+def orientation_choice(
+    scenario: Scenario, theta
+) -> tuple[bool, list[float], float, ContactPlacementResult]:
+    """The rule of :func:`plan_choice` at contacts ``theta`` (n,) for a no-slip team with
+    the default weight: ``(holds, steep_turning_share per robot, the orientation weight
+    chosen, the holding plan)`` (:func:`holding_check`; the holding weight if it holds,
+    else the paper's)."""
+    holds, share, plan = holding_check(scenario, theta)
+    weight = holding_orientation_weight(scenario) if holds else orientation_weight(scenario)
+    return holds, share, weight, plan
+
+
 def plan_choice(scenario: Scenario, theta) -> tuple[Scenario, ContactPlacementResult | None]:
     """``scenario`` with the orientation weight its plan at ``theta`` uses, and that plan
     where it is the holding one (None otherwise: the caller evaluates the scenario's).
@@ -128,12 +140,8 @@ def plan_choice(scenario: Scenario, theta) -> tuple[Scenario, ContactPlacementRe
     optimiser chose."""
     if not chooses_orientation(scenario) or np.ndim(theta) != 1:
         return scenario, None
-    holds, _, plan = holding_check(scenario, theta)
-    if holds:
-        return replace(
-            scenario, optimizer={"q_orientation": holding_orientation_weight(scenario)}
-        ), plan
-    return replace(scenario, optimizer={"q_orientation": orientation_weight(scenario)}), None
+    holds, _, weight, plan = orientation_choice(scenario, theta)
+    return replace(scenario, optimizer={"q_orientation": weight}), plan if holds else None
 
 
 def planned_scenario(scenario: Scenario, theta) -> Scenario:

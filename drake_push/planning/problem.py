@@ -269,14 +269,21 @@ class PushingProblem:
     def num_robots(self) -> int:
         return self.Fhat.shape[0] // 2
 
+    def grasp_map(self, theta: np.ndarray) -> np.ndarray:
+        """``G(Theta)`` (3 x 2n, eq. 2): the contacts' grasp blocks side by side; for a
+        schedule's ``(K, n)`` Theta, one per segment (K, 3, 2n)."""
+        theta = np.asarray(theta, dtype=float)
+        if theta.ndim == 2:
+            return np.stack([self.grasp_map(row) for row in theta])
+        return np.concatenate(list(grasp_blocks(self.shape.contact(theta, self.robot_radius))), 1)
+
     def mobility_map(self, theta: np.ndarray) -> np.ndarray:
         """``M(Theta) = H G(Theta) Fhat`` (3 x 2n): body twist per unit Lambda; for a
         schedule's ``(K, n)`` Theta, one per segment (K, 3, 2n)."""
         theta = np.asarray(theta, dtype=float)
         if theta.ndim == 2:
             return np.stack([self.mobility_map(row) for row in theta])
-        blocks = grasp_blocks(self.shape.contact(theta, self.robot_radius))
-        return self.H @ np.concatenate(list(blocks), axis=1) @ self.Fhat
+        return self.H @ self.grasp_map(theta) @ self.Fhat
 
     def knot_mobility(self, theta: np.ndarray) -> np.ndarray:
         """The mobility acting at each knot: ``M`` (3 x 2n) for fixed contacts, else
